@@ -1,1 +1,297 @@
-//! placeholder
+//! Bounded dynamic loss balancing for Adversarial Motion Priors.
+//!
+//! An AMP trainer rewards each step with a mix of a task (imitation) reward `r_t` and a style
+//! (discriminator) reward `r_s`: `r = α·r_t + (1−α)·r_s`. This crate recomputes the task weight
+//! α once per training iteration from running magnitudes of the two rewards, so that neither
+//! term drowns the other, and keeps α inside bounds chosen for the motion. It is pure numeric
+//! logic with no simulator and no tensor library; it is meant to be used from any trainer.
+//!
+//! What it is not: it does not compute rewards, and it keeps no per-step history — the caller
+//! hands it one [`IterationRewards`] (batch means) per iteration.
+//!
+//! # The update
+//!
+//! For iteration k, with batch means `|r_t|`, `|r_s|` and `r_s^(k)`:
+//!
+//! 1. EMAs: `m_t ← β·m_t + (1−β)·|r_t|` and `m_s ← β·m_s + (1−β)·|r_s|`, each started at its
+//!    first observation.
+//! 2. Temperature softmax, first component: `α_raw = (m_s+ε)^(1/T) / ((m_s+ε)^(1/T) + (m_t+ε)^(1/T))`.
+//!    A larger style magnitude raises the task weight, pulling both terms toward an equal share.
+//! 3. Bounds: `α_clip = clamp(α_raw, α_min, α_max)`.
+//! 4. Adaptive smoothing (when on): `γ = clamp(|r_s^(k) − r_s^(k−1)|, γ_min, γ_max)` and
+//!    `α^(k) = (1−γ)·α^(k−1) + γ·α_clip`; on the first update γ = 1.
+//! 5. Mixing: `r = α·r_t + (1−α)·r_s` for every step of the batch ([`mix`]).
+//!
+//! The six named presets ([`Scheme`]) are the fixed-weight baseline and the paper's five
+//! variants; [`BalancerConfig`] holds every number and can be changed field by field.
+//!
+//! # Example
+//!
+//! ```
+//! use balancer::{mix, Balancer, BalancerConfig, IterationRewards, Scheme};
+//!
+//! // The full method, with the bounds for a jog clip ([0.3, 0.7]).
+//! let config = BalancerConfig::for_motion(Scheme::Full, "jog")?;
+//! let mut balancer = Balancer::new(config)?;
+//!
+//! // Once per iteration: batch means of the rewards, then mix the batch with the new α.
+//! let task = [0.8_f32, 0.6, 0.7];
+//! let style = [0.2_f32, 0.1, 0.3];
+//! let update = balancer.update(IterationRewards::from_batch(&task, &style, 0.0))?;
+//! assert!((0.3..=0.7).contains(&update.alpha));
+//!
+//! let mut reward = [0.0_f32; 3];
+//! mix(update.alpha, &task, &style, &mut reward);
+//! assert!((reward[0] - (update.alpha * 0.8 + (1.0 - update.alpha) * 0.2)).abs() < 1e-6);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Feature flags
+//!
+//! * `serde`: `Serialize`/`Deserialize` for the configuration and the balancer state (for
+//!   configs and checkpoints).
+
+mod config;
+mod mixing;
+
+pub use config::{Bounds, BalancerConfig, ConfigError, Scheme, UnknownScheme};
+pub use mixing::mix;
+
+/// What the balancer needs from one training iteration: batch means and the training progress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IterationRewards {
+    /// Mean of `|r_t|` over the iteration's steps.
+    pub task_abs: f32,
+    /// Mean of `|r_s|` over the iteration's steps.
+    pub style_abs: f32,
+    /// Mean of `r_s` (signed) over the iteration's steps; drives the adaptive smoothing.
+    pub style_mean: f32,
+    /// Fraction of the training budget done, in [0, 1]; used by the `phase` scheme.
+    pub progress: f32,
+}
+
+impl IterationRewards {
+    /// Batch means of per-step task and style rewards (empty batches give zeros).
+    pub fn from_batch(task: &[f32], style: &[f32], progress: f32) -> Self {
+        let mean = |xs: &[f32], f: fn(f32) -> f32| {
+            if xs.is_empty() {
+                0.0
+            } else {
+                (xs.iter().map(|&x| f64::from(f(x))).sum::<f64>() / xs.len() as f64) as f32
+            }
+        };
+        Self {
+            task_abs: mean(task, f32::abs),
+            style_abs: mean(style, f32::abs),
+            style_mean: mean(style, |x| x),
+            progress,
+        }
+    }
+
+    fn check(&self) -> Result<(), InputError> {
+        for (field, value) in [
+            ("task_abs", self.task_abs),
+            ("style_abs", self.style_abs),
+            ("style_mean", self.style_mean),
+            ("progress", self.progress),
+        ] {
+            if !value.is_finite() {
+                return Err(InputError::NonFinite { field, value });
+            }
+        }
+        for (field, value) in [("task_abs", self.task_abs), ("style_abs", self.style_abs)] {
+            if value < 0.0 {
+                return Err(InputError::NegativeMagnitude { field, value });
+            }
+        }
+        if !(0.0..=1.0).contains(&self.progress) {
+            return Err(InputError::ProgressOutOfRange(self.progress));
+        }
+        Ok(())
+    }
+}
+
+/// Why an update was refused. The balancer's state is unchanged (only [`Balancer::skipped`]
+/// counts the refusal), so α keeps its last value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InputError {
+    /// A reward statistic or the progress is NaN or infinite.
+    NonFinite { field: &'static str, value: f32 },
+    /// A magnitude (`task_abs` or `style_abs`) is negative.
+    NegativeMagnitude { field: &'static str, value: f32 },
+    /// The progress lies outside [0, 1].
+    ProgressOutOfRange(f32),
+}
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NonFinite { field, value } => {
+                write!(f, "{field} is {value}, not a finite number; update skipped")
+            }
+            Self::NegativeMagnitude { field, value } => {
+                write!(f, "{field} is {value}, but a magnitude cannot be negative")
+            }
+            Self::ProgressOutOfRange(p) => write!(f, "progress is {p}, expected a fraction in [0, 1]"),
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// The result of one update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Update {
+    /// The task weight to mix this iteration's rewards with.
+    pub alpha: f32,
+    /// The softmax output before bounds and smoothing (the fixed weight for `fixed`).
+    pub alpha_raw: f32,
+    /// The smoothing factor used (1 when smoothing is off or on the first update).
+    pub gamma: f32,
+}
+
+/// The balancer: its configuration and running state. Small and `Copy`, so a trainer can keep
+/// it in a checkpoint or clone it for evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Balancer {
+    config: BalancerConfig,
+    task_ema: f32,
+    style_ema: f32,
+    last_style_mean: f32,
+    alpha: f32,
+    alpha_raw: f32,
+    updates: u64,
+    skipped: u64,
+}
+
+impl Balancer {
+    /// A balancer at α^(0) (`alpha0` clipped into the bounds, or the fixed weight).
+    ///
+    /// # Errors
+    ///
+    /// The configuration's first invalid field ([`BalancerConfig::validate`]).
+    pub fn new(config: BalancerConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let alpha = config
+            .fixed_alpha
+            .unwrap_or_else(|| config.bounds.clamp(config.alpha0));
+        Ok(Self {
+            config,
+            task_ema: 0.0,
+            style_ema: 0.0,
+            last_style_mean: 0.0,
+            alpha,
+            alpha_raw: alpha,
+            updates: 0,
+            skipped: 0,
+        })
+    }
+
+    /// Folds one iteration's rewards into the state and returns the new α.
+    ///
+    /// # Errors
+    ///
+    /// Refuses a non-finite statistic, a negative magnitude or a progress outside [0, 1]; the
+    /// state is left as it was, so α keeps its last value, and [`Balancer::skipped`] counts it.
+    pub fn update(&mut self, rewards: IterationRewards) -> Result<Update, InputError> {
+        if let Err(e) = rewards.check() {
+            self.skipped += 1;
+            return Err(e);
+        }
+        let c = &self.config;
+        if self.updates == 0 {
+            self.task_ema = rewards.task_abs;
+            self.style_ema = rewards.style_abs;
+        } else {
+            self.task_ema = c.beta * self.task_ema + (1.0 - c.beta) * rewards.task_abs;
+            self.style_ema = c.beta * self.style_ema + (1.0 - c.beta) * rewards.style_abs;
+        }
+        let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
+
+        let mut gamma = 1.0;
+        let (alpha, alpha_raw) = if let Some(fixed) = c.fixed_alpha {
+            (fixed, fixed)
+        } else if rewards.progress < c.warmup_fraction {
+            (c.warmup_alpha, softmax)
+        } else {
+            let clipped = c.bounds.clamp(softmax);
+            if c.smoothing && self.updates > 0 {
+                gamma = (rewards.style_mean - self.last_style_mean)
+                    .abs()
+                    .clamp(c.gamma_min, c.gamma_max);
+            }
+            ((1.0 - gamma) * self.alpha + gamma * clipped, softmax)
+        };
+
+        self.alpha = alpha;
+        self.alpha_raw = alpha_raw;
+        self.last_style_mean = rewards.style_mean;
+        self.updates += 1;
+        Ok(Update {
+            alpha,
+            alpha_raw,
+            gamma,
+        })
+    }
+
+    /// The current task weight α.
+    pub fn alpha(&self) -> f32 {
+        self.alpha
+    }
+
+    /// The last softmax output (α^(0) before the first update).
+    pub fn alpha_raw(&self) -> f32 {
+        self.alpha_raw
+    }
+
+    /// The EMA of `|r_t|` (0 before the first update).
+    pub fn task_ema(&self) -> f32 {
+        self.task_ema
+    }
+
+    /// The EMA of `|r_s|` (0 before the first update).
+    pub fn style_ema(&self) -> f32 {
+        self.style_ema
+    }
+
+    /// How many updates were folded in.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// How many updates were refused for bad input.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+
+    /// The configuration this balancer runs.
+    pub fn config(&self) -> &BalancerConfig {
+        &self.config
+    }
+}
+
+/// The first component of `softmax(log(m_s+ε)/T, log(m_t+ε)/T)`, written as a logistic of the
+/// log-ratio so that it cannot overflow for any magnitudes.
+fn task_share(task_ema: f32, style_ema: f32, temperature: f32, epsilon: f32) -> f32 {
+    let log_ratio = ((task_ema + epsilon).ln() - (style_ema + epsilon).ln()) / temperature;
+    1.0 / (1.0 + log_ratio.exp())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn task_share_is_square_root_normalisation_at_t2() {
+        let (mt, ms) = (0.64_f32, 0.04_f32);
+        let expected = ms.sqrt() / (ms.sqrt() + mt.sqrt()); // 0.2 / 1.0
+        assert!((task_share(mt, ms, 2.0, 0.0) - expected).abs() < 1e-6);
+    }
+
+    #[test]
+    fn task_share_survives_extreme_magnitudes() {
+        assert_eq!(task_share(0.0, 1e30, 1.0, 1e-8), 1.0);
+        assert!(task_share(1e30, 0.0, 1.0, 1e-8) < 1e-30);
+    }
+}

@@ -1,0 +1,328 @@
+//! The balancer's parameters, the six named presets and their validation.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// The closed interval α is clipped to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Bounds {
+    pub min: f32,
+    pub max: f32,
+}
+
+impl Bounds {
+    /// No clipping: [0, 1].
+    pub const UNBOUNDED: Bounds = Bounds { min: 0.0, max: 1.0 };
+
+    pub const fn new(min: f32, max: f32) -> Self {
+        Self { min, max }
+    }
+
+    /// The bounds of the motions the method was tuned on: walk [0.4, 0.8], jog [0.3, 0.7],
+    /// run [0.2, 0.6]. Any other motion has none: configure them.
+    pub fn for_motion(motion: &str) -> Option<Bounds> {
+        match motion {
+            "walk" => Some(Bounds::new(0.4, 0.8)),
+            "jog" => Some(Bounds::new(0.3, 0.7)),
+            "run" => Some(Bounds::new(0.2, 0.6)),
+            _ => None,
+        }
+    }
+
+    /// `x` clamped into the bounds.
+    pub fn clamp(&self, x: f32) -> f32 {
+        x.clamp(self.min, self.max)
+    }
+
+    /// Whether `x` lies in the bounds.
+    pub fn contains(&self, x: f32) -> bool {
+        (self.min..=self.max).contains(&x)
+    }
+}
+
+impl fmt::Display for Bounds {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[{}, {}]", self.min, self.max)
+    }
+}
+
+/// The named presets: the fixed-weight AMP baseline and the paper's five variants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum Scheme {
+    /// Baseline AMP: α = 0.5 throughout.
+    Fixed,
+    /// Dynamic balancing with T = 1, β = 0.95, no bounds and no smoothing.
+    Basic,
+    /// Temperature softmax (T = 2, β = 0.9) clipped to the motion's bounds.
+    Bounded,
+    /// α = 0.7 for the first 20 % of training, then `bounded`.
+    Phase,
+    /// Bounds [0.3, 0.7] for every motion, with adaptive smoothing.
+    Smoothing,
+    /// Motion bounds and adaptive smoothing: the method as a whole.
+    Full,
+}
+
+impl Scheme {
+    /// Every scheme, in the order reports list them.
+    pub const ALL: [Scheme; 6] = [
+        Scheme::Fixed,
+        Scheme::Basic,
+        Scheme::Bounded,
+        Scheme::Phase,
+        Scheme::Smoothing,
+        Scheme::Full,
+    ];
+
+    /// The name configs, flags and reports use.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Scheme::Fixed => "fixed",
+            Scheme::Basic => "basic",
+            Scheme::Bounded => "bounded",
+            Scheme::Phase => "phase",
+            Scheme::Smoothing => "smoothing",
+            Scheme::Full => "full",
+        }
+    }
+
+    /// Whether the preset clips α to bounds that depend on the motion.
+    pub const fn uses_motion_bounds(self) -> bool {
+        matches!(self, Scheme::Bounded | Scheme::Phase | Scheme::Full)
+    }
+}
+
+impl fmt::Display for Scheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A scheme name that is none of [`Scheme::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownScheme(pub String);
+
+impl fmt::Display for UnknownScheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<&str> = Scheme::ALL.iter().map(|s| s.name()).collect();
+        write!(
+            f,
+            "unknown scheme `{}`; expected one of: {}",
+            self.0,
+            names.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownScheme {}
+
+impl FromStr for Scheme {
+    type Err = UnknownScheme;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Scheme::ALL
+            .into_iter()
+            .find(|scheme| scheme.name() == s)
+            .ok_or_else(|| UnknownScheme(s.to_owned()))
+    }
+}
+
+/// Every number of the update. Presets fill it in; any field may then be changed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct BalancerConfig {
+    /// When set, α is this weight at every update (the `fixed` baseline).
+    pub fixed_alpha: Option<f32>,
+    /// Softmax temperature T (> 0).
+    pub temperature: f32,
+    /// EMA decay β, in [0, 1).
+    pub beta: f32,
+    /// ε added to the magnitudes before the logarithm (≥ 0).
+    pub epsilon: f32,
+    /// The interval α_clip is clamped to.
+    pub bounds: Bounds,
+    /// Adaptive smoothing of α by the change in the mean style reward.
+    pub smoothing: bool,
+    /// Lower clamp of the smoothing factor γ.
+    pub gamma_min: f32,
+    /// Upper clamp of the smoothing factor γ.
+    pub gamma_max: f32,
+    /// α^(0), clipped into the bounds.
+    pub alpha0: f32,
+    /// While the training progress is below this fraction, α is `warmup_alpha` (0 = never).
+    pub warmup_fraction: f32,
+    /// The weight held during the warm-up.
+    pub warmup_alpha: f32,
+}
+
+impl BalancerConfig {
+    /// The preset of `scheme`; `motion_bounds` is used by the schemes that clip to the motion's
+    /// bounds (`bounded`, `phase`, `full`) and ignored by the others.
+    pub fn preset(scheme: Scheme, motion_bounds: Bounds) -> Self {
+        let bounded = BalancerConfig {
+            fixed_alpha: None,
+            temperature: 2.0,
+            beta: 0.9,
+            epsilon: 1e-8,
+            bounds: motion_bounds,
+            smoothing: false,
+            gamma_min: 0.1,
+            gamma_max: 0.5,
+            alpha0: 0.5,
+            warmup_fraction: 0.0,
+            warmup_alpha: 0.7,
+        };
+        match scheme {
+            Scheme::Fixed => BalancerConfig {
+                fixed_alpha: Some(0.5),
+                bounds: Bounds::UNBOUNDED,
+                ..bounded
+            },
+            Scheme::Basic => BalancerConfig {
+                temperature: 1.0,
+                beta: 0.95,
+                bounds: Bounds::UNBOUNDED,
+                ..bounded
+            },
+            Scheme::Bounded => bounded,
+            Scheme::Phase => BalancerConfig {
+                warmup_fraction: 0.2,
+                ..bounded
+            },
+            Scheme::Smoothing => BalancerConfig {
+                bounds: Bounds::new(0.3, 0.7),
+                smoothing: true,
+                ..bounded
+            },
+            Scheme::Full => BalancerConfig {
+                smoothing: true,
+                ..bounded
+            },
+        }
+    }
+
+    /// The preset of `scheme` for a named motion (walk, jog or run have bounds built in).
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::NoMotionBounds`] when the scheme needs motion bounds and `motion` has
+    /// none built in: use [`BalancerConfig::preset`] with bounds of your own.
+    pub fn for_motion(scheme: Scheme, motion: &str) -> Result<Self, ConfigError> {
+        match Bounds::for_motion(motion) {
+            Some(bounds) => Ok(Self::preset(scheme, bounds)),
+            None if !scheme.uses_motion_bounds() => Ok(Self::preset(scheme, Bounds::UNBOUNDED)),
+            None => Err(ConfigError::NoMotionBounds {
+                scheme,
+                motion: motion.to_owned(),
+            }),
+        }
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let fraction = |field: &'static str, value: f32| {
+            if value.is_finite() && (0.0..=1.0).contains(&value) {
+                Ok(())
+            } else {
+                Err(ConfigError::Field {
+                    field,
+                    value,
+                    expected: "a number in [0, 1]",
+                })
+            }
+        };
+        if let Some(alpha) = self.fixed_alpha {
+            fraction("fixed_alpha", alpha)?;
+        }
+        if !(self.temperature.is_finite() && self.temperature > 0.0) {
+            return Err(ConfigError::Field {
+                field: "temperature",
+                value: self.temperature,
+                expected: "a finite number > 0",
+            });
+        }
+        if !(self.beta.is_finite() && (0.0..1.0).contains(&self.beta)) {
+            return Err(ConfigError::Field {
+                field: "beta",
+                value: self.beta,
+                expected: "a number in [0, 1)",
+            });
+        }
+        if !(self.epsilon.is_finite() && self.epsilon >= 0.0) {
+            return Err(ConfigError::Field {
+                field: "epsilon",
+                value: self.epsilon,
+                expected: "a finite number >= 0",
+            });
+        }
+        fraction("bounds.min", self.bounds.min)?;
+        fraction("bounds.max", self.bounds.max)?;
+        if self.bounds.min > self.bounds.max {
+            return Err(ConfigError::BoundsOrder(self.bounds));
+        }
+        fraction("gamma_min", self.gamma_min)?;
+        fraction("gamma_max", self.gamma_max)?;
+        if self.gamma_min > self.gamma_max {
+            return Err(ConfigError::Field {
+                field: "gamma_min",
+                value: self.gamma_min,
+                expected: "a number <= gamma_max",
+            });
+        }
+        fraction("alpha0", self.alpha0)?;
+        fraction("warmup_fraction", self.warmup_fraction)?;
+        fraction("warmup_alpha", self.warmup_alpha)?;
+        Ok(())
+    }
+}
+
+/// A configuration the balancer cannot run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ConfigError {
+    /// A field holds a value outside its range.
+    Field {
+        field: &'static str,
+        value: f32,
+        expected: &'static str,
+    },
+    /// `bounds.min` > `bounds.max`.
+    BoundsOrder(Bounds),
+    /// The scheme clips to motion bounds, and the motion has none built in.
+    NoMotionBounds { scheme: Scheme, motion: String },
+}
+
+impl ConfigError {
+    /// The name of the offending field.
+    pub fn field(&self) -> &'static str {
+        match self {
+            ConfigError::Field { field, .. } => field,
+            ConfigError::BoundsOrder(_) | ConfigError::NoMotionBounds { .. } => "bounds",
+        }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfigError::Field {
+                field,
+                value,
+                expected,
+            } => write!(f, "{field} is {value}, expected {expected}"),
+            ConfigError::BoundsOrder(b) => write!(
+                f,
+                "bounds {b} are reversed: bounds.min must not exceed bounds.max"
+            ),
+            ConfigError::NoMotionBounds { scheme, motion } => write!(
+                f,
+                "scheme `{scheme}` clips α to the motion's bounds, and motion `{motion}` has none \
+                 built in (walk, jog and run have); set bounds explicitly"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}

@@ -1,0 +1,252 @@
+//! Each preset replayed over one five-iteration trace, against values worked out by hand.
+//!
+//! The trace (|r_t|, |r_s|, r_s) and the first two updates of the T = 2 schemes, by hand:
+//!
+//! * k = 1: m_t = 0.64, m_s = 0.04 (EMAs start at the first sample);
+//!   α_raw = √0.04 / (√0.04 + √0.64) = 0.2 / 1.0 = 0.2.
+//! * k = 2: m_t = 0.9·0.64 + 0.1·0.36 = 0.612, m_s = 0.9·0.04 + 0.1·0.16 = 0.052;
+//!   α_raw = √0.052 / (√0.052 + √0.612) = 0.228035 / 1.010347 = 0.225700.
+//!   With smoothing, γ = clamp(|0.34 − 0.04|, 0.1, 0.5) = 0.3; for run ([0.2, 0.6]) the
+//!   first α is 0.2, so α_2 = 0.7·0.2 + 0.3·0.225700 = 0.207710.
+//! * basic (T = 1, β = 0.95), k = 1: α_raw = 0.04 / (0.04 + 0.64) = 0.058824.
+//!
+//! Later rows continue the same arithmetic (γ = 0.5 at k = 3, where r_s jumps by 1.62; γ = 0.16
+//! at k = 4; γ = 0.1 at k = 5, where it moves by 0.02).
+
+use balancer::{Balancer, BalancerConfig, Bounds, IterationRewards, Scheme};
+
+const TRACE: [(f32, f32, f32); 5] = [
+    (0.64, 0.04, 0.04),
+    (0.36, 0.16, 0.34),
+    (0.04, 1.96, 1.96),
+    (0.01, 1.96, 1.80),
+    (0.01, 1.96, 1.82),
+];
+
+/// Replays TRACE; progress of row k is k/5, as in a CSV replay.
+fn replay(config: BalancerConfig) -> Vec<(f32, f32)> {
+    let mut balancer = Balancer::new(config).unwrap();
+    TRACE
+        .iter()
+        .enumerate()
+        .map(|(k, &(task_abs, style_abs, style_mean))| {
+            let u = balancer
+                .update(IterationRewards {
+                    task_abs,
+                    style_abs,
+                    style_mean,
+                    progress: k as f32 / TRACE.len() as f32,
+                })
+                .unwrap();
+            (u.alpha_raw, u.alpha)
+        })
+        .collect()
+}
+
+fn assert_close(got: &[(f32, f32)], expected: &[(f32, f32)]) {
+    for (k, (g, e)) in got.iter().zip(expected).enumerate() {
+        assert!(
+            (g.0 - e.0).abs() < 2e-6 && (g.1 - e.1).abs() < 2e-6,
+            "update {}: got (alpha_raw, alpha) = {g:?}, expected {e:?}",
+            k + 1
+        );
+    }
+    assert_eq!(got.len(), expected.len());
+}
+
+fn preset(scheme: Scheme, motion: &str) -> BalancerConfig {
+    BalancerConfig::for_motion(scheme, motion).unwrap()
+}
+
+#[test]
+fn fixed_holds_one_half() {
+    assert_close(&replay(preset(Scheme::Fixed, "walk")), &[(0.5, 0.5); 5]);
+}
+
+#[test]
+fn basic_is_unbounded_softmax_at_t1() {
+    assert_close(
+        &replay(preset(Scheme::Basic, "run")),
+        &[
+            (0.058824, 0.058824),
+            (0.068452, 0.068452),
+            (0.191901, 0.191901),
+            (0.290776, 0.290776),
+            (0.371568, 0.371568),
+        ],
+    );
+}
+
+#[test]
+fn bounded_clips_to_walk_bounds() {
+    assert_close(
+        &replay(preset(Scheme::Bounded, "walk")),
+        &[
+            (0.2, 0.4),
+            (0.225701, 0.4),
+            (0.398149, 0.4),
+            (0.476501, 0.476501),
+            (0.528954, 0.528954),
+        ],
+    );
+}
+
+#[test]
+fn bounded_clips_to_run_bounds() {
+    assert_close(
+        &replay(preset(Scheme::Bounded, "run")),
+        &[
+            (0.2, 0.2),
+            (0.225701, 0.225701),
+            (0.398149, 0.398149),
+            (0.476501, 0.476501),
+            (0.528954, 0.528954),
+        ],
+    );
+}
+
+#[test]
+fn phase_holds_its_warmup_weight_then_bounds() {
+    // Progress 0/5 < 0.2 holds 0.7 (the EMAs still update); from 1/5 on it is `bounded`.
+    assert_close(
+        &replay(preset(Scheme::Phase, "jog")),
+        &[
+            (0.2, 0.7),
+            (0.225701, 0.3),
+            (0.398149, 0.398149),
+            (0.476501, 0.476501),
+            (0.528954, 0.528954),
+        ],
+    );
+}
+
+#[test]
+fn smoothing_uses_shared_bounds_whatever_the_motion() {
+    let expected = [
+        (0.2, 0.3),
+        (0.225701, 0.3),
+        (0.398149, 0.349074),
+        (0.476501, 0.369463),
+        (0.528954, 0.385412),
+    ];
+    assert_close(&replay(preset(Scheme::Smoothing, "walk")), &expected);
+    assert_close(&replay(preset(Scheme::Smoothing, "cartwheel")), &expected);
+}
+
+#[test]
+fn full_smooths_within_motion_bounds() {
+    assert_close(
+        &replay(preset(Scheme::Full, "run")),
+        &[
+            (0.2, 0.2),
+            (0.225701, 0.20771),
+            (0.398149, 0.30293),
+            (0.476501, 0.330701),
+            (0.528954, 0.350526),
+        ],
+    );
+    assert_close(
+        &replay(preset(Scheme::Full, "walk")),
+        &[
+            (0.2, 0.4),
+            (0.225701, 0.4),
+            (0.398149, 0.4),
+            (0.476501, 0.41224),
+            (0.528954, 0.423912),
+        ],
+    );
+}
+
+#[test]
+fn initial_alpha_is_alpha0_clipped_into_bounds() {
+    let mut config = preset(Scheme::Full, "run");
+    config.alpha0 = 0.9;
+    assert_eq!(Balancer::new(config).unwrap().alpha(), 0.6);
+    assert_eq!(
+        Balancer::new(preset(Scheme::Fixed, "run")).unwrap().alpha(),
+        0.5
+    );
+}
+
+#[test]
+fn other_motions_need_bounds_for_motion_bound_schemes() {
+    let err = BalancerConfig::for_motion(Scheme::Full, "cartwheel").unwrap_err();
+    assert!(err.to_string().contains("cartwheel"), "{err}");
+    let custom = BalancerConfig::preset(Scheme::Full, Bounds::new(0.25, 0.35));
+    let mut balancer = Balancer::new(custom).unwrap();
+    let u = balancer
+        .update(IterationRewards {
+            task_abs: 0.01,
+            style_abs: 1.0,
+            style_mean: 1.0,
+            progress: 0.0,
+        })
+        .unwrap();
+    assert_eq!(u.alpha, 0.35);
+}
+
+#[test]
+fn scheme_names_round_trip_and_unknown_names_list_the_valid_ones() {
+    for scheme in Scheme::ALL {
+        assert_eq!(scheme.name().parse::<Scheme>().unwrap(), scheme);
+    }
+    let err = "adaptive".parse::<Scheme>().unwrap_err().to_string();
+    assert!(err.contains("adaptive") && err.contains("fixed, basic, bounded, phase, smoothing, full"));
+}
+
+#[test]
+fn non_finite_input_is_refused_and_alpha_is_kept() {
+    let mut balancer = Balancer::new(preset(Scheme::Full, "jog")).unwrap();
+    let good = IterationRewards {
+        task_abs: 0.5,
+        style_abs: 0.5,
+        style_mean: 0.5,
+        progress: 0.5,
+    };
+    balancer.update(good).unwrap();
+    let before = balancer;
+    for bad in [
+        IterationRewards { task_abs: f32::NAN, ..good },
+        IterationRewards { style_abs: f32::INFINITY, ..good },
+        IterationRewards { style_mean: f32::NEG_INFINITY, ..good },
+        IterationRewards { task_abs: -0.1, ..good },
+        IterationRewards { progress: 1.5, ..good },
+    ] {
+        let err = balancer.update(bad).unwrap_err();
+        assert!(!err.to_string().is_empty());
+    }
+    assert_eq!(balancer.alpha(), before.alpha());
+    assert_eq!(balancer.task_ema(), before.task_ema());
+    assert_eq!(balancer.style_ema(), before.style_ema());
+    assert_eq!(balancer.updates(), 1);
+    assert_eq!(balancer.skipped(), 5);
+    // The next good sample continues from the state before the refusals.
+    let mut reference = before;
+    assert_eq!(balancer.update(good), reference.update(good));
+}
+
+#[test]
+fn every_bad_field_is_named() {
+    let base = preset(Scheme::Full, "walk");
+    let cases: Vec<(&str, BalancerConfig)> = vec![
+        ("temperature", BalancerConfig { temperature: 0.0, ..base }),
+        ("temperature", BalancerConfig { temperature: f32::NAN, ..base }),
+        ("beta", BalancerConfig { beta: 1.0, ..base }),
+        ("beta", BalancerConfig { beta: -0.1, ..base }),
+        ("epsilon", BalancerConfig { epsilon: -1.0, ..base }),
+        ("bounds.min", BalancerConfig { bounds: Bounds::new(-0.1, 0.5), ..base }),
+        ("bounds.max", BalancerConfig { bounds: Bounds::new(0.1, 1.5), ..base }),
+        ("bounds", BalancerConfig { bounds: Bounds::new(0.7, 0.3), ..base }),
+        ("gamma_min", BalancerConfig { gamma_min: 0.6, ..base }),
+        ("gamma_max", BalancerConfig { gamma_max: f32::INFINITY, ..base }),
+        ("alpha0", BalancerConfig { alpha0: 2.0, ..base }),
+        ("fixed_alpha", BalancerConfig { fixed_alpha: Some(-0.5), ..base }),
+        ("warmup_fraction", BalancerConfig { warmup_fraction: 1.1, ..base }),
+        ("warmup_alpha", BalancerConfig { warmup_alpha: f32::NAN, ..base }),
+    ];
+    for (field, config) in cases {
+        let err = Balancer::new(config).unwrap_err();
+        assert_eq!(err.field(), field, "{err}");
+        assert!(err.to_string().contains(field), "{err}");
+    }
+}
