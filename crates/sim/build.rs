@@ -1,0 +1,252 @@
+//! Makes MuJoCo 3.17.0 available without manual set-up (DESIGN.md §3).
+//!
+//! mujoco-rs's build script finds MuJoCo through `third_party/mujoco/mujoco.pc` (put on
+//! `PKG_CONFIG_PATH` by `.cargo/config.toml`); that description points at a directory under the
+//! workspace's `target/`, and only the final link needs the library to be there. This script,
+//! which runs before anything that links `sim` is linked, fills that directory: if
+//! `libmujoco.so.3.17.0` is missing it downloads the PyPI wheel `mujoco==3.17.0` with
+//! `python3 -m pip download`, extracts the library from it and adds the `libmujoco.so` link.
+//!
+//! `MUJOCO_DYNAMIC_LINK_DIR` (mujoco-rs's own variable) or `MUJOCO_STATIC_LINK_DIR` in the
+//! environment overrides all of this: nothing is downloaded.
+
+use std::collections::HashMap;
+use std::env;
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, SystemTime};
+
+const MUJOCO_VERSION: &str = "3.17.0";
+const LIB_FILE: &str = "libmujoco.so.3.17.0";
+const LINK_FILE: &str = "libmujoco.so";
+const WHEEL_MEMBER: &str = "mujoco/libmujoco.so.3.17.0";
+const DYN_VAR: &str = "MUJOCO_DYNAMIC_LINK_DIR";
+const STATIC_VAR: &str = "MUJOCO_STATIC_LINK_DIR";
+
+fn main() {
+    println!("cargo::rerun-if-changed=build.rs");
+    println!("cargo::rerun-if-env-changed={DYN_VAR}");
+    println!("cargo::rerun-if-env-changed={STATIC_VAR}");
+    println!("cargo::rerun-if-env-changed=DOCS_RS");
+    if env::var_os("DOCS_RS").is_some() {
+        return;
+    }
+    if let Err(message) = run() {
+        eprintln!("\nerror: {message}\n");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), String> {
+    if env::var_os(STATIC_VAR).is_some() {
+        // Static linking is entirely mujoco-rs's business.
+        return Ok(());
+    }
+    let lib_dir = match env::var_os(DYN_VAR) {
+        Some(dir) => PathBuf::from(dir),
+        None => {
+            let pc_file = workspace_root()?.join("third_party/mujoco/mujoco.pc");
+            println!("cargo::rerun-if-changed={}", pc_file.display());
+            let lib_dir = libdir_from_pc(&pc_file)?;
+            ensure_library(&lib_dir)?;
+            println!(
+                "cargo::rerun-if-changed={}",
+                lib_dir.join(LIB_FILE).display()
+            );
+            lib_dir
+        }
+    };
+    let lib_dir = lib_dir.canonicalize().unwrap_or(lib_dir);
+    // The search path also makes cargo put the directory on the loader path of
+    // `cargo run/test/bench`; the run path lets this crate's own test and example binaries be
+    // started directly. (Link arguments from a library's build script reach only that
+    // library's own targets; `.cargo/config.toml` gives every other binary its run path.)
+    println!("cargo::rustc-link-search=native={}", lib_dir.display());
+    println!("cargo::rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
+    Ok(())
+}
+
+/// The workspace root: two levels above this crate's manifest.
+fn workspace_root() -> Result<PathBuf, String> {
+    let manifest = env::var_os("CARGO_MANIFEST_DIR").ok_or("CARGO_MANIFEST_DIR is not set")?;
+    let manifest = PathBuf::from(manifest);
+    manifest
+        .parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .ok_or_else(|| format!("no workspace root above {}", manifest.display()))
+}
+
+/// Reads `libdir` from a pkg-config file, expanding `${pcfiledir}` and the file's own
+/// variables, so that the file stays the one place that names the directory.
+fn libdir_from_pc(pc_file: &Path) -> Result<PathBuf, String> {
+    let text = fs::read_to_string(pc_file)
+        .map_err(|e| format!("cannot read {}: {e}", pc_file.display()))?;
+    let pc_dir = pc_file.parent().unwrap_or(Path::new("."));
+    let mut vars: HashMap<String, String> = HashMap::new();
+    vars.insert("pcfiledir".into(), pc_dir.display().to_string());
+    for line in text.lines() {
+        let line = line.trim();
+        if line.starts_with('#') {
+            continue;
+        }
+        let Some((name, value)) = line.split_once('=') else {
+            continue;
+        };
+        if name.contains(':') || name.trim().is_empty() {
+            continue;
+        }
+        let mut expanded = value.trim().to_string();
+        for (var, val) in &vars {
+            expanded = expanded.replace(&format!("${{{var}}}"), val);
+        }
+        vars.insert(name.trim().to_string(), expanded);
+    }
+    let libdir = vars
+        .get("libdir")
+        .ok_or_else(|| format!("{} defines no `libdir`", pc_file.display()))?;
+    Ok(normalize(Path::new(libdir)))
+}
+
+/// Removes `.` and `..` components lexically (the directory may not exist yet).
+fn normalize(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for component in path.components() {
+        match component {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// Makes sure `lib_dir` holds `libmujoco.so.3.17.0` and the `libmujoco.so` link to it.
+fn ensure_library(lib_dir: &Path) -> Result<(), String> {
+    let lib = lib_dir.join(LIB_FILE);
+    if !lib.is_file() {
+        fs::create_dir_all(lib_dir)
+            .map_err(|e| format!("cannot create {}: {e}", lib_dir.display()))?;
+        let download_dir = lib_dir.join(format!(".download-{}", std::process::id()));
+        let result = download_and_extract(&download_dir, lib_dir);
+        let _ = fs::remove_dir_all(&download_dir);
+        result?;
+    }
+    // `metadata` follows the link: a dangling or missing link is rebuilt.
+    if fs::metadata(lib_dir.join(LINK_FILE)).is_err() {
+        let tmp = lib_dir.join(format!(".{LINK_FILE}.tmp-{}", std::process::id()));
+        let _ = fs::remove_file(&tmp);
+        std::os::unix::fs::symlink(LIB_FILE, &tmp)
+            .and_then(|()| fs::rename(&tmp, lib_dir.join(LINK_FILE)))
+            .map_err(|e| format!("cannot create {}: {e}", lib_dir.join(LINK_FILE).display()))?;
+    }
+    Ok(())
+}
+
+fn wheel_platform() -> Result<&'static str, String> {
+    let os = env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
+    let arch = env::var("CARGO_CFG_TARGET_ARCH").unwrap_or_default();
+    match (os.as_str(), arch.as_str()) {
+        ("linux", "x86_64") => Ok("manylinux_2_28_x86_64"),
+        ("linux", "aarch64") => Ok("manylinux_2_28_aarch64"),
+        _ => Err(format!(
+            "fetching MuJoCo {MUJOCO_VERSION} from PyPI is only set up for Linux on x86_64 and \
+             aarch64, not {os}/{arch}.\n       Install MuJoCo {MUJOCO_VERSION} and set \
+             {DYN_VAR} to the absolute path of the directory that holds its shared library."
+        )),
+    }
+}
+
+fn download_and_extract(download_dir: &Path, lib_dir: &Path) -> Result<(), String> {
+    let platform = wheel_platform()?;
+    let python = find_python()?;
+    println!(
+        "cargo::warning=fetching libmujoco {MUJOCO_VERSION} from PyPI (wheel mujoco=={MUJOCO_VERSION}, \
+         about 26 MB) into {}",
+        lib_dir.display()
+    );
+    let output = Command::new(&python)
+        .args(["-m", "pip", "download"])
+        .arg(format!("mujoco=={MUJOCO_VERSION}"))
+        .args([
+            "--no-deps",
+            "--only-binary=:all:",
+            "--disable-pip-version-check",
+        ])
+        .args(["--platform", platform, "--python-version", "3.11", "-d"])
+        .arg(download_dir)
+        .output()
+        .map_err(|e| format!("cannot run `{python} -m pip download`: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "`{python} -m pip download mujoco=={MUJOCO_VERSION}` failed ({}):\n{}{}\n       \
+             This needs access to PyPI. Without it, install MuJoCo {MUJOCO_VERSION} and set \
+             {DYN_VAR} to the absolute path of the directory that holds libmujoco.so.",
+            output.status,
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr),
+        ));
+    }
+    let wheel = fs::read_dir(download_dir)
+        .map_err(|e| format!("cannot list {}: {e}", download_dir.display()))?
+        .filter_map(Result::ok)
+        .map(|entry| entry.path())
+        .find(|path| path.extension().is_some_and(|ext| ext == "whl"))
+        .ok_or_else(|| format!("pip left no .whl file in {}", download_dir.display()))?;
+    extract_library(&wheel, lib_dir)
+}
+
+/// The first of `python3`, `python` whose `-m pip` works.
+fn find_python() -> Result<String, String> {
+    for candidate in ["python3", "python"] {
+        let works = Command::new(candidate)
+            .args(["-m", "pip", "--version"])
+            .output()
+            .is_ok_and(|out| out.status.success());
+        if works {
+            return Ok(candidate.to_string());
+        }
+    }
+    Err(format!(
+        "MuJoCo {MUJOCO_VERSION} is needed and is fetched from PyPI with `python3 -m pip`, but \
+         no python3 (or python) with pip was found on PATH.\n       Either install Python 3 \
+         with pip (Debian/Ubuntu: `apt-get install python3-pip`), or install MuJoCo \
+         {MUJOCO_VERSION} and set {DYN_VAR} to the absolute path of the directory that holds \
+         libmujoco.so."
+    ))
+}
+
+/// Copies the library out of the wheel, writing a temporary file and renaming it into place so
+/// that a concurrent or interrupted build never sees a partial library.
+fn extract_library(wheel: &Path, lib_dir: &Path) -> Result<(), String> {
+    let file =
+        fs::File::open(wheel).map_err(|e| format!("cannot open {}: {e}", wheel.display()))?;
+    let mut archive = zip::ZipArchive::new(file)
+        .map_err(|e| format!("{} is not a readable wheel: {e}", wheel.display()))?;
+    let mut member = archive
+        .by_name(WHEEL_MEMBER)
+        .map_err(|e| format!("{} has no {WHEEL_MEMBER}: {e}", wheel.display()))?;
+    let tmp = lib_dir.join(format!(".{LIB_FILE}.tmp-{}", std::process::id()));
+    let dest = lib_dir.join(LIB_FILE);
+    write_atomically(&mut member, &tmp, &dest).map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        format!("cannot write {}: {e}", dest.display())
+    })
+}
+
+fn write_atomically(source: &mut impl io::Read, tmp: &Path, dest: &Path) -> io::Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    let mut out = fs::File::create(tmp)?;
+    io::copy(source, &mut out)?;
+    out.sync_all()?;
+    // An old, fixed modification time: the file is written during this script's run, and a
+    // newer time would make cargo's `rerun-if-changed` rerun the script once more.
+    out.set_modified(SystemTime::UNIX_EPOCH + Duration::from_secs(1_600_000_000))?;
+    drop(out);
+    fs::set_permissions(tmp, fs::Permissions::from_mode(0o755))?;
+    fs::rename(tmp, dest)
+}

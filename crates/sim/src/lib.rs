@@ -1,0 +1,2 @@
+//! Placeholder while the crate is set up.
+pub use mujoco_rs;
