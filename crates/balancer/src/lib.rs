@@ -54,7 +54,7 @@
 mod config;
 mod mixing;
 
-pub use config::{Bounds, BalancerConfig, ConfigError, Scheme, UnknownScheme};
+pub use config::{BalancerConfig, Bounds, ConfigError, Scheme, UnknownScheme};
 pub use mixing::mix;
 
 /// What the balancer needs from one training iteration: batch means and the training progress.
@@ -89,6 +89,22 @@ impl IterationRewards {
     }
 
     fn check(&self) -> Result<(), InputError> {
+        // One branch on the hot path; the field is looked up only for a refusal.
+        let valid = (self.task_abs >= 0.0)
+            & (self.task_abs < f32::INFINITY)
+            & (self.style_abs >= 0.0)
+            & (self.style_abs < f32::INFINITY)
+            & self.style_mean.is_finite()
+            & (self.progress >= 0.0)
+            & (self.progress <= 1.0);
+        if valid {
+            return Ok(());
+        }
+        self.find_problem()
+    }
+
+    #[cold]
+    fn find_problem(&self) -> Result<(), InputError> {
         for (field, value) in [
             ("task_abs", self.task_abs),
             ("style_abs", self.style_abs),
@@ -132,7 +148,9 @@ impl std::fmt::Display for InputError {
             Self::NegativeMagnitude { field, value } => {
                 write!(f, "{field} is {value}, but a magnitude cannot be negative")
             }
-            Self::ProgressOutOfRange(p) => write!(f, "progress is {p}, expected a fraction in [0, 1]"),
+            Self::ProgressOutOfRange(p) => {
+                write!(f, "progress is {p}, expected a fraction in [0, 1]")
+            }
         }
     }
 }
@@ -207,14 +225,14 @@ impl Balancer {
             self.task_ema = c.beta * self.task_ema + (1.0 - c.beta) * rewards.task_abs;
             self.style_ema = c.beta * self.style_ema + (1.0 - c.beta) * rewards.style_abs;
         }
-        let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
-
         let mut gamma = 1.0;
         let (alpha, alpha_raw) = if let Some(fixed) = c.fixed_alpha {
             (fixed, fixed)
         } else if rewards.progress < c.warmup_fraction {
+            let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
             (c.warmup_alpha, softmax)
         } else {
+            let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
             let clipped = c.bounds.clamp(softmax);
             if c.smoothing && self.updates > 0 {
                 gamma = (rewards.style_mean - self.last_style_mean)
@@ -271,11 +289,20 @@ impl Balancer {
     }
 }
 
-/// The first component of `softmax(log(m_s+ε)/T, log(m_t+ε)/T)`, written as a logistic of the
-/// log-ratio so that it cannot overflow for any magnitudes.
+/// The first component of `softmax(log(m_s+ε)/T, log(m_t+ε)/T)`, written as
+/// `1 / (1 + ((m_t+ε)/(m_s+ε))^(1/T))`: one division and one root instead of two logarithms
+/// and two exponentials, with the paper's T = 1 and T = 2 taking no transcendental call at all.
 fn task_share(task_ema: f32, style_ema: f32, temperature: f32, epsilon: f32) -> f32 {
-    let log_ratio = ((task_ema + epsilon).ln() - (style_ema + epsilon).ln()) / temperature;
-    1.0 / (1.0 + log_ratio.exp())
+    let ratio = (task_ema + epsilon) / (style_ema + epsilon);
+    let scaled = if temperature == 1.0 {
+        ratio
+    } else if temperature == 2.0 {
+        ratio.sqrt()
+    } else {
+        ratio.powf(temperature.recip())
+    };
+    // An infinite ratio (a zero style EMA with ε = 0) gives 0, its limit.
+    1.0 / (1.0 + scaled)
 }
 
 #[cfg(test)]
@@ -290,8 +317,22 @@ mod tests {
     }
 
     #[test]
+    fn task_share_matches_the_softmax_at_any_temperature() {
+        for t in [0.5_f32, 1.0, 2.0, 3.7] {
+            let (mt, ms, eps) = (0.3_f32, 1.1_f32, 1e-8_f32);
+            let (a, b) = ((ms + eps).ln() / t, (mt + eps).ln() / t);
+            let softmax = a.exp() / (a.exp() + b.exp());
+            assert!(
+                (task_share(mt, ms, t, eps) - softmax).abs() < 1e-6,
+                "T = {t}"
+            );
+        }
+    }
+
+    #[test]
     fn task_share_survives_extreme_magnitudes() {
         assert_eq!(task_share(0.0, 1e30, 1.0, 1e-8), 1.0);
+        assert_eq!(task_share(1.0, 0.0, 2.0, 0.0), 0.0);
         assert!(task_share(1e30, 0.0, 1.0, 1e-8) < 1e-30);
     }
 }

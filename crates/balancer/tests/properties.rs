@@ -1,6 +1,6 @@
 //! Properties that hold for every input the balancer accepts.
 
-use balancer::{mix, Balancer, BalancerConfig, IterationRewards, Scheme};
+use balancer::{Balancer, BalancerConfig, IterationRewards, Scheme, mix};
 use proptest::prelude::*;
 
 fn rewards() -> impl Strategy<Value = IterationRewards> {

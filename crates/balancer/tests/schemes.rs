@@ -191,7 +191,9 @@ fn scheme_names_round_trip_and_unknown_names_list_the_valid_ones() {
         assert_eq!(scheme.name().parse::<Scheme>().unwrap(), scheme);
     }
     let err = "adaptive".parse::<Scheme>().unwrap_err().to_string();
-    assert!(err.contains("adaptive") && err.contains("fixed, basic, bounded, phase, smoothing, full"));
+    assert!(
+        err.contains("adaptive") && err.contains("fixed, basic, bounded, phase, smoothing, full")
+    );
 }
 
 #[test]
@@ -206,11 +208,26 @@ fn non_finite_input_is_refused_and_alpha_is_kept() {
     balancer.update(good).unwrap();
     let before = balancer;
     for bad in [
-        IterationRewards { task_abs: f32::NAN, ..good },
-        IterationRewards { style_abs: f32::INFINITY, ..good },
-        IterationRewards { style_mean: f32::NEG_INFINITY, ..good },
-        IterationRewards { task_abs: -0.1, ..good },
-        IterationRewards { progress: 1.5, ..good },
+        IterationRewards {
+            task_abs: f32::NAN,
+            ..good
+        },
+        IterationRewards {
+            style_abs: f32::INFINITY,
+            ..good
+        },
+        IterationRewards {
+            style_mean: f32::NEG_INFINITY,
+            ..good
+        },
+        IterationRewards {
+            task_abs: -0.1,
+            ..good
+        },
+        IterationRewards {
+            progress: 1.5,
+            ..good
+        },
     ] {
         let err = balancer.update(bad).unwrap_err();
         assert!(!err.to_string().is_empty());
@@ -229,20 +246,92 @@ fn non_finite_input_is_refused_and_alpha_is_kept() {
 fn every_bad_field_is_named() {
     let base = preset(Scheme::Full, "walk");
     let cases: Vec<(&str, BalancerConfig)> = vec![
-        ("temperature", BalancerConfig { temperature: 0.0, ..base }),
-        ("temperature", BalancerConfig { temperature: f32::NAN, ..base }),
+        (
+            "temperature",
+            BalancerConfig {
+                temperature: 0.0,
+                ..base
+            },
+        ),
+        (
+            "temperature",
+            BalancerConfig {
+                temperature: f32::NAN,
+                ..base
+            },
+        ),
         ("beta", BalancerConfig { beta: 1.0, ..base }),
         ("beta", BalancerConfig { beta: -0.1, ..base }),
-        ("epsilon", BalancerConfig { epsilon: -1.0, ..base }),
-        ("bounds.min", BalancerConfig { bounds: Bounds::new(-0.1, 0.5), ..base }),
-        ("bounds.max", BalancerConfig { bounds: Bounds::new(0.1, 1.5), ..base }),
-        ("bounds", BalancerConfig { bounds: Bounds::new(0.7, 0.3), ..base }),
-        ("gamma_min", BalancerConfig { gamma_min: 0.6, ..base }),
-        ("gamma_max", BalancerConfig { gamma_max: f32::INFINITY, ..base }),
-        ("alpha0", BalancerConfig { alpha0: 2.0, ..base }),
-        ("fixed_alpha", BalancerConfig { fixed_alpha: Some(-0.5), ..base }),
-        ("warmup_fraction", BalancerConfig { warmup_fraction: 1.1, ..base }),
-        ("warmup_alpha", BalancerConfig { warmup_alpha: f32::NAN, ..base }),
+        (
+            "epsilon",
+            BalancerConfig {
+                epsilon: -1.0,
+                ..base
+            },
+        ),
+        (
+            "bounds.min",
+            BalancerConfig {
+                bounds: Bounds::new(-0.1, 0.5),
+                ..base
+            },
+        ),
+        (
+            "bounds.max",
+            BalancerConfig {
+                bounds: Bounds::new(0.1, 1.5),
+                ..base
+            },
+        ),
+        (
+            "bounds",
+            BalancerConfig {
+                bounds: Bounds::new(0.7, 0.3),
+                ..base
+            },
+        ),
+        (
+            "gamma_min",
+            BalancerConfig {
+                gamma_min: 0.6,
+                ..base
+            },
+        ),
+        (
+            "gamma_max",
+            BalancerConfig {
+                gamma_max: f32::INFINITY,
+                ..base
+            },
+        ),
+        (
+            "alpha0",
+            BalancerConfig {
+                alpha0: 2.0,
+                ..base
+            },
+        ),
+        (
+            "fixed_alpha",
+            BalancerConfig {
+                fixed_alpha: Some(-0.5),
+                ..base
+            },
+        ),
+        (
+            "warmup_fraction",
+            BalancerConfig {
+                warmup_fraction: 1.1,
+                ..base
+            },
+        ),
+        (
+            "warmup_alpha",
+            BalancerConfig {
+                warmup_alpha: f32::NAN,
+                ..base
+            },
+        ),
     ];
     for (field, config) in cases {
         let err = Balancer::new(config).unwrap_err();
