@@ -56,9 +56,12 @@ fn assert_sequence(got: &[(f32, f32)], expected: &[(f32, f32)]) {
     }
 }
 
+/// (alpha_raw, alpha) after each of the five rows of TRACE.
+type Sequence = [(f32, f32); 5];
+
 #[test]
 fn reproduces_the_hand_computed_sequence_of_every_scheme() {
-    let cases: [(&str, &str, [(f32, f32); 5]); 6] = [
+    let cases: [(&str, &str, Sequence); 6] = [
         ("fixed", "walk", [(0.5, 0.5); 5]),
         (
             "basic",
