@@ -53,10 +53,13 @@
 //! # Ok::<(), sim::SimError>(())
 //! ```
 
+pub mod clip;
 mod error;
 mod humanoid;
 mod joint;
+pub mod math;
 
+pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose};
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};
 pub use joint::{Joint, JointKind};

@@ -1,0 +1,482 @@
+//! Motion clips in DeepMimic's format: parsing, conversion to MuJoCo's frame, and sampling.
+//!
+//! A clip file is JSON with `"Loop": "wrap" | "none"` and `"Frames"`, rows of 44 numbers: the
+//! frame's duration, root position (3), root rotation (w, x, y, z), then chest, neck, right
+//! hip (quaternions), right knee (angle), right ankle, right shoulder (quaternions), right elbow
+//! (angle), and the same for the left side. DeepMimic is Y-up; everything here is converted to
+//! MuJoCo's Z-up frame on load (position `(x, y, z)` → `(x, −z, y)`, quaternion
+//! `(w, x, y, z)` → `(w, x, −z, y)`; revolute angles stay, about the hinge axis `(0, −1, 0)`).
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use crate::humanoid::Humanoid;
+use crate::joint::{Joint, JointKind};
+use crate::math::{self, Quat, Vec3};
+
+/// Numbers in one frame row.
+pub const FRAME_WIDTH: usize = 44;
+
+/// How far a clip quaternion's norm may be from 1 before the file is refused (it is
+/// normalised within this).
+pub const QUATERNION_TOLERANCE: f64 = 1e-2;
+
+/// What happens after the last frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoopMode {
+    /// The clip repeats, the root moving on by the clip's displacement each cycle.
+    Wrap,
+    /// The clip holds its last frame.
+    None,
+}
+
+impl LoopMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            LoopMode::Wrap => "wrap",
+            LoopMode::None => "none",
+        }
+    }
+}
+
+/// The rotation of one joint relative to its parent body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointRotation {
+    /// A spherical joint's rotation.
+    Spherical(Quat),
+    /// A revolute joint's angle about its hinge axis, in radians.
+    Revolute(f64),
+}
+
+impl JointRotation {
+    /// The rotation as a quaternion (revolute: about MuJoCo `(0, −1, 0)`).
+    pub fn quat(self) -> Quat {
+        match self {
+            JointRotation::Spherical(q) => q,
+            JointRotation::Revolute(angle) => Quat::from_axis_angle(REVOLUTE_AXIS, angle),
+        }
+    }
+
+    fn interpolate(self, other: JointRotation, t: f64) -> JointRotation {
+        match (self, other) {
+            (JointRotation::Spherical(a), JointRotation::Spherical(b)) => {
+                JointRotation::Spherical(a.slerp(b, t))
+            }
+            (JointRotation::Revolute(a), JointRotation::Revolute(b)) => {
+                JointRotation::Revolute(a + t * (b - a))
+            }
+            // Poses are built from `Joint::ALL`, so kinds always agree.
+            _ => unreachable!("joint kinds differ between two poses"),
+        }
+    }
+}
+
+/// The hinge axis of knees and elbows in MuJoCo's frame (DeepMimic's +Z).
+pub const REVOLUTE_AXIS: Vec3 = [0.0, -1.0, 0.0];
+
+/// A kinematic pose of the character in MuJoCo's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Root (pelvis) position in the world, metres.
+    pub root_pos: Vec3,
+    /// Root rotation in the world.
+    pub root_rot: Quat,
+    /// Each joint's local rotation, in [`Joint::ALL`] order.
+    pub joints: [JointRotation; 12],
+}
+
+impl Pose {
+    /// The rotation of `joint`.
+    pub fn joint(&self, joint: Joint) -> JointRotation {
+        self.joints[joint as usize]
+    }
+
+    /// Linear interpolation of positions and angles, spherical interpolation of rotations.
+    pub fn interpolate(&self, other: &Pose, t: f64) -> Pose {
+        let mut joints = self.joints;
+        for (j, o) in joints.iter_mut().zip(&other.joints) {
+            *j = j.interpolate(*o, t);
+        }
+        Pose {
+            root_pos: math::lerp(self.root_pos, other.root_pos, t),
+            root_rot: self.root_rot.slerp(other.root_rot, t),
+            joints,
+        }
+    }
+}
+
+impl Pose {
+    /// Writes this pose as MuJoCo `qpos` of `humanoid` (root position, root quaternion, then
+    /// each joint's hinge angles: intrinsic x-y-z Euler angles for spherical joints).
+    ///
+    /// # Panics
+    ///
+    /// If `qpos` is not `humanoid.nq()` long.
+    pub fn write_qpos(&self, humanoid: &Humanoid, qpos: &mut [f64]) {
+        assert_eq!(qpos.len(), humanoid.nq(), "qpos length");
+        qpos[0..3].copy_from_slice(&self.root_pos);
+        qpos[3..7].copy_from_slice(&self.root_rot.to_array());
+        for index in humanoid.joints() {
+            let slot = &mut qpos[index.qpos.clone()];
+            match self.joint(index.joint) {
+                JointRotation::Spherical(q) => slot.copy_from_slice(&q.to_euler_xyz()),
+                JointRotation::Revolute(angle) => slot[0] = angle,
+            }
+        }
+    }
+
+    /// This pose as a new `qpos` vector of `humanoid`.
+    pub fn to_qpos(&self, humanoid: &Humanoid) -> Vec<f64> {
+        let mut qpos = vec![0.0; humanoid.nq()];
+        self.write_qpos(humanoid, &mut qpos);
+        qpos
+    }
+
+    /// The pose held in a `qpos` vector of `humanoid` (the inverse of [`Pose::write_qpos`]).
+    pub fn from_qpos(humanoid: &Humanoid, qpos: &[f64]) -> Pose {
+        let mut joints = [JointRotation::Revolute(0.0); 12];
+        for index in humanoid.joints() {
+            let hinges = &qpos[index.qpos.clone()];
+            joints[index.joint as usize] = match index.joint.kind() {
+                JointKind::Spherical => JointRotation::Spherical(Quat::from_euler_xyz([
+                    hinges[0], hinges[1], hinges[2],
+                ])),
+                JointKind::Revolute => JointRotation::Revolute(hinges[0]),
+            };
+        }
+        Pose {
+            root_pos: [qpos[0], qpos[1], qpos[2]],
+            root_rot: Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]).normalized(),
+            joints,
+        }
+    }
+}
+
+/// A clip file that cannot be used: which file, where in it, and what is wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{source_name}: {location}{message}")]
+pub struct ClipError {
+    /// The file (or the name given for text).
+    pub source_name: String,
+    /// `frames[i][j] (meaning): ` or empty when the problem is the whole file.
+    pub location: String,
+    pub message: String,
+}
+
+/// A motion clip converted to MuJoCo's frame, ready to be sampled at any time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clip {
+    source: String,
+    loop_mode: LoopMode,
+    frames: Vec<Pose>,
+    /// Start time of each frame; the last is the clip's duration.
+    times: Vec<f64>,
+}
+
+impl Clip {
+    /// Reads a clip file.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Clip, ClipError> {
+        let path = path.as_ref();
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ClipError {
+            source_name: source.clone(),
+            location: String::new(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Clip::from_json_str(&text, &source)
+    }
+
+    /// Parses clip text; `source` names it in errors.
+    pub fn from_json_str(text: &str, source: &str) -> Result<Clip, ClipError> {
+        let fail = |location: String, message: String| ClipError {
+            source_name: source.to_owned(),
+            location,
+            message,
+        };
+        let whole = |message: String| fail(String::new(), message);
+        let json: Value =
+            serde_json::from_str(text).map_err(|e| whole(format!("not a JSON clip: {e}")))?;
+        let object = json
+            .as_object()
+            .ok_or_else(|| whole("expected a JSON object with \"Loop\" and \"Frames\"".into()))?;
+        let loop_mode = match object.get("Loop") {
+            None => LoopMode::None,
+            Some(Value::String(s)) if s == "wrap" => LoopMode::Wrap,
+            Some(Value::String(s)) if s == "none" => LoopMode::None,
+            Some(other) => {
+                return Err(whole(format!(
+                    "\"Loop\" is {other}, expected \"wrap\" or \"none\""
+                )));
+            }
+        };
+        let rows = object
+            .get("Frames")
+            .ok_or_else(|| whole("no \"Frames\" array".into()))?
+            .as_array()
+            .ok_or_else(|| whole("\"Frames\" is not an array of frames".into()))?;
+        if rows.is_empty() {
+            return Err(whole("\"Frames\" holds no frames".into()));
+        }
+
+        let mut frames = Vec::with_capacity(rows.len());
+        let mut times = Vec::with_capacity(rows.len());
+        let mut time = 0.0;
+        for (i, row) in rows.iter().enumerate() {
+            let at = |j: usize| format!("frames[{i}][{j}] ({}): ", column_name(j));
+            let row = row.as_array().ok_or_else(|| {
+                fail(
+                    format!("frames[{i}]: "),
+                    "is not an array of numbers".into(),
+                )
+            })?;
+            if row.len() != FRAME_WIDTH {
+                return Err(fail(
+                    format!("frames[{i}]: "),
+                    format!("has {} numbers, expected {FRAME_WIDTH}", row.len()),
+                ));
+            }
+            let mut numbers = [0.0; FRAME_WIDTH];
+            for (j, value) in row.iter().enumerate() {
+                numbers[j] = value
+                    .as_f64()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| fail(at(j), format!("{value} is not a finite number")))?;
+            }
+            let duration = numbers[0];
+            let is_last = i + 1 == rows.len();
+            if duration < 0.0 || (duration == 0.0 && !is_last) {
+                return Err(fail(
+                    at(0),
+                    format!("duration {duration} must be positive (only the last frame may be 0)"),
+                ));
+            }
+            let quat_at = |j: usize| -> Result<Quat, ClipError> {
+                let q = Quat::new(numbers[j], numbers[j + 1], numbers[j + 2], numbers[j + 3]);
+                let norm = q.norm();
+                if (norm - 1.0).abs() > QUATERNION_TOLERANCE {
+                    return Err(fail(
+                        at(j),
+                        format!("quaternion has norm {norm:.4}, expected a unit quaternion"),
+                    ));
+                }
+                Ok(y_up_to_z_up(q.normalized()))
+            };
+            let root_pos = [numbers[1], -numbers[3], numbers[2]];
+            let root_rot = quat_at(4)?;
+            let mut joints = [JointRotation::Revolute(0.0); 12];
+            let mut column = 8;
+            for (slot, joint) in joints.iter_mut().zip(Joint::ALL) {
+                *slot = match joint.kind() {
+                    JointKind::Spherical => JointRotation::Spherical(quat_at(column)?),
+                    JointKind::Revolute => JointRotation::Revolute(numbers[column]),
+                };
+                column += joint_width(joint);
+            }
+            frames.push(Pose {
+                root_pos,
+                root_rot,
+                joints,
+            });
+            times.push(time);
+            time += duration;
+        }
+        Ok(Clip {
+            source: source.to_owned(),
+            loop_mode,
+            frames,
+            times,
+        })
+    }
+
+    /// Where the clip came from (a path, or the name it was given).
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    pub fn loop_mode(&self) -> LoopMode {
+        self.loop_mode
+    }
+
+    /// The frames as poses in MuJoCo's frame.
+    pub fn frames(&self) -> &[Pose] {
+        &self.frames
+    }
+
+    /// Start time of each frame, seconds.
+    pub fn frame_times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Length of one cycle, seconds (the time of the last frame).
+    pub fn duration(&self) -> f64 {
+        *self.times.last().unwrap_or(&0.0)
+    }
+
+    /// Frames per second, from the frame count and the duration.
+    pub fn fps(&self) -> f64 {
+        if self.duration() > 0.0 {
+            (self.frames.len() - 1) as f64 / self.duration()
+        } else {
+            0.0
+        }
+    }
+
+    /// Horizontal root displacement of one cycle (zero for clips that do not loop).
+    pub fn cycle_offset(&self) -> Vec3 {
+        if self.loop_mode == LoopMode::None {
+            return [0.0; 3];
+        }
+        let (first, last) = (
+            self.frames[0].root_pos,
+            self.frames[self.frames.len() - 1].root_pos,
+        );
+        [last[0] - first[0], last[1] - first[1], 0.0]
+    }
+
+    /// Mean horizontal root speed over the clip, m/s.
+    pub fn speed(&self) -> f64 {
+        let (first, last) = (
+            self.frames[0].root_pos,
+            self.frames[self.frames.len() - 1].root_pos,
+        );
+        let d = math::sub(last, first);
+        if self.duration() > 0.0 {
+            (d[0] * d[0] + d[1] * d[1]).sqrt() / self.duration()
+        } else {
+            0.0
+        }
+    }
+
+    /// The pose at `time` seconds: looping clips repeat with the root carried on by
+    /// [`Clip::cycle_offset`] per cycle; others hold their first and last frames.
+    pub fn pose_at(&self, time: f64) -> Pose {
+        let duration = self.duration();
+        let (cycle, local) = match self.loop_mode {
+            _ if duration <= 0.0 => (0.0, 0.0),
+            LoopMode::Wrap => {
+                let cycle = (time / duration).floor();
+                (cycle, (time - cycle * duration).clamp(0.0, duration))
+            }
+            LoopMode::None => (0.0, time.clamp(0.0, duration)),
+        };
+        // The frame whose interval holds `local`.
+        let i = self
+            .times
+            .partition_point(|&t| t <= local)
+            .saturating_sub(1)
+            .min(self.frames.len().saturating_sub(2));
+        let mut pose = if self.frames.len() == 1 {
+            self.frames[0]
+        } else {
+            let span = self.times[i + 1] - self.times[i];
+            let t = ((local - self.times[i]) / span).clamp(0.0, 1.0);
+            self.frames[i].interpolate(&self.frames[i + 1], t)
+        };
+        pose.root_pos = math::add(pose.root_pos, math::scale(self.cycle_offset(), cycle));
+        pose
+    }
+
+    /// MuJoCo `qvel` of `humanoid` at `time`, by central differences over `step` seconds
+    /// (one-sided at the ends of a clip that does not loop): the root's linear velocity in the
+    /// world, its angular velocity in the root's own frame (MuJoCo's free-joint convention),
+    /// then each hinge's angular rate.
+    pub fn qvel_at(&self, humanoid: &Humanoid, time: f64, step: f64) -> Vec<f64> {
+        let (mut t0, mut t1) = (time - 0.5 * step, time + 0.5 * step);
+        if self.loop_mode == LoopMode::None {
+            t0 = t0.clamp(0.0, self.duration());
+            t1 = t1.clamp(0.0, self.duration());
+        }
+        let dt = t1 - t0;
+        let mut qvel = vec![0.0; humanoid.nv()];
+        if dt <= 0.0 {
+            return qvel;
+        }
+        let (p0, p1) = (self.pose_at(t0), self.pose_at(t1));
+        let (q0, q1) = (p0.to_qpos(humanoid), p1.to_qpos(humanoid));
+        for k in 0..3 {
+            qvel[k] = (q1[k] - q0[k]) / dt;
+        }
+        let omega_world = math::angular_velocity(p0.root_rot, p1.root_rot, dt);
+        let root_now = p0.root_rot.slerp(p1.root_rot, 0.5);
+        qvel[3..6].copy_from_slice(&root_now.conjugate().rotate(omega_world));
+        // Hinges: qvel index = qpos index − 1 past the free joint.
+        for k in 7..q0.len() {
+            qvel[k - 1] = wrap_angle(q1[k] - q0[k]) / dt;
+        }
+        qvel
+    }
+}
+
+/// An angle difference brought into (−π, π].
+fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let wrapped = (a + PI).rem_euclid(TAU) - PI;
+    if wrapped == -PI { PI } else { wrapped }
+}
+
+/// DeepMimic (Y-up) quaternion → MuJoCo (Z-up): `(w, x, y, z)` → `(w, x, −z, y)`.
+fn y_up_to_z_up(q: Quat) -> Quat {
+    Quat::new(q.w, q.x, -q.z, q.y)
+}
+
+fn joint_width(joint: Joint) -> usize {
+    match joint.kind() {
+        JointKind::Spherical => 4,
+        JointKind::Revolute => 1,
+    }
+}
+
+/// What column `j` of a frame row holds, for error messages.
+pub fn column_name(j: usize) -> String {
+    const QUAT: [&str; 4] = ["w", "x", "y", "z"];
+    match j {
+        0 => "duration".into(),
+        1..=3 => format!("root position {}", ["x", "y", "z"][j - 1]),
+        4..=7 => format!("root rotation {}", QUAT[j - 4]),
+        _ => {
+            let mut column = 8;
+            for joint in Joint::ALL {
+                let width = joint_width(joint);
+                if j < column + width {
+                    return match joint.kind() {
+                        JointKind::Spherical => {
+                            format!("{} rotation {}", joint.name(), QUAT[j - column])
+                        }
+                        JointKind::Revolute => format!("{} angle", joint.name()),
+                    };
+                }
+                column += width;
+            }
+            "beyond the frame".into()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_cover_the_frame_exactly() {
+        assert_eq!(column_name(8), "chest rotation w");
+        assert_eq!(column_name(16), "right_hip rotation w");
+        assert_eq!(column_name(20), "right_knee angle");
+        assert_eq!(column_name(29), "right_elbow angle");
+        assert_eq!(column_name(30), "left_hip rotation w");
+        assert_eq!(column_name(43), "left_elbow angle");
+        assert_eq!(column_name(44), "beyond the frame");
+    }
+
+    #[test]
+    fn the_axis_remap_is_a_rotation_of_frames() {
+        // A DeepMimic rotation about +Y (up) is a MuJoCo rotation about +Z (up).
+        let about_up = Quat::from_axis_angle([0.0, 1.0, 0.0], 0.4);
+        let remapped = y_up_to_z_up(about_up);
+        let expected = Quat::from_axis_angle([0.0, 0.0, 1.0], 0.4);
+        assert!((remapped.dot(expected) - 1.0).abs() < 1e-12);
+        // About DeepMimic +Z is about MuJoCo −Y, the revolute hinge axis.
+        let about_z = y_up_to_z_up(Quat::from_axis_angle([0.0, 0.0, 1.0], 0.4));
+        assert!((about_z.dot(JointRotation::Revolute(0.4).quat()) - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,235 @@
+//! Rotations for poses and clips: unit quaternions (w, x, y, z), as MuJoCo stores them.
+
+/// A 3-vector.
+pub type Vec3 = [f64; 3];
+
+/// A quaternion `w + xi + yj + zk`; rotations use unit ones.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quat {
+    pub w: f64,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+impl Quat {
+    pub const IDENTITY: Quat = Quat::new(1.0, 0.0, 0.0, 0.0);
+
+    pub const fn new(w: f64, x: f64, y: f64, z: f64) -> Self {
+        Self { w, x, y, z }
+    }
+
+    /// From MuJoCo's `[w, x, y, z]` layout.
+    pub const fn from_array(q: [f64; 4]) -> Self {
+        Self::new(q[0], q[1], q[2], q[3])
+    }
+
+    pub const fn to_array(self) -> [f64; 4] {
+        [self.w, self.x, self.y, self.z]
+    }
+
+    /// The rotation by `angle` radians about the unit `axis`.
+    pub fn from_axis_angle(axis: Vec3, angle: f64) -> Self {
+        let (s, c) = (0.5 * angle).sin_cos();
+        Self::new(c, axis[0] * s, axis[1] * s, axis[2] * s)
+    }
+
+    pub fn norm(self) -> f64 {
+        self.dot(self).sqrt()
+    }
+
+    pub fn dot(self, o: Quat) -> f64 {
+        self.w * o.w + self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    pub fn normalized(self) -> Self {
+        let n = self.norm();
+        Self::new(self.w / n, self.x / n, self.y / n, self.z / n)
+    }
+
+    pub fn conjugate(self) -> Self {
+        Self::new(self.w, -self.x, -self.y, -self.z)
+    }
+
+    /// The Hamilton product `self · o` (apply `o` first, then `self`).
+    pub fn mul(self, o: Quat) -> Self {
+        Self::new(
+            self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        )
+    }
+
+    /// `v` rotated by this unit quaternion.
+    pub fn rotate(self, v: Vec3) -> Vec3 {
+        let u = [self.x, self.y, self.z];
+        let t = scale(cross(u, v), 2.0);
+        add(add(v, scale(t, self.w)), cross(u, t))
+    }
+
+    /// The rotation angle in [0, π] of this unit quaternion.
+    pub fn angle(self) -> f64 {
+        let v = (self.x * self.x + self.y * self.y + self.z * self.z).sqrt();
+        2.0 * v.atan2(self.w.abs())
+    }
+
+    /// The rotation vector (axis × angle, angle in [0, π]).
+    pub fn to_rotation_vector(self) -> Vec3 {
+        let q = if self.w < 0.0 { self.neg() } else { self };
+        let v = (q.x * q.x + q.y * q.y + q.z * q.z).sqrt();
+        if v < 1e-12 {
+            return [2.0 * q.x, 2.0 * q.y, 2.0 * q.z];
+        }
+        let k = 2.0 * v.atan2(q.w) / v;
+        [q.x * k, q.y * k, q.z * k]
+    }
+
+    fn neg(self) -> Self {
+        Self::new(-self.w, -self.x, -self.y, -self.z)
+    }
+
+    /// Spherical interpolation along the shorter arc, `t` in [0, 1].
+    pub fn slerp(self, other: Quat, t: f64) -> Self {
+        let mut cos = self.dot(other);
+        let other = if cos < 0.0 {
+            cos = -cos;
+            other.neg()
+        } else {
+            other
+        };
+        if cos > 1.0 - 1e-9 {
+            // Nearly equal: linear interpolation is exact to rounding.
+            return Self::new(
+                self.w + t * (other.w - self.w),
+                self.x + t * (other.x - self.x),
+                self.y + t * (other.y - self.y),
+                self.z + t * (other.z - self.z),
+            )
+            .normalized();
+        }
+        let theta = cos.acos();
+        let sin = theta.sin();
+        let (a, b) = (((1.0 - t) * theta).sin() / sin, (t * theta).sin() / sin);
+        Self::new(
+            a * self.w + b * other.w,
+            a * self.x + b * other.x,
+            a * self.y + b * other.y,
+            a * self.z + b * other.z,
+        )
+    }
+
+    /// The intrinsic x-y-z Euler angles `(a, b, c)` with `self = qx(a)·qy(b)·qz(c)`: the three
+    /// hinges of a spherical joint, applied in that order. `b` lies in [−π/2, π/2].
+    pub fn to_euler_xyz(self) -> Vec3 {
+        let q = self.normalized();
+        let (w, x, y, z) = (q.w, q.x, q.y, q.z);
+        // Entries of the rotation matrix R = Rx(a)·Ry(b)·Rz(c).
+        let r02 = 2.0 * (x * z + w * y);
+        let r12 = 2.0 * (y * z - w * x);
+        let r22 = 1.0 - 2.0 * (x * x + y * y);
+        let r01 = 2.0 * (x * y - w * z);
+        let r00 = 1.0 - 2.0 * (y * y + z * z);
+        let b = r02.clamp(-1.0, 1.0).asin();
+        let a = (-r12).atan2(r22);
+        let c = (-r01).atan2(r00);
+        [a, b, c]
+    }
+
+    /// `qx(a)·qy(b)·qz(c)`, the inverse of [`Quat::to_euler_xyz`].
+    pub fn from_euler_xyz(angles: Vec3) -> Self {
+        let qx = Self::from_axis_angle([1.0, 0.0, 0.0], angles[0]);
+        let qy = Self::from_axis_angle([0.0, 1.0, 0.0], angles[1]);
+        let qz = Self::from_axis_angle([0.0, 0.0, 1.0], angles[2]);
+        qx.mul(qy).mul(qz)
+    }
+
+    /// The first two columns of the rotation matrix (the rotated x and z axes for the AMP
+    /// "tangent + normal" encoding): `(R·x̂, R·ẑ)`.
+    pub fn tangent_normal(self) -> (Vec3, Vec3) {
+        (self.rotate([1.0, 0.0, 0.0]), self.rotate([0.0, 0.0, 1.0]))
+    }
+
+    /// The heading: the yaw of the rotated x axis about world z.
+    pub fn heading(self) -> f64 {
+        let forward = self.rotate([1.0, 0.0, 0.0]);
+        forward[1].atan2(forward[0])
+    }
+}
+
+pub fn add(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+pub fn scale(a: Vec3, k: f64) -> Vec3 {
+    [a[0] * k, a[1] * k, a[2] * k]
+}
+
+pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+pub fn lerp(a: Vec3, b: Vec3, t: f64) -> Vec3 {
+    add(a, scale(sub(b, a), t))
+}
+
+/// The angular velocity that turns `from` into `to` in `dt` seconds, in the world frame.
+pub fn angular_velocity(from: Quat, to: Quat, dt: f64) -> Vec3 {
+    scale(to.mul(from.conjugate()).to_rotation_vector(), 1.0 / dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: Vec3, b: Vec3, tol: f64) -> bool {
+        (0..3).all(|i| (a[i] - b[i]).abs() < tol)
+    }
+
+    #[test]
+    fn rotation_of_x_about_z_gives_y() {
+        let q = Quat::from_axis_angle([0.0, 0.0, 1.0], std::f64::consts::FRAC_PI_2);
+        assert!(close(q.rotate([1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], 1e-12));
+        assert!((q.heading() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn euler_round_trip_and_order() {
+        let angles = [0.3, -0.7, 1.1];
+        let q = Quat::from_euler_xyz(angles);
+        assert!(close(q.to_euler_xyz(), angles, 1e-12));
+        // x first, in the intrinsic sense: the product is qx·qy·qz, not qz·qy·qx.
+        let other_order = Quat::from_axis_angle([0.0, 0.0, 1.0], 1.1)
+            .mul(Quat::from_axis_angle([0.0, 1.0, 0.0], -0.7))
+            .mul(Quat::from_axis_angle([1.0, 0.0, 0.0], 0.3));
+        assert!((q.dot(other_order).abs() - 1.0).abs() > 1e-3);
+    }
+
+    #[test]
+    fn slerp_halfway_halves_the_angle_and_takes_the_short_arc() {
+        let a = Quat::IDENTITY;
+        let b = Quat::from_axis_angle([0.0, 1.0, 0.0], 1.0);
+        assert!((a.slerp(b, 0.5).angle() - 0.5).abs() < 1e-12);
+        let flipped = Quat::new(-b.w, -b.x, -b.y, -b.z);
+        assert!((a.slerp(flipped, 0.5).angle() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn angular_velocity_recovers_a_constant_spin() {
+        let omega: Vec3 = [0.2, -0.4, 0.9];
+        let dt = 0.01;
+        let from = Quat::from_axis_angle([0.6, 0.0, 0.8], 0.5);
+        let n = (omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]).sqrt();
+        let step = Quat::from_axis_angle(scale(omega, 1.0 / n), n * dt);
+        let to = step.mul(from);
+        assert!(close(angular_velocity(from, to, dt), omega, 1e-9));
+    }
+}

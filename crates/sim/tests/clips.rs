@@ -1,0 +1,302 @@
+//! Motion clips: DeepMimic's walk, jog and run load with the facts their provenance states,
+//! convert to hinge angles and back, sample continuously, and bad files are refused.
+
+mod common;
+
+use sim::clip::column_name;
+use sim::math::Quat;
+use sim::{Clip, Humanoid, JointRotation, LoopMode, Pose};
+
+fn load(name: &str) -> Option<Clip> {
+    common::clip_path(name).map(|p| Clip::from_path(p).unwrap())
+}
+
+#[test]
+fn deepmimic_clips_have_their_documented_length_rate_and_speed() {
+    // (name, frames, duration s, speed m/s) from PROVENANCE.md.
+    for (name, frames, duration, speed) in [
+        ("walk", 39, 1.267, 0.98),
+        ("jog", 26, 0.833, 2.80),
+        ("run", 25, 0.800, 3.56),
+    ] {
+        let Some(clip) = load(name) else { return };
+        assert_eq!(clip.frames().len(), frames, "{name}");
+        assert!(
+            (clip.duration() - duration).abs() < 1e-3,
+            "{name}: {}",
+            clip.duration()
+        );
+        assert!((clip.fps() - 30.0).abs() < 0.01, "{name}: {}", clip.fps());
+        assert!(
+            (clip.speed() - speed).abs() < 0.01,
+            "{name}: {}",
+            clip.speed()
+        );
+        assert_eq!(clip.loop_mode(), LoopMode::Wrap);
+        // Z-up: the root stands at about the standing height, not along −y.
+        let root = clip.frames()[0].root_pos;
+        assert!(
+            root[2] > 0.7 && root[2] < 0.95,
+            "{name}: root height {}",
+            root[2]
+        );
+        // Moving forward along +x.
+        assert!(clip.cycle_offset()[0] > 0.9 * speed * duration);
+    }
+}
+
+#[test]
+fn hinge_angles_round_trip_to_the_clip_quaternions() {
+    let humanoid = Humanoid::new().unwrap();
+    for name in ["walk", "jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        for (i, pose) in clip.frames().iter().enumerate() {
+            let back = Pose::from_qpos(&humanoid, &pose.to_qpos(&humanoid));
+            for (joint, (a, b)) in pose.joints.iter().zip(&back.joints).enumerate() {
+                let error = a.quat().conjugate().mul(b.quat()).angle();
+                assert!(error < 1e-6, "{name} frame {i} joint {joint}: {error} rad");
+            }
+            assert!(pose.root_rot.conjugate().mul(back.root_rot).angle() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn sampling_hits_frames_and_interpolates_between_them() {
+    let Some(clip) = load("walk") else { return };
+    let times = clip.frame_times();
+    assert_eq!(clip.pose_at(times[5]), clip.frames()[5]);
+    let mid = clip.pose_at(0.5 * (times[5] + times[6]));
+    let (a, b) = (clip.frames()[5], clip.frames()[6]);
+    for k in 0..3 {
+        assert!((mid.root_pos[k] - 0.5 * (a.root_pos[k] + b.root_pos[k])).abs() < 1e-12);
+    }
+    let JointRotation::Spherical(qa) = a.joints[0] else {
+        panic!("chest is spherical")
+    };
+    let JointRotation::Spherical(qm) = mid.joints[0] else {
+        panic!("chest is spherical")
+    };
+    let JointRotation::Spherical(qb) = b.joints[0] else {
+        panic!("chest is spherical")
+    };
+    let half = qa.conjugate().mul(qb).angle() / 2.0;
+    assert!((qa.conjugate().mul(qm).angle() - half).abs() < 1e-9);
+}
+
+/// The largest change of any rotation between two poses, radians, and of the root position.
+fn pose_gap(a: &Pose, b: &Pose) -> (f64, f64) {
+    let rot = a
+        .joints
+        .iter()
+        .zip(&b.joints)
+        .map(|(x, y)| x.quat().conjugate().mul(y.quat()).angle())
+        .chain([a.root_rot.conjugate().mul(b.root_rot).angle()])
+        .fold(0.0, f64::max);
+    let pos = (0..3)
+        .map(|k| (a.root_pos[k] - b.root_pos[k]).abs())
+        .fold(0.0, f64::max);
+    (rot, pos)
+}
+
+#[test]
+fn looping_carries_the_root_on_and_is_continuous_but_for_the_clip_cut() {
+    for name in ["walk", "jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        let d = clip.duration();
+        let offset = clip.cycle_offset();
+        // One cycle later: the same pose, the root moved on by the cycle offset.
+        for t in [0.1, 0.37, 0.61] {
+            let (now, later) = (clip.pose_at(t), clip.pose_at(t + 2.0 * d));
+            assert!((later.root_pos[0] - now.root_pos[0] - 2.0 * offset[0]).abs() < 1e-9);
+            assert!((later.root_pos[2] - now.root_pos[2]).abs() < 1e-12);
+            assert!(pose_gap(&now, &later).0 < 1e-9);
+        }
+        // Across the wrap, the jump is at most the cut between the last and first frames
+        // (which DeepMimic's clips have), and the root position does not jump.
+        let frames = clip.frames();
+        let mut first_moved = frames[0];
+        first_moved.root_pos[0] += offset[0];
+        first_moved.root_pos[1] += offset[1];
+        let cut = pose_gap(&frames[frames.len() - 1], &first_moved);
+        let step = 1e-6;
+        let jump = pose_gap(&clip.pose_at(d - step), &clip.pose_at(d + step));
+        assert!(
+            jump.0 <= cut.0 + 1e-4,
+            "{name}: jump {} > cut {}",
+            jump.0,
+            cut.0
+        );
+        assert!(
+            jump.1 < 1e-3,
+            "{name}: root jumps {} m across the wrap",
+            jump.1
+        );
+        // Elsewhere sampling is continuous.
+        let inner = pose_gap(&clip.pose_at(0.4 * d - step), &clip.pose_at(0.4 * d + step));
+        assert!(inner.0 < 1e-4 && inner.1 < 1e-4, "{name}: {inner:?}");
+    }
+}
+
+#[test]
+fn velocities_match_the_motion() {
+    let humanoid = Humanoid::new().unwrap();
+    for name in ["walk", "run"] {
+        let Some(clip) = load(name) else { return };
+        // Mean forward root velocity over a cycle is the clip's speed.
+        let n = 200;
+        let mean_vx: f64 = (0..n)
+            .map(|i| {
+                clip.qvel_at(
+                    &humanoid,
+                    clip.duration() * i as f64 / n as f64,
+                    1.0 / 120.0,
+                )[0]
+            })
+            .sum::<f64>()
+            / n as f64;
+        assert!(
+            (mean_vx - clip.speed()).abs() < 0.05 * clip.speed(),
+            "{name}: {mean_vx}"
+        );
+        // A hinge rate integrates to the hinge's change.
+        let (t0, t1) = (0.2, 0.3);
+        let (q0, q1) = (
+            clip.pose_at(t0).to_qpos(&humanoid),
+            clip.pose_at(t1).to_qpos(&humanoid),
+        );
+        let knee = humanoid.joint(sim::Joint::RightKnee).qpos.start;
+        let steps = 2000;
+        let integral: f64 = (0..steps)
+            .map(|i| {
+                let t = t0 + (i as f64 + 0.5) * (t1 - t0) / steps as f64;
+                clip.qvel_at(&humanoid, t, 1e-4)[knee - 1] * (t1 - t0) / steps as f64
+            })
+            .sum();
+        assert!(
+            (integral - (q1[knee] - q0[knee])).abs() < 1e-3,
+            "{name}: {integral} vs {}",
+            q1[knee] - q0[knee]
+        );
+    }
+}
+
+fn frame_row(duration: f64) -> Vec<f64> {
+    let mut row = vec![0.0; 44];
+    row[0] = duration;
+    row[2] = 0.85;
+    // Identity quaternions for the root and the spherical joints, zero angles elsewhere.
+    for w in [4, 8, 12, 16, 21, 25, 30, 35, 39] {
+        row[w] = 1.0;
+    }
+    row
+}
+
+fn clip_text(rows: &[Vec<f64>]) -> String {
+    serde_json_text(rows, "wrap")
+}
+
+fn serde_json_text(rows: &[Vec<f64>], mode: &str) -> String {
+    let rows: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            format!(
+                "[{}]",
+                r.iter()
+                    .map(|x| x.to_string())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            )
+        })
+        .collect();
+    format!("{{\"Loop\": \"{mode}\", \"Frames\": [{}]}}", rows.join(","))
+}
+
+#[test]
+fn any_frame_rate_and_length_loads() {
+    let rows: Vec<Vec<f64>> = (0..7)
+        .map(|i| frame_row(if i == 6 { 0.0 } else { 0.01 }))
+        .collect();
+    let clip = Clip::from_json_str(&clip_text(&rows), "fast.txt").unwrap();
+    assert!((clip.fps() - 100.0).abs() < 1e-9);
+    assert_eq!(
+        clip.frames()[0].joints[0],
+        JointRotation::Spherical(Quat::IDENTITY)
+    );
+    let one =
+        Clip::from_json_str(&serde_json_text(&[frame_row(0.0)], "none"), "still.txt").unwrap();
+    assert_eq!(one.duration(), 0.0);
+    assert_eq!(one.pose_at(3.0), one.frames()[0]);
+    // Optional keys are ignored.
+    let extra = format!(
+        "{{\"Loop\": \"none\", \"RightJoints\": [3, 4], \"Frames\": [{:?}, {:?}]}}",
+        frame_row(0.5),
+        frame_row(0.0)
+    );
+    assert_eq!(Clip::from_json_str(&extra, "x").unwrap().duration(), 0.5);
+}
+
+#[test]
+fn bad_files_are_refused_naming_the_file_frame_and_column() {
+    let good = || vec![frame_row(0.1), frame_row(0.1), frame_row(0.0)];
+    let mut short = good();
+    short[1].pop();
+    let mut negative = good();
+    negative[0][0] = -0.1;
+    let mut not_unit = good();
+    not_unit[2][16] = 0.5; // right hip w
+    let mut text_cases: Vec<(String, &str)> = vec![
+        ("not json at all".into(), "bad.txt: not a JSON clip"),
+        ("[1, 2]".into(), "bad.txt: expected a JSON object"),
+        (
+            "{\"Loop\": \"wrap\"}".into(),
+            "bad.txt: no \"Frames\" array",
+        ),
+        (
+            "{\"Loop\": \"wrap\", \"Frames\": []}".into(),
+            "bad.txt: \"Frames\" holds no frames",
+        ),
+        (
+            "{\"Loop\": \"bounce\", \"Frames\": []}".into(),
+            "\"Loop\" is \"bounce\"",
+        ),
+        (
+            clip_text(&short),
+            "bad.txt: frames[1]: has 43 numbers, expected 44",
+        ),
+        (
+            clip_text(&negative),
+            "bad.txt: frames[0][0] (duration): duration -0.1 must be positive",
+        ),
+        (
+            clip_text(&not_unit),
+            "bad.txt: frames[2][16] (right_hip rotation w): quaternion has norm 0.5000",
+        ),
+    ];
+    let mut nan = clip_text(&good());
+    nan = nan.replacen("0.85", "\"nan\"", 1);
+    text_cases.push((
+        nan,
+        "bad.txt: frames[0][2] (root position y): \"nan\" is not a finite number",
+    ));
+    let mut zero_inside = good();
+    zero_inside[1][0] = 0.0;
+    text_cases.push((
+        clip_text(&zero_inside),
+        "frames[1][0] (duration): duration 0 must be positive",
+    ));
+    for (text, message) in text_cases {
+        let err = Clip::from_json_str(&text, "bad.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(message), "expected `{message}` in `{err}`");
+    }
+    let err = Clip::from_path("/nonexistent/clip.txt")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("/nonexistent/clip.txt: cannot read"),
+        "{err}"
+    );
+    assert_eq!(column_name(5), "root rotation x");
+}
