@@ -51,16 +51,6 @@ impl Quat {
         Self::new(self.w, -self.x, -self.y, -self.z)
     }
 
-    /// The Hamilton product `self · o` (apply `o` first, then `self`).
-    pub fn mul(self, o: Quat) -> Self {
-        Self::new(
-            self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
-            self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
-            self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
-            self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
-        )
-    }
-
     /// `v` rotated by this unit quaternion.
     pub fn rotate(self, v: Vec3) -> Vec3 {
         let u = [self.x, self.y, self.z];
@@ -72,6 +62,11 @@ impl Quat {
     pub fn angle(self) -> f64 {
         let v = (self.x * self.x + self.y * self.y + self.z * self.z).sqrt();
         2.0 * v.atan2(self.w.abs())
+    }
+
+    /// The angle in [0, π] of the rotation that takes `self` to `other`.
+    pub fn angle_to(self, other: Quat) -> f64 {
+        (self.conjugate() * other).angle()
     }
 
     /// The rotation vector (axis × angle, angle in [0, π]).
@@ -141,7 +136,7 @@ impl Quat {
         let qx = Self::from_axis_angle([1.0, 0.0, 0.0], angles[0]);
         let qy = Self::from_axis_angle([0.0, 1.0, 0.0], angles[1]);
         let qz = Self::from_axis_angle([0.0, 0.0, 1.0], angles[2]);
-        qx.mul(qy).mul(qz)
+        qx * qy * qz
     }
 
     /// The first two columns of the rotation matrix (the rotated x and z axes for the AMP
@@ -154,6 +149,20 @@ impl Quat {
     pub fn heading(self) -> f64 {
         let forward = self.rotate([1.0, 0.0, 0.0]);
         forward[1].atan2(forward[0])
+    }
+}
+
+/// The Hamilton product `a · b`: the rotation `b` first, then `a`.
+impl std::ops::Mul for Quat {
+    type Output = Quat;
+
+    fn mul(self, o: Quat) -> Quat {
+        Quat::new(
+            self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        )
     }
 }
 
@@ -183,7 +192,7 @@ pub fn lerp(a: Vec3, b: Vec3, t: f64) -> Vec3 {
 
 /// The angular velocity that turns `from` into `to` in `dt` seconds, in the world frame.
 pub fn angular_velocity(from: Quat, to: Quat, dt: f64) -> Vec3 {
-    scale(to.mul(from.conjugate()).to_rotation_vector(), 1.0 / dt)
+    scale((to * from.conjugate()).to_rotation_vector(), 1.0 / dt)
 }
 
 #[cfg(test)]
@@ -208,8 +217,8 @@ mod tests {
         assert!(close(q.to_euler_xyz(), angles, 1e-12));
         // x first, in the intrinsic sense: the product is qx·qy·qz, not qz·qy·qx.
         let other_order = Quat::from_axis_angle([0.0, 0.0, 1.0], 1.1)
-            .mul(Quat::from_axis_angle([0.0, 1.0, 0.0], -0.7))
-            .mul(Quat::from_axis_angle([1.0, 0.0, 0.0], 0.3));
+            * Quat::from_axis_angle([0.0, 1.0, 0.0], -0.7)
+            * Quat::from_axis_angle([1.0, 0.0, 0.0], 0.3);
         assert!((q.dot(other_order).abs() - 1.0).abs() > 1e-3);
     }
 
@@ -229,7 +238,7 @@ mod tests {
         let from = Quat::from_axis_angle([0.6, 0.0, 0.8], 0.5);
         let n = (omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]).sqrt();
         let step = Quat::from_axis_angle(scale(omega, 1.0 / n), n * dt);
-        let to = step.mul(from);
+        let to = step * from;
         assert!(close(angular_velocity(from, to, dt), omega, 1e-9));
     }
 }

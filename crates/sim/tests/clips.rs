@@ -53,10 +53,10 @@ fn hinge_angles_round_trip_to_the_clip_quaternions() {
         for (i, pose) in clip.frames().iter().enumerate() {
             let back = Pose::from_qpos(&humanoid, &pose.to_qpos(&humanoid));
             for (joint, (a, b)) in pose.joints.iter().zip(&back.joints).enumerate() {
-                let error = a.quat().conjugate().mul(b.quat()).angle();
+                let error = a.quat().angle_to(b.quat());
                 assert!(error < 1e-6, "{name} frame {i} joint {joint}: {error} rad");
             }
-            assert!(pose.root_rot.conjugate().mul(back.root_rot).angle() < 1e-9);
+            assert!(pose.root_rot.angle_to(back.root_rot) < 1e-9);
         }
     }
 }
@@ -80,8 +80,8 @@ fn sampling_hits_frames_and_interpolates_between_them() {
     let JointRotation::Spherical(qb) = b.joints[0] else {
         panic!("chest is spherical")
     };
-    let half = qa.conjugate().mul(qb).angle() / 2.0;
-    assert!((qa.conjugate().mul(qm).angle() - half).abs() < 1e-9);
+    let half = qa.angle_to(qb) / 2.0;
+    assert!((qa.angle_to(qm) - half).abs() < 1e-9);
 }
 
 /// The largest change of any rotation between two poses, radians, and of the root position.
@@ -90,8 +90,8 @@ fn pose_gap(a: &Pose, b: &Pose) -> (f64, f64) {
         .joints
         .iter()
         .zip(&b.joints)
-        .map(|(x, y)| x.quat().conjugate().mul(y.quat()).angle())
-        .chain([a.root_rot.conjugate().mul(b.root_rot).angle()])
+        .map(|(x, y)| x.quat().angle_to(y.quat()))
+        .chain([a.root_rot.angle_to(b.root_rot)])
         .fold(0.0, f64::max);
     let pos = (0..3)
         .map(|k| (a.root_pos[k] - b.root_pos[k]).abs())
