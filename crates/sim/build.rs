@@ -15,18 +15,21 @@ use std::env;
 use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, SystemTime};
 
 const MUJOCO_VERSION: &str = "3.17.0";
 const LIB_FILE: &str = "libmujoco.so.3.17.0";
 const LINK_FILE: &str = "libmujoco.so";
 const WHEEL_MEMBER: &str = "mujoco/libmujoco.so.3.17.0";
+#[path = "src/wheel.rs"]
+mod wheel;
+
 const DYN_VAR: &str = "MUJOCO_DYNAMIC_LINK_DIR";
 const STATIC_VAR: &str = "MUJOCO_STATIC_LINK_DIR";
 
 fn main() {
     println!("cargo::rerun-if-changed=build.rs");
+    println!("cargo::rerun-if-changed=src/wheel.rs");
     println!("cargo::rerun-if-env-changed={DYN_VAR}");
     println!("cargo::rerun-if-env-changed={STATIC_VAR}");
     println!("cargo::rerun-if-env-changed=DOCS_RS");
@@ -163,90 +166,44 @@ fn wheel_platform() -> Result<&'static str, String> {
 
 fn download_and_extract(download_dir: &Path, lib_dir: &Path) -> Result<(), String> {
     let platform = wheel_platform()?;
-    let python = find_python()?;
+    let python = wheel::find_python().map_err(|e| {
+        format!(
+            "MuJoCo {MUJOCO_VERSION} is needed and is fetched from PyPI with `python3 -m pip`, \
+             but {e}.\n       Or install MuJoCo {MUJOCO_VERSION} and set {DYN_VAR} to the \
+             absolute path of the directory that holds libmujoco.so."
+        )
+    })?;
     println!(
         "cargo::warning=fetching libmujoco {MUJOCO_VERSION} from PyPI (wheel mujoco=={MUJOCO_VERSION}, \
          about 26 MB) into {}",
         lib_dir.display()
     );
-    let output = Command::new(&python)
-        .args(["-m", "pip", "download"])
-        .arg(format!("mujoco=={MUJOCO_VERSION}"))
-        .args([
-            "--no-deps",
-            "--only-binary=:all:",
-            "--disable-pip-version-check",
-        ])
-        .args(["--platform", platform, "--python-version", "3.11", "-d"])
-        .arg(download_dir)
-        .output()
-        .map_err(|e| format!("cannot run `{python} -m pip download`: {e}"))?;
-    if !output.status.success() {
-        return Err(format!(
-            "`{python} -m pip download mujoco=={MUJOCO_VERSION}` failed ({}):\n{}{}\n       \
-             This needs access to PyPI. Without it, install MuJoCo {MUJOCO_VERSION} and set \
-             {DYN_VAR} to the absolute path of the directory that holds libmujoco.so.",
-            output.status,
-            String::from_utf8_lossy(&output.stdout),
-            String::from_utf8_lossy(&output.stderr),
-        ));
-    }
-    let wheel = fs::read_dir(download_dir)
-        .map_err(|e| format!("cannot list {}: {e}", download_dir.display()))?
-        .filter_map(Result::ok)
-        .map(|entry| entry.path())
-        .find(|path| path.extension().is_some_and(|ext| ext == "whl"))
-        .ok_or_else(|| format!("pip left no .whl file in {}", download_dir.display()))?;
-    extract_library(&wheel, lib_dir)
+    fs::create_dir_all(download_dir)
+        .map_err(|e| format!("cannot create {}: {e}", download_dir.display()))?;
+    let requirement = format!("mujoco=={MUJOCO_VERSION}");
+    let wheel = wheel::pip_download(&python, &requirement, platform, download_dir).map_err(|e| {
+        format!(
+            "{e}\n       Without PyPI, install MuJoCo {MUJOCO_VERSION} and set {DYN_VAR} to the \
+             absolute path of the directory that holds libmujoco.so."
+        )
+    })?;
+    let written = wheel::extract_members(&wheel, lib_dir, |name| {
+        (name == WHEEL_MEMBER).then(|| LIB_FILE.to_string())
+    })?;
+    let lib = written
+        .first()
+        .ok_or_else(|| format!("{} has no {WHEEL_MEMBER}", wheel.display()))?;
+    mark_library(lib).map_err(|e| format!("cannot set up {}: {e}", lib.display()))
 }
 
-/// The first of `python3`, `python` whose `-m pip` works.
-fn find_python() -> Result<String, String> {
-    for candidate in ["python3", "python"] {
-        let works = Command::new(candidate)
-            .args(["-m", "pip", "--version"])
-            .output()
-            .is_ok_and(|out| out.status.success());
-        if works {
-            return Ok(candidate.to_string());
-        }
-    }
-    Err(format!(
-        "MuJoCo {MUJOCO_VERSION} is needed and is fetched from PyPI with `python3 -m pip`, but \
-         no python3 (or python) with pip was found on PATH.\n       Either install Python 3 \
-         with pip (Debian/Ubuntu: `apt-get install python3-pip`), or install MuJoCo \
-         {MUJOCO_VERSION} and set {DYN_VAR} to the absolute path of the directory that holds \
-         libmujoco.so."
-    ))
-}
-
-/// Copies the library out of the wheel, writing a temporary file and renaming it into place so
-/// that a concurrent or interrupted build never sees a partial library.
-fn extract_library(wheel: &Path, lib_dir: &Path) -> Result<(), String> {
-    let file =
-        fs::File::open(wheel).map_err(|e| format!("cannot open {}: {e}", wheel.display()))?;
-    let mut archive = zip::ZipArchive::new(file)
-        .map_err(|e| format!("{} is not a readable wheel: {e}", wheel.display()))?;
-    let mut member = archive
-        .by_name(WHEEL_MEMBER)
-        .map_err(|e| format!("{} has no {WHEEL_MEMBER}: {e}", wheel.display()))?;
-    let tmp = lib_dir.join(format!(".{LIB_FILE}.tmp-{}", std::process::id()));
-    let dest = lib_dir.join(LIB_FILE);
-    write_atomically(&mut member, &tmp, &dest).map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        format!("cannot write {}: {e}", dest.display())
-    })
-}
-
-fn write_atomically(source: &mut impl io::Read, tmp: &Path, dest: &Path) -> io::Result<()> {
+/// Makes the extracted library executable and gives it an old, fixed modification time: the
+/// file is written during this script's run, and a newer time would make cargo's
+/// `rerun-if-changed` rerun the script once more.
+fn mark_library(lib: &Path) -> io::Result<()> {
     use std::os::unix::fs::PermissionsExt;
-    let mut out = fs::File::create(tmp)?;
-    io::copy(source, &mut out)?;
-    out.sync_all()?;
-    // An old, fixed modification time: the file is written during this script's run, and a
-    // newer time would make cargo's `rerun-if-changed` rerun the script once more.
-    out.set_modified(SystemTime::UNIX_EPOCH + Duration::from_secs(1_600_000_000))?;
-    drop(out);
-    fs::set_permissions(tmp, fs::Permissions::from_mode(0o755))?;
-    fs::rename(tmp, dest)
+    fs::set_permissions(lib, fs::Permissions::from_mode(0o755))?;
+    fs::File::options()
+        .write(true)
+        .open(lib)?
+        .set_modified(SystemTime::UNIX_EPOCH + Duration::from_secs(1_600_000_000))
 }

@@ -289,6 +289,36 @@ impl Clip {
         })
     }
 
+    /// A clip of `frames` spaced `frame_duration` seconds apart (at least one frame, and a
+    /// positive duration when there are several).
+    pub fn from_frames(
+        source: &str,
+        loop_mode: LoopMode,
+        frames: Vec<Pose>,
+        frame_duration: f64,
+    ) -> Result<Clip, ClipError> {
+        let whole = |message: &str| ClipError {
+            source_name: source.to_owned(),
+            location: String::new(),
+            message: message.to_owned(),
+        };
+        if frames.is_empty() {
+            return Err(whole("no frames"));
+        }
+        if frames.len() > 1 && !(frame_duration.is_finite() && frame_duration > 0.0) {
+            return Err(whole("frame duration must be positive"));
+        }
+        let times = (0..frames.len())
+            .map(|i| i as f64 * frame_duration)
+            .collect();
+        Ok(Clip {
+            source: source.to_owned(),
+            loop_mode,
+            frames,
+            times,
+        })
+    }
+
     /// Where the clip came from (a path, or the name it was given).
     pub fn source(&self) -> &str {
         &self.source

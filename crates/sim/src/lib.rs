@@ -58,11 +58,14 @@ mod error;
 mod humanoid;
 mod joint;
 pub mod math;
+pub mod motions;
+mod wheel;
 
 pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose};
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};
 pub use joint::{Joint, JointKind};
+pub use motions::{Motion, MotionError, MotionOrigin, Resolver};
 
 /// Re-export of the MuJoCo bindings this crate is built on, so that users name the same types.
 pub use mujoco_rs;
