@@ -379,28 +379,42 @@ impl Humanoid {
     /// `data` (run `kinematics` or `forward` first). Handles the shapes this model uses
     /// (spheres, capsules, boxes) exactly and bounds any other shape by its bounding sphere.
     pub fn lowest_point<M: ModelType>(&self, data: &MjData<M>) -> f64 {
+        let geom_body = self.model.geom_bodyid();
+        (0..self.model.ngeom() as usize)
+            .filter(|&geom| geom != self.floor && geom_body[geom] != 0)
+            .map(|geom| self.geom_bottom(data, geom))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Height of the lowest point of each foot's geoms, `[right, left]` (as
+    /// [`Humanoid::foot_bodies`]), at the positions in `data`.
+    pub fn foot_heights<M: ModelType>(&self, data: &MjData<M>) -> [f64; 2] {
+        let geom_body = self.model.geom_bodyid();
+        self.feet.map(|foot| {
+            (0..self.model.ngeom() as usize)
+                .filter(|&geom| geom_body[geom] as usize == foot)
+                .map(|geom| self.geom_bottom(data, geom))
+                .fold(f64::INFINITY, f64::min)
+        })
+    }
+
+    /// The lowest world height of one geom: exact for spheres, capsules and boxes, the
+    /// bounding sphere for any other shape.
+    fn geom_bottom<M: ModelType>(&self, data: &MjData<M>, geom: GeomId) -> f64 {
         let model = &self.model;
-        let mut lowest = f64::INFINITY;
-        for geom in 0..model.ngeom() as usize {
-            if geom == self.floor || model.geom_bodyid()[geom] == 0 {
-                continue;
+        let pos = data.geom_xpos()[geom];
+        let mat = data.geom_xmat()[geom];
+        let size = model.geom_size()[geom];
+        // Row 2 of the rotation matrix: the world z component of the geom's local axes.
+        let zrow = [mat[6], mat[7], mat[8]];
+        match model.geom_type()[geom] {
+            MjtGeomBase::mjGEOM_SPHERE => pos[2] - size[0],
+            MjtGeomBase::mjGEOM_CAPSULE => pos[2] - (zrow[2] * size[1]).abs() - size[0],
+            MjtGeomBase::mjGEOM_BOX => {
+                pos[2] - (0..3).map(|i| (zrow[i] * size[i]).abs()).sum::<f64>()
             }
-            let pos = data.geom_xpos()[geom];
-            let mat = data.geom_xmat()[geom];
-            let size = model.geom_size()[geom];
-            // Row 2 of the rotation matrix: the world z component of the geom's local axes.
-            let zrow = [mat[6], mat[7], mat[8]];
-            let z = match model.geom_type()[geom] {
-                MjtGeomBase::mjGEOM_SPHERE => pos[2] - size[0],
-                MjtGeomBase::mjGEOM_CAPSULE => pos[2] - (zrow[2] * size[1]).abs() - size[0],
-                MjtGeomBase::mjGEOM_BOX => {
-                    pos[2] - (0..3).map(|i| (zrow[i] * size[i]).abs()).sum::<f64>()
-                }
-                _ => pos[2] - model.geom_rbound()[geom],
-            };
-            lowest = lowest.min(z);
+            _ => pos[2] - model.geom_rbound()[geom],
         }
-        lowest
     }
 
     /// Root height at which the zero pose stands with its lowest point on the floor
