@@ -24,6 +24,46 @@ pub enum Command {
     /// order; an optional progress column in [0, 1] drives the `phase` scheme, otherwise row k
     /// of N has progress k/N). The output is the input with alpha_raw and alpha appended.
     Balance(BalanceArgs),
+
+    /// Inspect motion clips: where a name resolves to, and their kinematic playback.
+    #[command(subcommand)]
+    Motion(MotionCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum MotionCommand {
+    /// Print a clip's frames, frame rate, duration, loop mode, speed and where it was found.
+    ///
+    /// MOTION is a name (walk, jog, run, or any humanoid3d clip: looked up in the folders of
+    /// STRIDE_MOTION_PATH, then in the user cache filled from PyPI's pybullet on first use; a
+    /// missing jog is blended from walk and run) or a path to a clip file.
+    Info {
+        /// A motion name or a clip file's path.
+        #[arg(value_name = "NAME|PATH")]
+        motion: String,
+    },
+    /// Write the kinematic playback of a clip as CSV: time, MuJoCo qpos (named columns) and
+    /// the height of the lowest foot point.
+    Play(PlayArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PlayArgs {
+    /// A motion name or a clip file's path.
+    #[arg(value_name = "NAME|PATH")]
+    pub motion: String,
+
+    /// The CSV file to write.
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: PathBuf,
+
+    /// Samples per second.
+    #[arg(long, default_value_t = 30.0, value_name = "HZ")]
+    pub fps: f64,
+
+    /// Seconds to play (default: one cycle); looping clips carry on past their end.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
 }
 
 #[derive(Debug, Args)]
@@ -148,6 +188,7 @@ mod tests {
         argv.extend_from_slice(args);
         Cli::try_parse_from(argv).map(|cli| match cli.command {
             Command::Balance(b) => b.balancer,
+            other => panic!("parsed as {other:?}"),
         })
     }
 

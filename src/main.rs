@@ -3,6 +3,8 @@
 mod balance;
 mod cli;
 mod error;
+mod motion;
+mod output;
 
 use std::process::ExitCode;
 
@@ -30,5 +32,6 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Balance(args) => balance::run(&args),
+        Command::Motion(command) => motion::run(&command),
     }
 }

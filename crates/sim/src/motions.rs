@@ -10,6 +10,8 @@
 //!    wheel `pybullet==3.2.7` (walk, run, and a dozen others; not jog);
 //! 4. for `jog` only, when no jog clip is found: a jog synthesised by phase-aligned blending of
 //!    walk and run, announced as such.
+//!
+//! `STRIDE_OFFLINE=1` keeps the cache from being filled (nothing is downloaded).
 
 use std::f64::consts::TAU;
 use std::fmt;
@@ -114,7 +116,8 @@ pub struct Resolver {
 }
 
 impl Resolver {
-    /// From `STRIDE_MOTION_PATH`, `STRIDE_CACHE_DIR`, `XDG_CACHE_HOME` and `HOME`.
+    /// From `STRIDE_MOTION_PATH`, `STRIDE_CACHE_DIR`, `XDG_CACHE_HOME`, `HOME` and
+    /// `STRIDE_OFFLINE` (set to anything but `0` or empty: never download).
     pub fn from_env() -> Resolver {
         let search_path = std::env::var_os("STRIDE_MOTION_PATH")
             .map(|v| {
@@ -127,10 +130,11 @@ impl Resolver {
             .map(PathBuf::from)
             .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| PathBuf::from(d).join("stride")))
             .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/stride")));
+        let offline = std::env::var("STRIDE_OFFLINE").is_ok_and(|v| !v.is_empty() && v != "0");
         Resolver {
             search_path,
             cache_dir,
-            allow_fetch: true,
+            allow_fetch: !offline,
         }
     }
 

@@ -1,0 +1,125 @@
+//! `stride motion info|play` end to end, on DeepMimic's clips.
+
+#[path = "../crates/sim/tests/common/mod.rs"]
+mod common;
+
+use std::process::{Command, Output};
+
+fn stride(args: &[&str]) -> Option<Output> {
+    let motions = common::deepmimic_dir()?.join("motions");
+    Some(
+        Command::new(env!("CARGO_BIN_EXE_stride"))
+            .args(args)
+            .env("STRIDE_MOTION_PATH", motions)
+            // An empty cache that is not filled: only the search path counts here.
+            .env("STRIDE_CACHE_DIR", std::env::temp_dir().join("stride-test-empty-cache"))
+            .env("STRIDE_OFFLINE", "1")
+            .output()
+            .unwrap(),
+    )
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn info_prints_the_clip_facts_and_where_it_was_found() {
+    let Some(out) = stride(&["motion", "info", "jog"]) else {
+        return;
+    };
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for line in [
+        "frames    26",
+        "fps       30.00",
+        "duration  0.833 s",
+        "loop      wrap",
+        "speed     2.80 m/s",
+    ] {
+        assert!(stdout.contains(line), "`{line}` missing from\n{stdout}");
+    }
+    assert!(
+        stdout.contains("humanoid3d_jog.txt (STRIDE_MOTION_PATH)"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn play_writes_the_kinematic_playback() {
+    let path = std::env::temp_dir().join(format!("stride-play-{}.csv", std::process::id()));
+    let Some(out) = stride(&[
+        "motion",
+        "play",
+        "walk",
+        "--out",
+        path.to_str().unwrap(),
+        "--fps",
+        "60",
+        "--duration",
+        "2",
+    ]) else {
+        return;
+    };
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(&path).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 35 + 1);
+    assert_eq!(
+        (header[0], header[8], header[36]),
+        ("time", "chest_x", "lowest_foot_z")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 121, "2 s at 60 fps, both ends included");
+    // Walking on: past one cycle (1.267 s) the root keeps moving forward at about 0.98 m/s.
+    let speed = (rows[120][1] - rows[0][1]) / 2.0;
+    assert!((speed - 0.98).abs() < 0.1, "{speed}");
+    // Walk has a foot on the floor throughout.
+    assert!(
+        rows.iter().all(|r| r[36].abs() < 0.02),
+        "a foot leaves the floor"
+    );
+    std::fs::remove_file(path).unwrap();
+}
+
+#[test]
+fn unknown_motions_and_bad_files_exit_2_with_a_message() {
+    let Some(out) = stride(&["motion", "info", "moonwalk"]) else {
+        return;
+    };
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("motion `moonwalk` not found")
+            && stderr.contains("known motions: jog, run, walk"),
+        "{stderr}"
+    );
+
+    let bad = std::env::temp_dir().join(format!("stride-bad-clip-{}.txt", std::process::id()));
+    std::fs::write(&bad, "{\"Loop\": \"wrap\", \"Frames\": [[0.1, 0.0]]}").unwrap();
+    let out = stride(&["motion", "info", bad.to_str().unwrap()]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "{}: frames[0]: has 2 numbers, expected 44",
+            bad.display()
+        )),
+        "{stderr}"
+    );
+    std::fs::remove_file(bad).unwrap();
+
+    let out = stride(&[
+        "motion",
+        "play",
+        "walk",
+        "--out",
+        "/nonexistent/dir/walk.csv",
+    ])
+    .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("folder /nonexistent/dir does not exist"));
+}
