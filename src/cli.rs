@@ -28,6 +28,18 @@ pub enum Command {
     /// Inspect motion clips: where a name resolves to, and their kinematic playback.
     #[command(subcommand)]
     Motion(MotionCommand),
+
+    /// Compare the finished runs under DIR: report.md, report.csv and Figure 1 (png and svg).
+    ///
+    /// Per motion and scheme: discriminator reward (mean ± standard error over seeds), % change
+    /// against `fixed`, pose error, stability (variance over the last logs) and convergence
+    /// iteration. Figure 1: training-loss curves on run, discriminator reward by motion, and the
+    /// improvement over `fixed`.
+    Report {
+        /// A folder of run directories (as `stride ablate --out` makes).
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+    },
 }
 
 #[derive(Debug, Subcommand)]

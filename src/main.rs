@@ -5,6 +5,8 @@ mod cli;
 mod error;
 mod motion;
 mod output;
+mod report;
+mod run_dir;
 
 use std::process::ExitCode;
 
@@ -33,5 +35,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Balance(args) => balance::run(&args),
         Command::Motion(command) => motion::run(&command),
+        Command::Report { dir } => report::run(&dir),
     }
 }

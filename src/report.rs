@@ -1,0 +1,570 @@
+//! `stride report DIR`: the paper's comparison from a folder of finished runs — `report.md`,
+//! `report.csv` and Figure 1 (`figure1.png`, `figure1.svg`).
+//!
+//! A run counts when its folder holds a `summary.json` marked complete and a `metrics.csv`.
+//! Per run, the final value of a metric is its mean over the last [`FINAL_LOGS`] logs; per
+//! motion and scheme, runs (seeds) are summarised as mean ± standard error.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::Context;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::error::bad_input;
+use crate::output::write_atomically;
+use crate::run_dir::{METRICS_FILE, Metrics, RunSummary};
+
+/// Logs averaged for a run's final value, and over which its stability (variance) is measured.
+pub const FINAL_LOGS: usize = 10;
+/// The metrics column of Figure 1's training-loss panel.
+pub const LOSS_COLUMN: &str = "disc_loss";
+/// The motion whose loss curves Figure 1 shows.
+const LOSS_MOTION: &str = "run";
+
+/// One finished run, reduced to the numbers the report needs.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub motion: String,
+    pub scheme: String,
+    pub seed: u64,
+    /// Mean discriminator reward over the last logs.
+    pub disc_reward: f64,
+    /// Mean pose error over the last logs (radians).
+    pub pose_error: f64,
+    /// Variance of the discriminator reward over the last logs.
+    pub stability_variance: f64,
+    /// First logged iteration whose discriminator reward reaches 90 % of the final value.
+    pub convergence_iteration: f64,
+    /// (iteration, loss) of every log, for the loss panel.
+    pub loss_curve: Vec<(f64, f64)>,
+}
+
+/// Mean and standard error of the mean.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    pub mean: f64,
+    pub se: f64,
+}
+
+impl Estimate {
+    pub fn of(values: &[f64]) -> Estimate {
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let se = if values.len() > 1 {
+            let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            (var / n).sqrt()
+        } else {
+            0.0
+        };
+        Estimate { mean, se }
+    }
+}
+
+/// One row of the comparison: a motion and a scheme over its seeds.
+#[derive(Debug, Clone)]
+pub struct Row {
+    pub motion: String,
+    pub scheme: String,
+    pub seeds: usize,
+    pub disc_reward: Estimate,
+    /// % change of the mean discriminator reward against `fixed` on the same motion.
+    pub change_vs_fixed: Option<f64>,
+    pub pose_error: Estimate,
+    pub stability_variance: f64,
+    pub convergence_iteration: f64,
+}
+
+pub fn run(dir: &Path) -> anyhow::Result<()> {
+    if !dir.is_dir() {
+        return Err(bad_input(format!(
+            "{} is not a folder of runs",
+            dir.display()
+        )));
+    }
+    let runs = collect_runs(dir)?;
+    if runs.is_empty() {
+        return Err(bad_input(format!(
+            "{} holds no finished runs (folders with a complete summary.json and metrics.csv)",
+            dir.display()
+        )));
+    }
+    let rows = compare(&runs);
+    write_atomically(&dir.join("report.md"), markdown(&rows, &runs).as_bytes())?;
+    write_atomically(&dir.join("report.csv"), csv_table(&rows).as_bytes())?;
+    draw_figure(dir, &rows, &runs)?;
+    println!("{}", markdown(&rows, &runs));
+    eprintln!(
+        "stride: {} runs → {}, {}, {}, {}",
+        runs.len(),
+        dir.join("report.md").display(),
+        dir.join("report.csv").display(),
+        dir.join("figure1.png").display(),
+        dir.join("figure1.svg").display()
+    );
+    Ok(())
+}
+
+/// Every finished run in `dir` and its subfolders (two levels deep), sorted by motion, scheme
+/// and seed. Unfinished runs are skipped; a damaged finished one is an error.
+pub fn collect_runs(dir: &Path) -> anyhow::Result<Vec<RunResult>> {
+    let mut found = Vec::new();
+    let mut folders = vec![(dir.to_path_buf(), 0)];
+    while let Some((folder, depth)) = folders.pop() {
+        if let Some(summary) = RunSummary::read_if_complete(&folder)? {
+            found.push(reduce(&folder, summary)?);
+            continue;
+        }
+        if depth < 2 {
+            let entries = std::fs::read_dir(&folder)
+                .with_context(|| format!("cannot list {}", folder.display()))?;
+            for entry in entries.filter_map(Result::ok) {
+                if entry.path().is_dir() {
+                    folders.push((entry.path(), depth + 1));
+                }
+            }
+        }
+    }
+    found.sort_by(|a, b| {
+        (&a.motion, scheme_rank(&a.scheme), a.seed).cmp(&(
+            &b.motion,
+            scheme_rank(&b.scheme),
+            b.seed,
+        ))
+    });
+    Ok(found)
+}
+
+/// The paper's order of motions (walk, jog, run), then any other by name.
+fn motion_rank(name: &str) -> usize {
+    ["walk", "jog", "run"]
+        .iter()
+        .position(|m| *m == name)
+        .unwrap_or(3)
+}
+
+fn scheme_rank(name: &str) -> usize {
+    balancer::Scheme::ALL
+        .iter()
+        .position(|s| s.name() == name)
+        .unwrap_or(usize::MAX)
+}
+
+fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
+    let metrics = Metrics::read(&dir.join(METRICS_FILE))?;
+    let disc = metrics.column("disc_reward")?;
+    let pose = metrics.column("pose_error")?;
+    let iterations = metrics.column("iteration")?;
+    if disc.is_empty() {
+        return Err(bad_input(format!(
+            "{}: no logged rows",
+            dir.join(METRICS_FILE).display()
+        )));
+    }
+    let last = |values: &[f64]| values[values.len().saturating_sub(FINAL_LOGS)..].to_vec();
+    let final_disc = Estimate::of(&last(&disc)).mean;
+    let tail = last(&disc);
+    let variance = tail.iter().map(|v| (v - final_disc).powi(2)).sum::<f64>() / tail.len() as f64;
+    let convergence = disc
+        .iter()
+        .zip(&iterations)
+        // A relative tolerance, so that a value equal to 90 % up to rounding counts.
+        .find(|(d, _)| **d >= 0.9 * final_disc - 1e-9 * final_disc.abs())
+        .map_or(f64::NAN, |(_, it)| *it);
+    let loss_curve = match metrics.column(LOSS_COLUMN) {
+        Ok(loss) => iterations.iter().copied().zip(loss).collect(),
+        Err(_) => Vec::new(),
+    };
+    Ok(RunResult {
+        motion: summary.motion,
+        scheme: summary.scheme,
+        seed: summary.seed,
+        disc_reward: final_disc,
+        pose_error: Estimate::of(&last(&pose)).mean,
+        stability_variance: variance,
+        convergence_iteration: convergence,
+        loss_curve,
+    })
+}
+
+/// Groups runs by motion and scheme, in report order.
+pub fn compare(runs: &[RunResult]) -> Vec<Row> {
+    type Key = (usize, String, usize, String);
+    let mut groups: BTreeMap<Key, Vec<&RunResult>> = BTreeMap::new();
+    for r in runs {
+        let key = (
+            motion_rank(&r.motion),
+            r.motion.clone(),
+            scheme_rank(&r.scheme),
+            r.scheme.clone(),
+        );
+        groups.entry(key).or_default().push(r);
+    }
+    let mut rows: Vec<Row> = groups
+        .into_iter()
+        .map(|((_, motion, _, scheme), runs)| {
+            let pick = |f: fn(&RunResult) -> f64| runs.iter().map(|r| f(r)).collect::<Vec<f64>>();
+            Row {
+                motion,
+                scheme,
+                seeds: runs.len(),
+                disc_reward: Estimate::of(&pick(|r| r.disc_reward)),
+                change_vs_fixed: None,
+                pose_error: Estimate::of(&pick(|r| r.pose_error)),
+                stability_variance: Estimate::of(&pick(|r| r.stability_variance)).mean,
+                convergence_iteration: Estimate::of(&pick(|r| r.convergence_iteration)).mean,
+            }
+        })
+        .collect();
+    let baselines: BTreeMap<String, f64> = rows
+        .iter()
+        .filter(|r| r.scheme == "fixed")
+        .map(|r| (r.motion.clone(), r.disc_reward.mean))
+        .collect();
+    for row in &mut rows {
+        row.change_vs_fixed = baselines
+            .get(&row.motion)
+            .filter(|b| b.abs() > f64::EPSILON)
+            .map(|b| (row.disc_reward.mean - b) / b.abs() * 100.0);
+    }
+    rows
+}
+
+fn markdown(rows: &[Row], runs: &[RunResult]) -> String {
+    let mut md = String::from("# stride report\n\n");
+    md.push_str(&format!(
+        "{} runs. Final values are means over each run's last {FINAL_LOGS} logs; ± is the \
+         standard error over seeds. Stability is the variance of the discriminator reward over \
+         those logs; convergence is the first logged iteration at 90 % of the final value.\n\n",
+        runs.len()
+    ));
+    md.push_str("| motion | scheme | seeds | disc reward | vs fixed | pose error (rad) | stability (var) | convergence (iter) |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        md.push_str(&format!(
+            "| {} | {} | {} | {:.3} ± {:.3} | {} | {:.3} ± {:.3} | {:.2e} | {:.0} |\n",
+            r.motion,
+            r.scheme,
+            r.seeds,
+            r.disc_reward.mean,
+            r.disc_reward.se,
+            r.change_vs_fixed
+                .map_or("–".to_owned(), |c| format!("{c:+.1} %")),
+            r.pose_error.mean,
+            r.pose_error.se,
+            r.stability_variance,
+            r.convergence_iteration
+        ));
+    }
+    md
+}
+
+fn csv_table(rows: &[Row]) -> String {
+    let mut csv = String::from(
+        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration\n",
+    );
+    for r in rows {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{}\n",
+            r.motion,
+            r.scheme,
+            r.seeds,
+            r.disc_reward.mean,
+            r.disc_reward.se,
+            r.change_vs_fixed.map_or(String::new(), |c| c.to_string()),
+            r.pose_error.mean,
+            r.pose_error.se,
+            r.stability_variance,
+            r.convergence_iteration
+        ));
+    }
+    csv
+}
+
+const FIGURE_SIZE: (u32, u32) = (1500, 460);
+
+fn draw_figure(dir: &Path, rows: &[Row], runs: &[RunResult]) -> anyhow::Result<()> {
+    // The PNG backend writes its own file: draw to a temporary name and rename it into place.
+    let png = dir.join("figure1.png");
+    let tmp = dir.join(format!(".figure1.tmp-{}.png", std::process::id()));
+    let drawn = (|| -> DrawResult<()> {
+        let root = BitMapBackend::new(&tmp, FIGURE_SIZE).into_drawing_area();
+        draw_panels(&root, rows, runs)?;
+        root.present()?;
+        Ok(())
+    })();
+    let renamed = drawn
+        .map_err(|e| anyhow::anyhow!("drawing {}: {e}", png.display()))
+        .and_then(|()| {
+            std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))
+        });
+    if renamed.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    renamed?;
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, FIGURE_SIZE).into_drawing_area();
+        draw_panels(&root, rows, runs).map_err(|e| anyhow::anyhow!("drawing figure1.svg: {e}"))?;
+        root.present()
+            .map_err(|e| anyhow::anyhow!("drawing figure1.svg: {e}"))?;
+    }
+    write_atomically(&dir.join("figure1.svg"), svg.as_bytes())
+}
+
+type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn scheme_color(scheme: &str) -> RGBColor {
+    match scheme_rank(scheme) {
+        0 => RGBColor(90, 90, 90),
+        1 => RGBColor(31, 119, 180),
+        2 => RGBColor(255, 127, 14),
+        3 => RGBColor(44, 160, 44),
+        4 => RGBColor(214, 39, 40),
+        5 => RGBColor(148, 103, 189),
+        _ => RGBColor(140, 86, 75),
+    }
+}
+
+fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    rows: &[Row],
+    runs: &[RunResult],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((1, 3));
+    draw_loss_panel(&panels[0], runs)?;
+    draw_reward_panel(&panels[1], rows)?;
+    draw_change_panel(&panels[2], rows)?;
+    Ok(())
+}
+
+/// (a) Training-loss curves on `run`, one line per scheme (mean over seeds at each log).
+fn draw_loss_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    runs: &[RunResult],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let mut curves: BTreeMap<(usize, String), BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.motion == LOSS_MOTION) {
+        let curve = curves
+            .entry((scheme_rank(&r.scheme), r.scheme.clone()))
+            .or_default();
+        for &(it, loss) in &r.loss_curve {
+            curve.entry(it as i64).or_default().push(loss);
+        }
+    }
+    let points: Vec<(String, Vec<(f64, f64)>)> = curves
+        .into_iter()
+        .map(|((_, scheme), c)| {
+            let line = c
+                .into_iter()
+                .map(|(it, v)| (it as f64, v.iter().sum::<f64>() / v.len() as f64))
+                .collect();
+            (scheme, line)
+        })
+        .collect();
+    let all = points.iter().flat_map(|(_, p)| p.iter());
+    let (x_max, y_min, y_max) = all.fold(
+        (1.0f64, f64::INFINITY, f64::NEG_INFINITY),
+        |(x, lo, hi), &(px, py)| (x.max(px), lo.min(py), hi.max(py)),
+    );
+    let (y_min, y_max) = if y_min.is_finite() {
+        pad(y_min, y_max)
+    } else {
+        (0.0, 1.0)
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!("(a) {LOSS_COLUMN} on {LOSS_MOTION}"),
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x_max, y_min..y_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("iteration")
+        .y_desc(LOSS_COLUMN)
+        .draw()?;
+    for (scheme, line) in points {
+        let color = scheme_color(&scheme);
+        chart
+            .draw_series(LineSeries::new(line, color.stroke_width(2)))?
+            .label(scheme)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}
+
+fn pad(lo: f64, hi: f64) -> (f64, f64) {
+    let span = (hi - lo).abs().max(1e-6);
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+/// (b) Mean discriminator reward by motion and scheme, with standard-error bars.
+fn draw_reward_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    rows: &[Row],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let motions = motions_of(rows);
+    let schemes = schemes_of(rows);
+    let top = rows
+        .iter()
+        .map(|r| r.disc_reward.mean + r.disc_reward.se)
+        .fold(0.0f64, f64::max)
+        .max(0.1)
+        * 1.15;
+    let width = motions.len() as f64;
+    let mut chart = ChartBuilder::on(area)
+        .caption("(b) discriminator reward", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..width, 0.0..top)?;
+    let labels = motions.clone();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(motions.len() * 2 + 1)
+        .x_label_formatter(&|x| {
+            let i = x.floor() as usize;
+            if (x - i as f64 - 0.5).abs() < 0.26 {
+                labels.get(i).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc("mean ± s.e.")
+        .draw()?;
+    let slot = 0.8 / schemes.len().max(1) as f64;
+    for (s, scheme) in schemes.iter().enumerate() {
+        let color = scheme_color(scheme);
+        let bars: Vec<&Row> = rows.iter().filter(|r| &r.scheme == scheme).collect();
+        chart
+            .draw_series(bars.iter().map(|r| {
+                let m = motions.iter().position(|x| *x == r.motion).unwrap_or(0) as f64;
+                let x0 = m + 0.1 + s as f64 * slot;
+                Rectangle::new(
+                    [(x0, 0.0), (x0 + slot * 0.9, r.disc_reward.mean)],
+                    color.filled(),
+                )
+            }))?
+            .label(scheme.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
+        chart.draw_series(bars.iter().map(|r| {
+            let m = motions.iter().position(|x| *x == r.motion).unwrap_or(0) as f64;
+            let xc = m + 0.1 + (s as f64 + 0.45) * slot;
+            let e = r.disc_reward;
+            ErrorBar::new_vertical(xc, e.mean - e.se, e.mean, e.mean + e.se, BLACK.filled(), 6)
+        }))?;
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}
+
+/// (c) % change of the discriminator reward against `fixed`, by motion and scheme.
+fn draw_change_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    rows: &[Row],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let motions = motions_of(rows);
+    let schemes: Vec<String> = schemes_of(rows)
+        .into_iter()
+        .filter(|s| s != "fixed")
+        .collect();
+    let changes: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.scheme != "fixed" && r.change_vs_fixed.is_some())
+        .collect();
+    let (lo, hi) = changes
+        .iter()
+        .filter_map(|r| r.change_vs_fixed)
+        .fold((0.0f64, 0.0f64), |(lo, hi), c| (lo.min(c), hi.max(c)));
+    let (lo, hi) = pad(lo.min(-1.0), hi.max(1.0));
+    let width = motions.len() as f64;
+    let mut chart = ChartBuilder::on(area)
+        .caption("(c) improvement over fixed", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..width, lo..hi)?;
+    let labels = motions.clone();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(motions.len() * 2 + 1)
+        .x_label_formatter(&|x| {
+            let i = x.floor() as usize;
+            if (x - i as f64 - 0.5).abs() < 0.26 {
+                labels.get(i).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc("% change of disc reward")
+        .draw()?;
+    chart.draw_series(LineSeries::new(vec![(0.0, 0.0), (width, 0.0)], BLACK))?;
+    let slot = 0.8 / schemes.len().max(1) as f64;
+    for (s, scheme) in schemes.iter().enumerate() {
+        let color = scheme_color(scheme);
+        chart
+            .draw_series(changes.iter().filter(|r| &r.scheme == scheme).map(|r| {
+                let m = motions.iter().position(|x| *x == r.motion).unwrap_or(0) as f64;
+                let x0 = m + 0.1 + s as f64 * slot;
+                let c = r.change_vs_fixed.unwrap_or(0.0);
+                Rectangle::new(
+                    [(x0, 0.0_f64.min(c)), (x0 + slot * 0.9, 0.0_f64.max(c))],
+                    color.filled(),
+                )
+            }))?
+            .label(scheme.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
+    }
+    if !schemes.is_empty() {
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+    }
+    Ok(())
+}
+
+fn motions_of(rows: &[Row]) -> Vec<String> {
+    let mut motions: Vec<String> = rows.iter().map(|r| r.motion.clone()).collect();
+    motions.dedup();
+    motions
+}
+
+fn schemes_of(rows: &[Row]) -> Vec<String> {
+    let mut schemes: Vec<String> = rows.iter().map(|r| r.scheme.clone()).collect();
+    schemes.sort_by_key(|s| (scheme_rank(s), s.clone()));
+    schemes.dedup();
+    schemes
+}

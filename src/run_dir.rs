@@ -1,0 +1,105 @@
+//! The files of a run directory that other commands read: `summary.json` (what the run was,
+//! whether it finished, its final numbers) and `metrics.csv` (one row per log).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+
+use crate::error::bad_input;
+
+pub const SUMMARY_FILE: &str = "summary.json";
+pub const METRICS_FILE: &str = "metrics.csv";
+
+/// `summary.json`: written when a run starts (incomplete) and again when it ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub motion: String,
+    pub scheme: String,
+    pub seed: u64,
+    /// Whether the run reached its budget.
+    pub complete: bool,
+    pub iterations: u64,
+    pub samples: u64,
+    /// The last log's metrics, by column name.
+    #[serde(default)]
+    pub final_metrics: BTreeMap<String, f64>,
+}
+
+impl RunSummary {
+    /// The summary in `dir` if there is one and it says the run is complete.
+    ///
+    /// # Errors
+    ///
+    /// A `summary.json` that cannot be read or parsed (naming the file).
+    pub fn read_if_complete(dir: &Path) -> anyhow::Result<Option<RunSummary>> {
+        let path = dir.join(SUMMARY_FILE);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        let summary = RunSummary::read(&path)?;
+        Ok(summary.complete.then_some(summary))
+    }
+
+    pub fn read(path: &Path) -> anyhow::Result<RunSummary> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        serde_json::from_str(&text)
+            .map_err(|e| bad_input(format!("{}: not a stride run summary: {e}", path.display())))
+    }
+}
+
+/// A `metrics.csv` read back: its header and numeric rows.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    source: String,
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Metrics {
+    pub fn read(path: &Path) -> anyhow::Result<Metrics> {
+        let source = path.display().to_string();
+        let mut reader =
+            csv::Reader::from_path(path).with_context(|| format!("cannot read {source}"))?;
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(|e| bad_input(format!("{source}: {e}")))?
+            .iter()
+            .map(str::to_owned)
+            .collect();
+        let mut rows = Vec::new();
+        for record in reader.records() {
+            let record = record.map_err(|e| bad_input(format!("{source}: {e}")))?;
+            let line = record.position().map_or(0, |p| p.line());
+            let row = record
+                .iter()
+                .zip(&header)
+                .map(|(cell, name)| {
+                    cell.trim().parse::<f64>().map_err(|_| {
+                        bad_input(format!(
+                            "{source}:{line}: column `{name}`: `{cell}` is not a number"
+                        ))
+                    })
+                })
+                .collect::<anyhow::Result<Vec<f64>>>()?;
+            rows.push(row);
+        }
+        Ok(Metrics {
+            source,
+            header,
+            rows,
+        })
+    }
+
+    /// One column's values, in log order.
+    pub fn column(&self, name: &str) -> anyhow::Result<Vec<f64>> {
+        let index = self
+            .header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| bad_input(format!("{}: no column `{name}`", self.source)))?;
+        Ok(self.rows.iter().map(|r| r[index]).collect())
+    }
+}

@@ -1,0 +1,156 @@
+//! `stride report` end to end over run folders written by the test.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stride-report-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A finished run whose discriminator reward climbs linearly to `final_disc` over 20 logs
+/// (the last ten logs all hold `final_disc`, so its final value is exactly that).
+fn write_run(root: &Path, motion: &str, scheme: &str, seed: u64, final_disc: f64, pose: f64) {
+    let dir = root.join(format!("{motion}-{scheme}-{seed}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut csv = String::from("iteration,samples,alpha,disc_reward,pose_error,disc_loss\n");
+    for k in 0..20 {
+        let disc = final_disc * ((k + 1) as f64 / 10.0).min(1.0);
+        csv.push_str(&format!(
+            "{},{},0.5,{disc},{pose},{}\n",
+            (k + 1) * 10,
+            (k + 1) * 1000,
+            1.0 / (k + 1) as f64
+        ));
+    }
+    std::fs::write(dir.join("metrics.csv"), csv).unwrap();
+    std::fs::write(
+        dir.join("summary.json"),
+        format!(
+            r#"{{"motion": "{motion}", "scheme": "{scheme}", "seed": {seed}, "complete": true, "iterations": 200, "samples": 20000}}"#
+        ),
+    )
+    .unwrap();
+}
+
+fn stride(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_stride"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
+    let root = scratch("grid");
+    // fixed: 1.0 and 1.2 (mean 1.1, s.e. 0.1); full: 1.3 and 1.5 (mean 1.4, +27.3 %).
+    write_run(&root, "run", "fixed", 1, 1.0, 0.30);
+    write_run(&root, "run", "fixed", 2, 1.2, 0.32);
+    write_run(&root, "run", "full", 1, 1.3, 0.20);
+    write_run(&root, "run", "full", 2, 1.5, 0.22);
+    write_run(&root, "walk", "fixed", 1, 1.29, 0.1);
+    // An unfinished run is left out.
+    write_run(&root, "walk", "bounded", 1, 9.0, 0.1);
+    let unfinished = root.join("walk-bounded-1/summary.json");
+    let text = std::fs::read_to_string(&unfinished)
+        .unwrap()
+        .replace("true", "false");
+    std::fs::write(unfinished, text).unwrap();
+
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let csv = std::fs::read_to_string(root.join("report.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    let get = |motion: &str, scheme: &str| {
+        rows.iter()
+            .find(|r| r[0] == motion && r[1] == scheme)
+            .unwrap()
+            .clone()
+    };
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    let fixed = get("run", "fixed");
+    assert_eq!(fixed[2], "2");
+    assert!(
+        (num(fixed[3]) - 1.1).abs() < 1e-9 && (num(fixed[4]) - 0.1).abs() < 1e-9,
+        "{fixed:?}"
+    );
+    let full = get("run", "full");
+    assert!(
+        (num(full[5]) - (1.4 - 1.1) / 1.1 * 100.0).abs() < 1e-9,
+        "{full:?}"
+    );
+    assert!((num(full[6]) - 0.21).abs() < 1e-9);
+    // Linear climb: 90 % of the final value is first reached at the 9th log (iteration 90).
+    assert_eq!(num(full[9]), 90.0);
+    // The last ten logs are constant: no variance.
+    assert!(num(full[8]).abs() < 1e-12);
+
+    let md = std::fs::read_to_string(root.join("report.md")).unwrap();
+    assert!(
+        md.contains("| run | full | 2 | 1.400 ± 0.100 | +27.3 % |"),
+        "{md}"
+    );
+    assert!(!md.contains("bounded"));
+
+    let png = std::fs::read(root.join("figure1.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(
+        png.len() > 10_000,
+        "a blank image would compress to almost nothing"
+    );
+    let svg = std::fs::read_to_string(root.join("figure1.svg")).unwrap();
+    for text in [
+        "(a) disc_loss on run",
+        "(b) discriminator reward",
+        "(c) improvement over fixed",
+        "full",
+    ] {
+        assert!(svg.contains(text), "figure1.svg lacks `{text}`");
+    }
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn folders_without_runs_and_damaged_runs_are_errors() {
+    let empty = scratch("empty");
+    let out = stride(&["report", empty.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("holds no finished runs"));
+
+    write_run(&empty, "walk", "fixed", 1, 1.0, 0.1);
+    std::fs::write(
+        empty.join("walk-fixed-1/metrics.csv"),
+        "iteration,disc_reward,pose_error\n1,abc,0.1\n",
+    )
+    .unwrap();
+    let out = stride(&["report", empty.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("metrics.csv:2: column `disc_reward`: `abc` is not a number"),
+        "{stderr}"
+    );
+
+    std::fs::write(empty.join("walk-fixed-1/summary.json"), "{not json").unwrap();
+    let out = stride(&["report", empty.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("summary.json: not a stride run summary")
+    );
+
+    let out = stride(&["report", "/no/such/folder"]);
+    assert_eq!(out.status.code(), Some(2));
+    std::fs::remove_dir_all(empty).unwrap();
+}
