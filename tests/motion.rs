@@ -12,7 +12,10 @@ fn stride(args: &[&str]) -> Option<Output> {
             .args(args)
             .env("STRIDE_MOTION_PATH", motions)
             // An empty cache that is not filled: only the search path counts here.
-            .env("STRIDE_CACHE_DIR", std::env::temp_dir().join("stride-test-empty-cache"))
+            .env(
+                "STRIDE_CACHE_DIR",
+                std::env::temp_dir().join("stride-test-empty-cache"),
+            )
             .env("STRIDE_OFFLINE", "1")
             .output()
             .unwrap(),
