@@ -339,8 +339,8 @@ where
     root.fill(&WHITE)?;
     let panels = root.split_evenly((1, 3));
     draw_loss_panel(&panels[0], runs)?;
-    draw_reward_panel(&panels[1], rows)?;
-    draw_change_panel(&panels[2], rows)?;
+    draw_bar_panel(&panels[1], rows, &REWARD_PANEL)?;
+    draw_bar_panel(&panels[2], rows, &CHANGE_PANEL)?;
     Ok(())
 }
 
@@ -417,78 +417,37 @@ fn pad(lo: f64, hi: f64) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-/// (b) Mean discriminator reward by motion and scheme, with standard-error bars.
-fn draw_reward_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    rows: &[Row],
-) -> DrawResult<()>
-where
-    DB::ErrorType: 'static,
-{
-    let motions = motions_of(rows);
-    let schemes = schemes_of(rows);
-    let top = rows
-        .iter()
-        .map(|r| r.disc_reward.mean + r.disc_reward.se)
-        .fold(0.0f64, f64::max)
-        .max(0.1)
-        * 1.15;
-    let width = motions.len() as f64;
-    let mut chart = ChartBuilder::on(area)
-        .caption("(b) discriminator reward", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(56)
-        .build_cartesian_2d(0.0..width, 0.0..top)?;
-    let labels = motions.clone();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(motions.len() * 2 + 1)
-        .x_label_formatter(&|x| {
-            let i = x.floor() as usize;
-            if (x - i as f64 - 0.5).abs() < 0.26 {
-                labels.get(i).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        })
-        .y_desc("mean ± s.e.")
-        .draw()?;
-    let slot = 0.8 / schemes.len().max(1) as f64;
-    for (s, scheme) in schemes.iter().enumerate() {
-        let color = scheme_color(scheme);
-        let bars: Vec<&Row> = rows.iter().filter(|r| &r.scheme == scheme).collect();
-        chart
-            .draw_series(bars.iter().map(|r| {
-                let m = motions.iter().position(|x| *x == r.motion).unwrap_or(0) as f64;
-                let x0 = m + 0.1 + s as f64 * slot;
-                Rectangle::new(
-                    [(x0, 0.0), (x0 + slot * 0.9, r.disc_reward.mean)],
-                    color.filled(),
-                )
-            }))?
-            .label(scheme.clone())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
-        chart.draw_series(bars.iter().map(|r| {
-            let m = motions.iter().position(|x| *x == r.motion).unwrap_or(0) as f64;
-            let xc = m + 0.1 + (s as f64 + 0.45) * slot;
-            let e = r.disc_reward;
-            ErrorBar::new_vertical(xc, e.mean - e.se, e.mean, e.mean + e.se, BLACK.filled(), 6)
-        }))?;
-    }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
-    Ok(())
+/// One bar per motion and scheme: a panel's height, and its error bar if any.
+struct BarPanel {
+    caption: &'static str,
+    y_desc: &'static str,
+    value: fn(&Row) -> Option<f64>,
+    error: Option<fn(&Row) -> f64>,
+    with_fixed: bool,
 }
 
+/// (b) Mean discriminator reward by motion and scheme, with standard-error bars.
+const REWARD_PANEL: BarPanel = BarPanel {
+    caption: "(b) discriminator reward",
+    y_desc: "mean ± s.e.",
+    value: |r| Some(r.disc_reward.mean),
+    error: Some(|r| r.disc_reward.se),
+    with_fixed: true,
+};
+
 /// (c) % change of the discriminator reward against `fixed`, by motion and scheme.
-fn draw_change_panel<DB: DrawingBackend>(
+const CHANGE_PANEL: BarPanel = BarPanel {
+    caption: "(c) improvement over fixed",
+    y_desc: "% change of disc reward",
+    value: |r| r.change_vs_fixed,
+    error: None,
+    with_fixed: false,
+};
+
+fn draw_bar_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     rows: &[Row],
+    panel: &BarPanel,
 ) -> DrawResult<()>
 where
     DB::ErrorType: 'static,
@@ -496,59 +455,77 @@ where
     let motions = motions_of(rows);
     let schemes: Vec<String> = schemes_of(rows)
         .into_iter()
-        .filter(|s| s != "fixed")
+        .filter(|s| panel.with_fixed || s != "fixed")
         .collect();
-    let changes: Vec<&Row> = rows
+    // (motion index, scheme index, height, error)
+    let bars: Vec<(usize, usize, f64, f64)> = rows
         .iter()
-        .filter(|r| r.scheme != "fixed" && r.change_vs_fixed.is_some())
+        .filter_map(|r| {
+            let s = schemes.iter().position(|x| *x == r.scheme)?;
+            let m = motions.iter().position(|x| *x == r.motion)?;
+            let height = (panel.value)(r)?;
+            Some((m, s, height, panel.error.map_or(0.0, |e| e(r))))
+        })
         .collect();
-    let (lo, hi) = changes
+    let (lo, hi) = bars
         .iter()
-        .filter_map(|r| r.change_vs_fixed)
-        .fold((0.0f64, 0.0f64), |(lo, hi), c| (lo.min(c), hi.max(c)));
-    let (lo, hi) = pad(lo.min(-1.0), hi.max(1.0));
+        .fold((0.0f64, 0.0f64), |(lo, hi), &(_, _, h, e)| {
+            (lo.min(h - e), hi.max(h + e))
+        });
+    let (lo, hi) = pad(lo, hi.max(lo + 1e-3));
+    // Head room above the bars for the legend.
+    let (lo, hi) = (lo.min(0.0), hi + 0.45 * (hi - lo.min(0.0)));
     let width = motions.len() as f64;
     let mut chart = ChartBuilder::on(area)
-        .caption("(c) improvement over fixed", ("sans-serif", 22))
+        .caption(panel.caption, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(56)
         .build_cartesian_2d(0.0..width, lo..hi)?;
-    let labels = motions.clone();
     chart
         .configure_mesh()
         .disable_x_mesh()
         .x_labels(motions.len() * 2 + 1)
         .x_label_formatter(&|x| {
+            // Label the middle of each motion's group only.
             let i = x.floor() as usize;
             if (x - i as f64 - 0.5).abs() < 0.26 {
-                labels.get(i).cloned().unwrap_or_default()
+                motions.get(i).cloned().unwrap_or_default()
             } else {
                 String::new()
             }
         })
-        .y_desc("% change of disc reward")
+        .y_desc(panel.y_desc)
         .draw()?;
-    chart.draw_series(LineSeries::new(vec![(0.0, 0.0), (width, 0.0)], BLACK))?;
+    if lo < 0.0 {
+        chart.draw_series(LineSeries::new(vec![(0.0, 0.0), (width, 0.0)], BLACK))?;
+    }
     let slot = 0.8 / schemes.len().max(1) as f64;
+    let left = |m: usize, s: usize| m as f64 + 0.1 + s as f64 * slot;
     for (s, scheme) in schemes.iter().enumerate() {
         let color = scheme_color(scheme);
+        let mine = || bars.iter().filter(move |b| b.1 == s);
         chart
-            .draw_series(changes.iter().filter(|r| &r.scheme == scheme).map(|r| {
-                let m = motions.iter().position(|x| *x == r.motion).unwrap_or(0) as f64;
-                let x0 = m + 0.1 + s as f64 * slot;
-                let c = r.change_vs_fixed.unwrap_or(0.0);
+            .draw_series(mine().map(|&(m, s, h, _)| {
+                let x0 = left(m, s);
                 Rectangle::new(
-                    [(x0, 0.0_f64.min(c)), (x0 + slot * 0.9, 0.0_f64.max(c))],
+                    [(x0, h.min(0.0)), (x0 + slot * 0.9, h.max(0.0))],
                     color.filled(),
                 )
             }))?
             .label(scheme.clone())
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
+        if panel.error.is_some() {
+            chart.draw_series(mine().map(|&(m, s, h, e)| {
+                let xc = left(m, s) + 0.45 * slot;
+                ErrorBar::new_vertical(xc, h - e, h, h + e, BLACK.filled(), 6)
+            }))?;
+        }
     }
     if !schemes.is_empty() {
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .border_style(BLACK)
             .background_style(WHITE.mix(0.8))
             .draw()?;
