@@ -452,10 +452,20 @@ impl Humanoid {
     }
 
     /// Whether any body other than the two feet touches the floor (DeepMimic's early
-    /// termination condition). Valid after `step` or `forward`.
+    /// termination condition). Valid after `step` or `forward`. Allocation-free (the
+    /// environment calls it after every physics step).
     pub fn non_foot_ground_contact<M: ModelType>(&self, data: &MjData<M>) -> bool {
-        self.ground_contact_bodies(data)
-            .iter()
-            .any(|body| !self.feet.contains(body))
+        let geom_body = self.model.geom_bodyid();
+        let floor = self.floor as i32;
+        data.contact().iter().any(|contact| {
+            let other = if contact.geom[0] == floor {
+                contact.geom[1]
+            } else if contact.geom[1] == floor {
+                contact.geom[0]
+            } else {
+                return false;
+            };
+            other >= 0 && !self.feet.contains(&(geom_body[other as usize] as usize))
+        })
     }
 }

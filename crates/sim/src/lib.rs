@@ -54,6 +54,7 @@
 //! ```
 
 pub mod clip;
+pub mod env;
 mod error;
 mod humanoid;
 mod joint;
@@ -62,6 +63,10 @@ pub mod motions;
 mod wheel;
 
 pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose};
+pub use env::{
+    ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM,
+    ReferenceSampler, ResetMode, RewardConfig, StepOutcome, VecEnv, VecEnvConfig,
+};
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};
 pub use joint::{Joint, JointKind};

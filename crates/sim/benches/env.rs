@@ -1,0 +1,3 @@
+//! Environment throughput benchmarks (filled in by the next commit).
+
+fn main() {}

@@ -1,0 +1,690 @@
+//! The imitation environment: one humanoid, one clip, DeepMimic's reward and termination.
+//!
+//! # Timing and actions
+//!
+//! The physics runs at the model's step (1/120 s). An action holds for
+//! [`EnvConfig::substeps`] physics steps (4, so the policy acts at 30 Hz). An action is
+//! [`ACTION_DIM`] = 28 **PD targets in radians**, one per position actuator in actuator order
+//! (actuator `i` drives `qpos[7 + i]`, see the crate docs): the policy outputs targets
+//! directly, not offsets from the reference pose and not normalised values. Each target is
+//! clamped into its hinge's range before it is written to `ctrl` (a target past a limit would
+//! only push into the limit); the PD torque is limited by the model's `forcerange`.
+//!
+//! # Episodes
+//!
+//! [`ResetMode::ReferenceStateInit`] (training) starts at a uniformly random time of the clip,
+//! [`ResetMode::ClipStart`] (evaluation) at time 0. The state is the clip's pose and velocity
+//! at that time (velocities by central differences within one cycle, see
+//! [`write_clip_qvel`]); if a geom would start below the floor (the run clip's feet sink up to
+//! 7 cm), the whole character is lifted until its lowest point is on the floor.
+//!
+//! The motion time starts at the reset time and advances with the simulation; the reference
+//! for the reward is the clip at the motion time (a looping clip repeats, its root carried on
+//! by [`Clip::cycle_offset`] per cycle).
+//!
+//! An episode ends with [`Done::Failure`] when a body other than the feet touches the floor
+//! (checked after every physics step), when the state becomes non-finite, or when MuJoCo
+//! reports a bad state; it ends with [`Done::TimeLimit`] after [`EnvConfig::episode_seconds`]
+//! (default 10 s, half of DeepMimic's 20 s: ten seconds hold eight walk cycles, and shorter
+//! episodes give more random starts per sample on two cores), and at the end of a clip that
+//! does not loop. A failure on the last step is reported as a failure. Trainers bootstrap the
+//! value at a time limit and not at a failure.
+//!
+//! # Observations
+//!
+//! See [`OBS_DIM`] (the policy's), [`AMP_FRAME_DIM`] and [`AMP_OBS_DIM`] (the
+//! discriminator's) for sizes and layouts. The heading frame is the root's yaw-only frame: the
+//! rotation about world z that takes the world x axis to the root's forward axis projected on
+//! the floor. Reference AMP observations come from [`ReferenceSampler`] through the same
+//! functions the environment uses.
+
+mod features;
+mod reference;
+mod reward;
+mod vec;
+
+use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::clip::{Clip, LoopMode};
+use crate::humanoid::Humanoid;
+
+pub use features::{
+    CLIP_VELOCITY_WINDOW, ClipScratch, Data, clip_phase, clip_state, write_clip_qvel,
+    write_clip_state,
+};
+pub use reference::{ReferenceSampler, reference_amp_obs};
+pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
+pub use vec::{VecEnv, VecEnvConfig};
+
+use features::Snapshot;
+
+/// The random number generator of an environment (and of reference sampling).
+pub type EnvRng = ChaCha8Rng;
+
+/// The generator of environment `index` of a run with `seed`: ChaCha8 seeded from `seed`, on
+/// stream `index`. Each environment owns its stream, so a vector run does not depend on how
+/// environments are spread over threads.
+pub fn env_rng(seed: u64, index: u64) -> EnvRng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index);
+    rng
+}
+
+/// Number of actions: one PD target (radians) per actuator.
+pub const ACTION_DIM: usize = 28;
+
+/// Bodies of the character (all but MuJoCo's world body), in model order: root, chest, neck,
+/// right shoulder, right elbow, right wrist, left shoulder, left elbow, left wrist, right hip,
+/// right knee, right ankle, left hip, left knee, left ankle.
+pub const NUM_BODIES: usize = 15;
+
+/// Size of the policy observation, 225, all in the root's heading frame:
+///
+/// | offset | size | what |
+/// |---|---|---|
+/// | 0 | 1 | root height above the floor (m) |
+/// | 1 | 42 | positions of the 14 bodies after the root, relative to the root (m) |
+/// | 43 | 90 | rotations of all 15 bodies: tangent (R·x̂, 3) then normal (R·ẑ, 3) each |
+/// | 133 | 45 | linear velocities of the 15 body origins (world velocity, m/s) |
+/// | 178 | 45 | angular velocities of the 15 bodies (world velocity, rad/s) |
+/// | 223 | 2 | clip phase φ as sin(2πφ), cos(2πφ) |
+///
+/// Body order is [`NUM_BODIES`]'s. Velocities are world velocities rotated into the heading
+/// frame (not relative to the root's velocity), as DeepMimic's state has them.
+pub const OBS_DIM: usize = 1 + 3 * (NUM_BODIES - 1) + 6 * NUM_BODIES + 3 * NUM_BODIES * 2 + 2;
+
+/// Size of one AMP frame, 105 (DESIGN §5), heading frame throughout:
+///
+/// | offset | size | what |
+/// |---|---|---|
+/// | 0 | 1 | root height (m) |
+/// | 1 | 6 | root rotation, tangent then normal |
+/// | 7 | 3 | root linear velocity (m/s) |
+/// | 10 | 3 | root angular velocity (rad/s) |
+/// | 13 | 52 | joint local rotations in [`crate::Joint::ALL`] order: 6 (tangent, normal) per spherical joint, the angle per revolute joint |
+/// | 65 | 28 | hinge velocities (`qvel[6..34]`, actuator order, rad/s) |
+/// | 93 | 12 | right ankle, left ankle, right wrist, left wrist relative to the root (m) |
+pub const AMP_FRAME_DIM: usize = 1 + 6 + 3 + 3 + (8 * 6 + 4) + 28 + 4 * 3;
+
+/// Size of one discriminator sample: the previous policy step's AMP frame, then this step's.
+pub const AMP_OBS_DIM: usize = 2 * AMP_FRAME_DIM;
+
+/// What an environment cannot do.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The action has the wrong number of entries.
+    #[error("action has {got} numbers, expected {expected}")]
+    ActionLength {
+        /// Numbers expected.
+        expected: usize,
+        /// Numbers given.
+        got: usize,
+    },
+    /// An action entry is NaN or infinite.
+    #[error("action[{index}] is {value}, expected a finite PD target in radians")]
+    NonFiniteAction {
+        /// Position in the action (or in the flat batch of actions).
+        index: usize,
+        /// The value.
+        value: f32,
+    },
+    /// A state given to [`Env::set_state`] has the wrong length or a non-finite entry.
+    #[error("{what}: {message}")]
+    State {
+        /// `qpos` or `qvel`.
+        what: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A configuration field is out of range.
+    #[error("environment config: `{field}` {message}")]
+    Config {
+        /// The field's name.
+        field: &'static str,
+        /// What is expected.
+        message: String,
+    },
+    /// The model is not laid out as this environment expects.
+    #[error("the model does not fit the environment: {0}")]
+    Layout(String),
+    /// The thread pool of a vector environment could not be built.
+    #[error("cannot start the environment threads: {0}")]
+    ThreadPool(String),
+}
+
+/// How an episode starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResetMode {
+    /// Reference state initialisation: the clip's state at a uniformly random time (training).
+    ReferenceStateInit,
+    /// The clip's state at time 0 (evaluation).
+    ClipStart,
+}
+
+/// Whether a step ended the episode, and how.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Done {
+    /// The episode goes on.
+    #[default]
+    No,
+    /// Early termination: a non-foot body touched the floor, or the state went bad. The value
+    /// of the final state is zero.
+    Failure,
+    /// Time-out (episode length, or the end of a clip that does not loop): the state is a
+    /// normal one, and a trainer should bootstrap its value.
+    TimeLimit,
+}
+
+impl Done {
+    /// Whether the episode ended.
+    pub fn is_done(self) -> bool {
+        self != Done::No
+    }
+}
+
+/// Configuration of an [`Env`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnvConfig {
+    /// How [`Env::reset`] starts an episode.
+    pub reset_mode: ResetMode,
+    /// Episode length limit in seconds of simulated time (10).
+    pub episode_seconds: f64,
+    /// Physics steps per action (4: 30 Hz at the 1/120 s physics step).
+    pub substeps: usize,
+    /// End episodes when a non-foot body touches the floor (true). Off, only non-finite or
+    /// unstable states fail.
+    pub early_termination: bool,
+    /// The imitation reward.
+    pub reward: RewardConfig,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            reset_mode: ResetMode::ReferenceStateInit,
+            episode_seconds: 10.0,
+            substeps: 4,
+            early_termination: true,
+            reward: RewardConfig::default(),
+        }
+    }
+}
+
+impl EnvConfig {
+    /// The configuration for evaluation: episodes start at the clip's start.
+    pub fn eval() -> Self {
+        EnvConfig {
+            reset_mode: ResetMode::ClipStart,
+            ..EnvConfig::default()
+        }
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        if !(self.episode_seconds.is_finite() && self.episode_seconds > 0.0) {
+            return Err(EnvError::Config {
+                field: "episode_seconds",
+                message: format!("is {}, expected a positive number", self.episode_seconds),
+            });
+        }
+        if self.substeps == 0 || self.substeps > 1000 {
+            return Err(EnvError::Config {
+                field: "substeps",
+                message: format!("is {}, expected 1 to 1000", self.substeps),
+            });
+        }
+        if let Some(field) = self.reward.invalid_field() {
+            return Err(EnvError::Config {
+                field,
+                message: "must be a finite number ≥ 0".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What one [`Env::step`] produced besides the observations (read those with
+/// [`Env::observation`] and [`Env::amp_observation`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepOutcome {
+    /// The task (imitation) reward, [`RewardTerms::total`].
+    pub reward: f32,
+    /// Whether and how the episode ended.
+    pub done: Done,
+    /// RMS over joints of the angle between simulated and reference joint rotations (rad).
+    pub pose_error: f32,
+    /// The reward's terms.
+    pub terms: RewardTerms,
+}
+
+/// Reported for a state that went non-finite: nothing can be measured, so the pose error is the
+/// largest possible angle and the reward is zero.
+const POSE_ERROR_OF_A_BROKEN_STATE: f64 = std::f64::consts::PI;
+
+/// One humanoid imitating one clip in MuJoCo. See the module docs for the rules.
+pub struct Env {
+    humanoid: Arc<Humanoid>,
+    clip: Arc<Clip>,
+    config: EnvConfig,
+    rng: EnvRng,
+    /// The simulated character.
+    sim: Data,
+    /// The reference character: kinematics only, set from the clip at the motion time.
+    reference: Data,
+    scratch: ClipScratch,
+    joint_weights: [f64; 13],
+    ctrl_range: Vec<[f64; 2]>,
+    /// Motion time at the last reset.
+    start_time: f64,
+    /// Physics steps since the last reset.
+    physics_steps: u64,
+    /// Policy steps since the last reset.
+    policy_steps: u64,
+    /// Policy steps after which the episode times out.
+    max_policy_steps: u64,
+    sim_snapshot: Snapshot,
+    ref_snapshot: Snapshot,
+    obs: [f32; OBS_DIM],
+    amp_prev: [f32; AMP_FRAME_DIM],
+    amp_frame: [f32; AMP_FRAME_DIM],
+}
+
+impl std::fmt::Debug for Env {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Env")
+            .field("clip", &self.clip.source())
+            .field("config", &self.config)
+            .field("motion_time", &self.motion_time())
+            .field("policy_steps", &self.policy_steps)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Checks that `humanoid` has the body and actuator layout the observation sizes assume.
+fn check_layout(humanoid: &Humanoid) -> Result<(), EnvError> {
+    let nbody = humanoid.model().nbody() as usize;
+    if humanoid.nu() != ACTION_DIM {
+        return Err(EnvError::Layout(format!(
+            "{} actuators, expected {ACTION_DIM}",
+            humanoid.nu()
+        )));
+    }
+    if humanoid.root_body() != 1 || nbody != NUM_BODIES + 1 {
+        return Err(EnvError::Layout(format!(
+            "{nbody} bodies with the root at {}, expected the world, then the root and {} more",
+            humanoid.root_body(),
+            NUM_BODIES - 1
+        )));
+    }
+    Ok(())
+}
+
+impl Env {
+    /// A new environment, reset (by `config.reset_mode`) and ready to step. `rng` drives the
+    /// random reset times; use [`env_rng`] for a seeded one.
+    pub fn new(
+        humanoid: Arc<Humanoid>,
+        clip: Arc<Clip>,
+        config: EnvConfig,
+        rng: EnvRng,
+    ) -> Result<Env, EnvError> {
+        config.validate()?;
+        check_layout(&humanoid)?;
+        let policy_dt = config.substeps as f64 * humanoid.timestep();
+        let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
+        let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
+        let mut env = Env {
+            sim: humanoid.new_data(),
+            reference: humanoid.new_data(),
+            scratch: ClipScratch::new(&humanoid),
+            joint_weights: reward::joint_weights(config.reward.joint_weighting),
+            ctrl_range,
+            humanoid,
+            clip,
+            config,
+            rng,
+            start_time: 0.0,
+            physics_steps: 0,
+            policy_steps: 0,
+            max_policy_steps,
+            sim_snapshot: Snapshot::default(),
+            ref_snapshot: Snapshot::default(),
+            obs: [0.0; OBS_DIM],
+            amp_prev: [0.0; AMP_FRAME_DIM],
+            amp_frame: [0.0; AMP_FRAME_DIM],
+        };
+        env.reset();
+        Ok(env)
+    }
+
+    /// Starts a new episode by the configured [`ResetMode`]; returns the first observation.
+    pub fn reset(&mut self) -> &[f32; OBS_DIM] {
+        self.reset_with(self.config.reset_mode)
+    }
+
+    /// Starts a new episode by `mode`; returns the first observation.
+    pub fn reset_with(&mut self, mode: ResetMode) -> &[f32; OBS_DIM] {
+        let time = match mode {
+            ResetMode::ClipStart => 0.0,
+            ResetMode::ReferenceStateInit => {
+                let duration = self.clip.duration();
+                if duration > 0.0 {
+                    self.rng.random_range(0.0..duration)
+                } else {
+                    0.0
+                }
+            }
+        };
+        self.reset_at(time)
+    }
+
+    /// Starts a new episode from the clip's state at motion time `time` (seconds; non-finite
+    /// times count as 0), lifted off the floor if a geom would start below it.
+    pub fn reset_at(&mut self, time: f64) -> &[f32; OBS_DIM] {
+        let time = if time.is_finite() { time } else { 0.0 };
+        // mj_resetData clears warm starts and warnings: an episode depends only on its start.
+        self.sim.reset();
+        features::set_clip_state(
+            &self.humanoid,
+            &self.clip,
+            time,
+            &mut self.scratch,
+            &mut self.sim,
+        );
+        self.sim.kinematics();
+        let lowest = self.humanoid.lowest_point(&self.sim);
+        if lowest < 0.0 {
+            self.sim.qpos_mut()[2] -= lowest;
+        }
+        self.begin_episode(time);
+        &self.obs
+    }
+
+    /// Sets the simulated state exactly (no lift) and starts an episode at motion time
+    /// `motion_time`: for tests, evaluation from recorded states, and for comparing features.
+    pub fn set_state(
+        &mut self,
+        qpos: &[f64],
+        qvel: &[f64],
+        motion_time: f64,
+    ) -> Result<&[f32; OBS_DIM], EnvError> {
+        for (what, values, expected) in [
+            ("qpos", qpos, self.humanoid.nq()),
+            ("qvel", qvel, self.humanoid.nv()),
+        ] {
+            if values.len() != expected {
+                return Err(EnvError::State {
+                    what,
+                    message: format!("has {} numbers, expected {expected}", values.len()),
+                });
+            }
+            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+                return Err(EnvError::State {
+                    what,
+                    message: format!("entry {i} is {}", values[i]),
+                });
+            }
+        }
+        let motion_time = if motion_time.is_finite() {
+            motion_time
+        } else {
+            0.0
+        };
+        self.sim.reset();
+        self.sim.qpos_mut().copy_from_slice(qpos);
+        self.sim.qvel_mut().copy_from_slice(qvel);
+        self.begin_episode(motion_time);
+        Ok(&self.obs)
+    }
+
+    /// After the simulated state was set: counters, contacts, features, reference.
+    fn begin_episode(&mut self, time: f64) {
+        self.start_time = time;
+        self.physics_steps = 0;
+        self.policy_steps = 0;
+        self.sim.set_time(0.0);
+        // Full forward pass: contacts for the first termination check, and a ctrl that holds
+        // the current pose until the first action.
+        let hinges = self.humanoid.root_qpos().end;
+        let nu = self.humanoid.nu();
+        let mut targets = [0.0f64; ACTION_DIM];
+        targets[..nu].copy_from_slice(&self.sim.qpos()[hinges..hinges + nu]);
+        self.sim.ctrl_mut().copy_from_slice(&targets[..nu]);
+        self.sim.forward();
+        self.sim.subtree_vel();
+        self.read_sim_features();
+        self.amp_prev = self.amp_frame;
+        self.update_reference();
+    }
+
+    /// Physics step duration × substeps: the time one action holds (1/30 s by default).
+    pub fn policy_dt(&self) -> f64 {
+        self.config.substeps as f64 * self.humanoid.timestep()
+    }
+
+    /// Applies `action` (PD targets, see the module docs) for [`EnvConfig::substeps`] physics
+    /// steps, then computes observations, reward and termination. Does not reset: after a
+    /// `done`, call [`Env::reset`] (a [`VecEnv`] does that itself). Allocation-free.
+    pub fn step(&mut self, action: &[f32]) -> Result<StepOutcome, EnvError> {
+        check_action(action, 0)?;
+        Ok(self.step_checked(action))
+    }
+
+    /// [`Env::step`] for an action already checked by [`check_action`].
+    fn step_checked(&mut self, action: &[f32]) -> StepOutcome {
+        {
+            let ctrl = self.sim.ctrl_mut();
+            for ((c, &a), range) in ctrl.iter_mut().zip(action).zip(&self.ctrl_range) {
+                *c = (a as f64).clamp(range[0], range[1]);
+            }
+        }
+        self.amp_prev = self.amp_frame;
+        let warnings_before = features::instability_warnings(&self.sim);
+        let mut failed = false;
+        let mut broken = false;
+        for _ in 0..self.config.substeps {
+            self.sim.step();
+            self.physics_steps += 1;
+            if features::instability_warnings(&self.sim) != warnings_before
+                || !features::state_is_finite(&self.sim)
+            {
+                broken = true;
+                break;
+            }
+            if self.config.early_termination && self.humanoid.non_foot_ground_contact(&self.sim) {
+                failed = true;
+                break;
+            }
+        }
+        self.policy_steps += 1;
+
+        if broken {
+            self.obs.fill(0.0);
+            self.amp_frame.fill(0.0);
+            return StepOutcome {
+                reward: 0.0,
+                done: Done::Failure,
+                pose_error: POSE_ERROR_OF_A_BROKEN_STATE as f32,
+                terms: RewardTerms::default(),
+            };
+        }
+        features::update_kinematics(&mut self.sim);
+        self.read_sim_features();
+        self.update_reference();
+        let terms = self.reward_terms();
+        let pose_error = reward::pose_error(&self.sim_snapshot, &self.ref_snapshot);
+        let clip_ended =
+            self.clip.loop_mode() == LoopMode::None && self.motion_time() >= self.clip.duration();
+        let done = if failed {
+            Done::Failure
+        } else if self.policy_steps >= self.max_policy_steps || clip_ended {
+            Done::TimeLimit
+        } else {
+            Done::No
+        };
+        StepOutcome {
+            reward: terms.total as f32,
+            done,
+            pose_error: pose_error as f32,
+            terms,
+        }
+    }
+
+    /// Reads the snapshot, observation and AMP frame of the simulated state (after the
+    /// kinematics are up to date).
+    fn read_sim_features(&mut self) {
+        self.sim_snapshot = Snapshot::read(&self.humanoid, &self.sim);
+        let phase = self.phase();
+        features::write_policy_obs(
+            &self.humanoid,
+            &self.sim,
+            &self.sim_snapshot,
+            phase,
+            &mut self.obs,
+        );
+        features::write_amp_frame(
+            &self.humanoid,
+            &self.sim,
+            &self.sim_snapshot,
+            &mut self.amp_frame,
+        );
+    }
+
+    /// Sets the reference character to the clip at the motion time and reads its snapshot.
+    fn update_reference(&mut self) {
+        let time = self.motion_time();
+        features::set_clip_state(
+            &self.humanoid,
+            &self.clip,
+            time,
+            &mut self.scratch,
+            &mut self.reference,
+        );
+        features::update_kinematics(&mut self.reference);
+        self.ref_snapshot = Snapshot::read(&self.humanoid, &self.reference);
+    }
+
+    fn reward_terms(&self) -> RewardTerms {
+        reward::imitation_reward(
+            &self.config.reward,
+            &self.joint_weights,
+            &self.humanoid,
+            &self.sim_snapshot,
+            &self.sim,
+            &self.ref_snapshot,
+            &self.reference,
+        )
+    }
+
+    /// The reward terms and pose error of the current state against the reference at the
+    /// current motion time, as a step ending here would report them (without stepping).
+    pub fn evaluate(&self) -> (RewardTerms, f64) {
+        (
+            self.reward_terms(),
+            reward::pose_error(&self.sim_snapshot, &self.ref_snapshot),
+        )
+    }
+
+    /// The current policy observation ([`OBS_DIM`]).
+    pub fn observation(&self) -> &[f32; OBS_DIM] {
+        &self.obs
+    }
+
+    /// The current AMP frame ([`AMP_FRAME_DIM`]).
+    pub fn amp_frame(&self) -> &[f32; AMP_FRAME_DIM] {
+        &self.amp_frame
+    }
+
+    /// The discriminator sample of the last step ([`AMP_OBS_DIM`]): the frame before it, then
+    /// the frame after it. Right after a reset both halves are the reset state's frame.
+    pub fn write_amp_observation(&self, out: &mut [f32]) {
+        out[..AMP_FRAME_DIM].copy_from_slice(&self.amp_prev);
+        out[AMP_FRAME_DIM..AMP_OBS_DIM].copy_from_slice(&self.amp_frame);
+    }
+
+    /// [`Env::write_amp_observation`] into a new array.
+    pub fn amp_observation(&self) -> [f32; AMP_OBS_DIM] {
+        let mut out = [0.0; AMP_OBS_DIM];
+        self.write_amp_observation(&mut out);
+        out
+    }
+
+    /// Motion time (seconds): the reset time plus the simulated time since the reset.
+    pub fn motion_time(&self) -> f64 {
+        self.start_time + self.physics_steps as f64 * self.humanoid.timestep()
+    }
+
+    /// Simulated seconds since the reset.
+    pub fn episode_time(&self) -> f64 {
+        self.physics_steps as f64 * self.humanoid.timestep()
+    }
+
+    /// Policy steps since the reset.
+    pub fn episode_steps(&self) -> u64 {
+        self.policy_steps
+    }
+
+    /// The clip phase at the motion time (see [`clip_phase`]).
+    pub fn phase(&self) -> f64 {
+        features::clip_phase(&self.clip, self.motion_time())
+    }
+
+    /// Writes the clip's hinge angles at motion time `time` into `targets` (28, actuator
+    /// order): the PD targets that would track the reference exactly.
+    pub fn reference_targets(&self, time: f64, targets: &mut [f32]) {
+        let pose = self.clip.pose_at(time);
+        let mut qpos = [0.0f64; 64];
+        let nq = self.humanoid.nq();
+        pose.write_qpos(&self.humanoid, &mut qpos[..nq]);
+        let hinges = self.humanoid.root_qpos().end;
+        for (t, q) in targets.iter_mut().zip(&qpos[hinges..nq]) {
+            *t = *q as f32;
+        }
+    }
+
+    /// The simulated MuJoCo state.
+    pub fn data(&self) -> &Data {
+        &self.sim
+    }
+
+    /// The reference MuJoCo state (the clip at the motion time; kinematics only).
+    pub fn reference_data(&self) -> &Data {
+        &self.reference
+    }
+
+    /// The humanoid model.
+    pub fn humanoid(&self) -> &Arc<Humanoid> {
+        &self.humanoid
+    }
+
+    /// The clip.
+    pub fn clip(&self) -> &Arc<Clip> {
+        &self.clip
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+}
+
+/// Checks an action's length and values; `offset` is added to the index in errors (for a flat
+/// batch of actions).
+pub(crate) fn check_action(action: &[f32], offset: usize) -> Result<(), EnvError> {
+    if action.len() != ACTION_DIM {
+        return Err(EnvError::ActionLength {
+            expected: ACTION_DIM,
+            got: action.len(),
+        });
+    }
+    if let Some(i) = action.iter().position(|a| !a.is_finite()) {
+        return Err(EnvError::NonFiniteAction {
+            index: offset + i,
+            value: action[i],
+        });
+    }
+    Ok(())
+}

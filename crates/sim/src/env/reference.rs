@@ -1,0 +1,135 @@
+//! Reference AMP observations: discriminator samples drawn from a clip.
+
+use std::sync::Arc;
+
+use rand::{Rng, RngExt};
+
+use crate::clip::Clip;
+use crate::humanoid::Humanoid;
+
+use super::features::{self, ClipScratch, Data, Snapshot};
+use super::{AMP_FRAME_DIM, AMP_OBS_DIM, EnvError, check_layout};
+
+/// Draws reference AMP observations from a clip through the environment's own feature code:
+/// it sets a MuJoCo state to the clip's pose and velocity, runs the kinematics and reads the
+/// same AMP frame an [`super::Env`] reads from its simulated character.
+///
+/// A sample is the frame at time `t` followed by the frame at `t + frame_dt` (the policy step,
+/// 1/30 s), with `t` uniform in `[0, duration − frame_dt)`: both frames lie inside one cycle,
+/// so no sample straddles the cut between a looping clip's last and first frames (which
+/// differ in DeepMimic's clips). The root is not lifted: the reference is the clip as it is.
+pub struct ReferenceSampler {
+    humanoid: Arc<Humanoid>,
+    clip: Arc<Clip>,
+    frame_dt: f64,
+    data: Data,
+    scratch: ClipScratch,
+}
+
+impl std::fmt::Debug for ReferenceSampler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReferenceSampler")
+            .field("clip", &self.clip.source())
+            .field("frame_dt", &self.frame_dt)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ReferenceSampler {
+    /// A sampler of `clip` whose pairs are `frame_dt` seconds apart (use
+    /// [`super::Env::policy_dt`], 1/30 s by default).
+    pub fn new(
+        humanoid: Arc<Humanoid>,
+        clip: Arc<Clip>,
+        frame_dt: f64,
+    ) -> Result<ReferenceSampler, EnvError> {
+        check_layout(&humanoid)?;
+        if !(frame_dt.is_finite() && frame_dt > 0.0) {
+            return Err(EnvError::Config {
+                field: "frame_dt",
+                message: format!("is {frame_dt}, expected a positive number of seconds"),
+            });
+        }
+        Ok(ReferenceSampler {
+            data: humanoid.new_data(),
+            scratch: ClipScratch::new(&humanoid),
+            humanoid,
+            clip,
+            frame_dt,
+        })
+    }
+
+    /// The clip.
+    pub fn clip(&self) -> &Arc<Clip> {
+        &self.clip
+    }
+
+    /// Seconds between the two frames of a sample.
+    pub fn frame_dt(&self) -> f64 {
+        self.frame_dt
+    }
+
+    /// The latest start time of a sample: `duration − frame_dt`, or 0 for a clip shorter than
+    /// one step (whose second frame is then the clip's end, held).
+    pub fn max_start_time(&self) -> f64 {
+        (self.clip.duration() - self.frame_dt).max(0.0)
+    }
+
+    /// Writes the AMP frame of the clip at `time` into `out` ([`AMP_FRAME_DIM`]).
+    pub fn write_frame(&mut self, time: f64, out: &mut [f32]) {
+        features::set_clip_state(
+            &self.humanoid,
+            &self.clip,
+            time,
+            &mut self.scratch,
+            &mut self.data,
+        );
+        features::update_kinematics(&mut self.data);
+        let snap = Snapshot::read(&self.humanoid, &self.data);
+        features::write_amp_frame(&self.humanoid, &self.data, &snap, out);
+    }
+
+    /// Writes the sample starting at `time` (frames at `time` and `time + frame_dt`) into
+    /// `out` ([`AMP_OBS_DIM`]). For a pair within one cycle keep `time` in
+    /// `[0, max_start_time()]`, as [`ReferenceSampler::sample_into`] does.
+    pub fn write_sample(&mut self, time: f64, out: &mut [f32]) {
+        let (first, second) = out[..AMP_OBS_DIM].split_at_mut(AMP_FRAME_DIM);
+        self.write_frame(time, first);
+        self.write_frame(time + self.frame_dt, second);
+    }
+
+    /// Fills `out` (a multiple of [`AMP_OBS_DIM`] long, row-major `[batch, AMP_OBS_DIM]`) with
+    /// samples at random times.
+    pub fn sample_into<R: Rng + ?Sized>(&mut self, rng: &mut R, out: &mut [f32]) {
+        let latest = self.max_start_time();
+        for row in out.chunks_exact_mut(AMP_OBS_DIM) {
+            let time = if latest > 0.0 {
+                rng.random_range(0.0..latest)
+            } else {
+                0.0
+            };
+            self.write_sample(time, row);
+        }
+    }
+
+    /// `batch` samples at random times, row-major `[batch, AMP_OBS_DIM]`.
+    pub fn sample<R: Rng + ?Sized>(&mut self, rng: &mut R, batch: usize) -> Vec<f32> {
+        let mut out = vec![0.0; batch * AMP_OBS_DIM];
+        self.sample_into(rng, &mut out);
+        out
+    }
+}
+
+/// `batch` reference AMP observations of `clip` (row-major `[batch, AMP_OBS_DIM]`), frames
+/// one policy step (1/30 s) apart. A convenience over [`ReferenceSampler`], which a trainer
+/// should keep instead to reuse its MuJoCo state.
+pub fn reference_amp_obs<R: Rng + ?Sized>(
+    humanoid: Arc<Humanoid>,
+    clip: Arc<Clip>,
+    rng: &mut R,
+    batch: usize,
+) -> Result<Vec<f32>, EnvError> {
+    let frame_dt = super::EnvConfig::default().substeps as f64 * humanoid.timestep();
+    let mut sampler = ReferenceSampler::new(humanoid, clip, frame_dt)?;
+    Ok(sampler.sample(rng, batch))
+}

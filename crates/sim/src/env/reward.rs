@@ -1,0 +1,251 @@
+//! DeepMimic's imitation (task) reward and the pose-error metric.
+//!
+//! ```text
+//! r = w_p·exp(−k_p·E_pose) + w_v·exp(−k_v·E_vel) + w_e·exp(−k_e·E_ee) + w_c·exp(−k_c·E_com)
+//! ```
+//!
+//! with the paper's weights (0.65, 0.1, 0.15, 0.1) and scales (2, 0.1, 40, ·), and the error
+//! terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
+//!
+//! * `E_pose = Σ_j w_j·θ_j²`, θ_j the angle of `q̂_j⁻¹·q_j` for each joint's local rotation,
+//!   the root's world rotation included as joint 0;
+//! * `E_vel = Σ_j w_j·‖ω̂_j − ω_j‖²`: the root's world angular velocity, and for each joint its
+//!   hinge rates (`qvel`, 3 for a spherical joint, 1 for a revolute one);
+//! * `E_ee`: the mean over the four end effectors (ankles, wrists) of `‖p̂_e − p_e‖²`, each
+//!   position relative to its own root in its own heading frame, except that the vertical
+//!   component is the height above the floor (DeepMimic does the same);
+//! * `E_com`: DeepMimic's code compares centre-of-mass **velocities**,
+//!   `com_err = 0.1·‖v̂_c − v_c‖²` with `com_scale = 10`, i.e. `exp(−1·‖v̂_c − v_c‖²)`; that is
+//!   the default here ([`ComTerm::Velocity`], `com_scale = 1`). The paper writes the COM
+//!   position with scale 10: [`ComTerm::Position`] with `com_scale = 10`.
+//!
+//! `w_j` are the character file's `DiffWeight`s (root 1, chest 0.5, neck 0.3, hips 0.5, knees
+//! 0.3, ankles 0.2, shoulders 0.3, elbows 0.2) normalised to sum to 1, as DeepMimic normalises
+//! them ([`JointWeighting::DeepMimic`]); [`JointWeighting::Uniform`] uses `w_j = 1` (the
+//! paper's plain sum).
+
+use crate::humanoid::Humanoid;
+use crate::joint::Joint;
+use crate::math::{self, Vec3};
+
+use super::features::{Data, Snapshot};
+
+/// Which centre-of-mass quantity the fourth reward term compares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ComTerm {
+    /// World COM velocity (DeepMimic's code).
+    Velocity,
+    /// World COM position (DeepMimic's paper).
+    Position,
+}
+
+/// How the pose and velocity errors weight the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointWeighting {
+    /// DeepMimic's `DiffWeight`s, normalised to sum to 1.
+    DeepMimic,
+    /// Every joint (and the root) weighted 1: the paper's plain sums.
+    Uniform,
+}
+
+/// Weights and scales of the imitation reward.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RewardConfig {
+    /// Weight of the joint-rotation term (0.65).
+    pub pose_weight: f64,
+    /// Weight of the joint-velocity term (0.1).
+    pub velocity_weight: f64,
+    /// Weight of the end-effector term (0.15).
+    pub end_effector_weight: f64,
+    /// Weight of the centre-of-mass term (0.1).
+    pub com_weight: f64,
+    /// Scale of the joint-rotation error (2).
+    pub pose_scale: f64,
+    /// Scale of the joint-velocity error (0.1).
+    pub velocity_scale: f64,
+    /// Scale of the end-effector error (40).
+    pub end_effector_scale: f64,
+    /// Scale of the centre-of-mass error (1 for velocities, DeepMimic's effective value).
+    pub com_scale: f64,
+    /// What the centre-of-mass term compares.
+    pub com_term: ComTerm,
+    /// How joints are weighted in the pose and velocity errors.
+    pub joint_weighting: JointWeighting,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            pose_weight: 0.65,
+            velocity_weight: 0.1,
+            end_effector_weight: 0.15,
+            com_weight: 0.1,
+            pose_scale: 2.0,
+            velocity_scale: 0.1,
+            end_effector_scale: 40.0,
+            com_scale: 1.0,
+            com_term: ComTerm::Velocity,
+            joint_weighting: JointWeighting::DeepMimic,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// The first field that is not a finite number ≥ 0, by name.
+    pub(crate) fn invalid_field(&self) -> Option<&'static str> {
+        [
+            ("pose_weight", self.pose_weight),
+            ("velocity_weight", self.velocity_weight),
+            ("end_effector_weight", self.end_effector_weight),
+            ("com_weight", self.com_weight),
+            ("pose_scale", self.pose_scale),
+            ("velocity_scale", self.velocity_scale),
+            ("end_effector_scale", self.end_effector_scale),
+            ("com_scale", self.com_scale),
+        ]
+        .into_iter()
+        .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+        .map(|(name, _)| name)
+    }
+}
+
+/// The four terms of one step's imitation reward (each in [0, 1], before weighting) and their
+/// weighted sum.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RewardTerms {
+    /// `exp(−k_p·E_pose)`.
+    pub pose: f64,
+    /// `exp(−k_v·E_vel)`.
+    pub velocity: f64,
+    /// `exp(−k_e·E_ee)`.
+    pub end_effector: f64,
+    /// `exp(−k_c·E_com)`.
+    pub com: f64,
+    /// The weighted sum, the task reward.
+    pub total: f64,
+}
+
+/// DeepMimic's `DiffWeight` of the root (joint 0 of the character file).
+const ROOT_DIFF_WEIGHT: f64 = 1.0;
+
+/// DeepMimic's `DiffWeight` of a joint (`characters/humanoid3d.txt`).
+fn diff_weight(joint: Joint) -> f64 {
+    match joint {
+        Joint::Chest => 0.5,
+        Joint::Neck => 0.3,
+        Joint::RightHip | Joint::LeftHip => 0.5,
+        Joint::RightKnee | Joint::LeftKnee => 0.3,
+        Joint::RightAnkle | Joint::LeftAnkle => 0.2,
+        Joint::RightShoulder | Joint::LeftShoulder => 0.3,
+        Joint::RightElbow | Joint::LeftElbow => 0.2,
+    }
+}
+
+/// The joint weights in use: `[root, Joint::ALL...]`.
+pub(crate) fn joint_weights(weighting: JointWeighting) -> [f64; 13] {
+    let mut w = [1.0; 13];
+    if weighting == JointWeighting::DeepMimic {
+        w[0] = ROOT_DIFF_WEIGHT;
+        for joint in Joint::ALL {
+            w[1 + joint as usize] = diff_weight(joint);
+        }
+        let total: f64 = w.iter().sum();
+        for x in &mut w {
+            *x /= total;
+        }
+    }
+    w
+}
+
+/// An end effector's position for the reward: relative to the root in the heading frame, with
+/// the height above the floor (z = 0) as the vertical component.
+fn end_effector_for_reward(snap: &Snapshot, i: usize) -> Vec3 {
+    let mut p = snap.end_effector_local(i);
+    p[2] = snap.end_effectors[i][2];
+    p
+}
+
+fn norm2(v: Vec3) -> f64 {
+    v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+}
+
+/// The imitation reward of the simulated state (`sim`, `sim_data`) against the reference
+/// (`reference`, `ref_data`); `weights` from [`joint_weights`].
+pub(crate) fn imitation_reward(
+    config: &RewardConfig,
+    weights: &[f64; 13],
+    humanoid: &Humanoid,
+    sim: &Snapshot,
+    sim_data: &Data,
+    reference: &Snapshot,
+    ref_data: &Data,
+) -> RewardTerms {
+    let root_angle = reference.root_rot.angle_to(sim.root_rot);
+    let mut pose_err = weights[0] * root_angle * root_angle;
+    let mut vel_err = weights[0] * norm2(math::sub(reference.root_angvel, sim.root_angvel));
+    let (sim_qvel, ref_qvel) = (sim_data.qvel(), ref_data.qvel());
+    for index in humanoid.joints() {
+        let j = index.joint as usize;
+        let angle = reference.joints[j].angle_to(sim.joints[j]);
+        pose_err += weights[1 + j] * angle * angle;
+        let rate_err: f64 = index
+            .qvel
+            .clone()
+            .map(|k| (ref_qvel[k] - sim_qvel[k]).powi(2))
+            .sum();
+        vel_err += weights[1 + j] * rate_err;
+    }
+    let ee_err = (0..4)
+        .map(|i| {
+            norm2(math::sub(
+                end_effector_for_reward(reference, i),
+                end_effector_for_reward(sim, i),
+            ))
+        })
+        .sum::<f64>()
+        / 4.0;
+    let com_err = match config.com_term {
+        ComTerm::Velocity => norm2(math::sub(reference.com_vel, sim.com_vel)),
+        ComTerm::Position => norm2(math::sub(reference.com_pos, sim.com_pos)),
+    };
+    let pose = (-config.pose_scale * pose_err).exp();
+    let velocity = (-config.velocity_scale * vel_err).exp();
+    let end_effector = (-config.end_effector_scale * ee_err).exp();
+    let com = (-config.com_scale * com_err).exp();
+    RewardTerms {
+        pose,
+        velocity,
+        end_effector,
+        com,
+        total: config.pose_weight * pose
+            + config.velocity_weight * velocity
+            + config.end_effector_weight * end_effector
+            + config.com_weight * com,
+    }
+}
+
+/// DESIGN §6's pose error of one step: the RMS over the 12 joints (root excluded, unweighted)
+/// of the angle between the simulated and the reference local joint rotation, in radians.
+pub(crate) fn pose_error(sim: &Snapshot, reference: &Snapshot) -> f64 {
+    let sum: f64 = sim
+        .joints
+        .iter()
+        .zip(&reference.joints)
+        .map(|(s, r)| r.angle_to(*s).powi(2))
+        .sum();
+    (sum / sim.joints.len() as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deepmimic_weights_sum_to_one_with_the_root_heaviest() {
+        let w = joint_weights(JointWeighting::DeepMimic);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!((w[0] - 1.0 / 4.8).abs() < 1e-12);
+        assert!(w.iter().all(|&x| x <= w[0]));
+        assert_eq!(joint_weights(JointWeighting::Uniform), [1.0; 13]);
+    }
+}

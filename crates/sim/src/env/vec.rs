@@ -1,0 +1,312 @@
+//! Many environments stepped in parallel, with flat buffers for a trainer.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::clip::Clip;
+use crate::humanoid::Humanoid;
+
+use super::{
+    ACTION_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM, check_action, env_rng,
+};
+
+/// Configuration of a [`VecEnv`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VecEnvConfig {
+    /// Every member's configuration.
+    pub env: EnvConfig,
+    /// Number of environments.
+    pub num_envs: usize,
+    /// Seed of the run: environment `i` draws from [`env_rng`]`(seed, i)`.
+    pub seed: u64,
+    /// Worker threads; 0 uses one per core. Results do not depend on it.
+    pub threads: usize,
+}
+
+impl Default for VecEnvConfig {
+    fn default() -> Self {
+        VecEnvConfig {
+            env: EnvConfig::default(),
+            num_envs: 16,
+            seed: 0,
+            threads: 0,
+        }
+    }
+}
+
+/// `num_envs` [`Env`]s stepped together on a thread pool, auto-resetting finished episodes.
+///
+/// After [`VecEnv::step`] the buffers hold, row-major `[num_envs, dim]`:
+///
+/// * [`observations`](VecEnv::observations) `[N, OBS_DIM]`: the observation to act on next —
+///   for an environment whose episode just ended, the first observation of the new episode;
+/// * [`terminal_observations`](VecEnv::terminal_observations) `[N, OBS_DIM]`: the last
+///   observation of the episode that ended at this step (for bootstrapping at a time limit);
+///   rows of environments that did not finish hold their observation as well;
+/// * [`rewards`](VecEnv::rewards) `[N]` (task reward), [`dones`](VecEnv::dones) `[N]`,
+///   [`terminated`](VecEnv::terminated) and [`truncated`](VecEnv::truncated) `[N]` (1.0 on a
+///   failure or a time limit, else 0.0), [`pose_errors`](VecEnv::pose_errors) `[N]`,
+///   [`episode_lengths`](VecEnv::episode_lengths) `[N]` (policy steps of the episode that
+///   ended, 0 where none did);
+/// * [`amp_observations`](VecEnv::amp_observations) `[N, AMP_OBS_DIM]`: each environment's
+///   transition of this step (into the terminal state where the episode ended).
+///
+/// Each environment owns its random stream, so a run depends on the seed only, not on the
+/// number of threads or on scheduling.
+pub struct VecEnv {
+    envs: Vec<Env>,
+    pool: rayon::ThreadPool,
+    obs: Vec<f32>,
+    terminal_obs: Vec<f32>,
+    amp_obs: Vec<f32>,
+    rewards: Vec<f32>,
+    dones: Vec<Done>,
+    terminated: Vec<f32>,
+    truncated: Vec<f32>,
+    pose_errors: Vec<f32>,
+    episode_lengths: Vec<u32>,
+}
+
+impl std::fmt::Debug for VecEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VecEnv")
+            .field("num_envs", &self.envs.len())
+            .field("threads", &self.pool.current_num_threads())
+            .finish_non_exhaustive()
+    }
+}
+
+/// One environment's rows of the output buffers.
+struct Rows<'a> {
+    obs: &'a mut [f32],
+    terminal_obs: &'a mut [f32],
+    amp_obs: &'a mut [f32],
+    reward: &'a mut f32,
+    done: &'a mut Done,
+    terminated: &'a mut f32,
+    truncated: &'a mut f32,
+    pose_error: &'a mut f32,
+    episode_length: &'a mut u32,
+}
+
+impl VecEnv {
+    /// Builds and resets `config.num_envs` environments of `clip`.
+    pub fn new(
+        humanoid: Arc<Humanoid>,
+        clip: Arc<Clip>,
+        config: VecEnvConfig,
+    ) -> Result<VecEnv, EnvError> {
+        if config.num_envs == 0 {
+            return Err(EnvError::Config {
+                field: "num_envs",
+                message: "is 0, expected at least 1".into(),
+            });
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(config.threads)
+            .thread_name(|i| format!("stride-env-{i}"))
+            .build()
+            .map_err(|e| EnvError::ThreadPool(e.to_string()))?;
+        let envs = (0..config.num_envs)
+            .map(|i| {
+                Env::new(
+                    Arc::clone(&humanoid),
+                    Arc::clone(&clip),
+                    config.env,
+                    env_rng(config.seed, i as u64),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = config.num_envs;
+        let mut vec_env = VecEnv {
+            envs,
+            pool,
+            obs: vec![0.0; n * OBS_DIM],
+            terminal_obs: vec![0.0; n * OBS_DIM],
+            amp_obs: vec![0.0; n * AMP_OBS_DIM],
+            rewards: vec![0.0; n],
+            dones: vec![Done::No; n],
+            terminated: vec![0.0; n],
+            truncated: vec![0.0; n],
+            pose_errors: vec![0.0; n],
+            episode_lengths: vec![0; n],
+        };
+        vec_env.copy_observations();
+        Ok(vec_env)
+    }
+
+    /// Copies every environment's current observation and AMP sample into the buffers.
+    fn copy_observations(&mut self) {
+        for (i, env) in self.envs.iter().enumerate() {
+            self.obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
+            self.terminal_obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
+            env.write_amp_observation(&mut self.amp_obs[i * AMP_OBS_DIM..(i + 1) * AMP_OBS_DIM]);
+        }
+    }
+
+    /// Resets every environment (by its configured mode); returns the observations.
+    pub fn reset(&mut self) -> &[f32] {
+        self.pool.install(|| {
+            self.envs.par_iter_mut().for_each(|env| {
+                env.reset();
+            })
+        });
+        self.copy_observations();
+        self.rewards.fill(0.0);
+        self.dones.fill(Done::No);
+        self.terminated.fill(0.0);
+        self.truncated.fill(0.0);
+        self.pose_errors.fill(0.0);
+        self.episode_lengths.fill(0);
+        &self.obs
+    }
+
+    /// Steps every environment with its row of `actions` (`[num_envs, ACTION_DIM]`,
+    /// row-major), resetting those whose episode ended. On an error nothing is stepped.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        if actions.len() != n * ACTION_DIM {
+            return Err(EnvError::ActionLength {
+                expected: n * ACTION_DIM,
+                got: actions.len(),
+            });
+        }
+        for (i, action) in actions.chunks_exact(ACTION_DIM).enumerate() {
+            check_action(action, i * ACTION_DIM)?;
+        }
+        // A tuple of parallel iterators zips them (rayon's `MultiZip`): no per-step
+        // allocation, one task per environment.
+        let parts = (
+            self.envs.par_iter_mut(),
+            actions.par_chunks_exact(ACTION_DIM),
+            self.obs.par_chunks_exact_mut(OBS_DIM),
+            self.terminal_obs.par_chunks_exact_mut(OBS_DIM),
+            self.amp_obs.par_chunks_exact_mut(AMP_OBS_DIM),
+            self.rewards.par_iter_mut(),
+            self.dones.par_iter_mut(),
+            self.terminated.par_iter_mut(),
+            self.truncated.par_iter_mut(),
+            self.pose_errors.par_iter_mut(),
+            self.episode_lengths.par_iter_mut(),
+        );
+        self.pool.install(|| {
+            parts.into_par_iter().for_each(
+                |(
+                    env,
+                    action,
+                    obs,
+                    terminal_obs,
+                    amp_obs,
+                    reward,
+                    done,
+                    terminated,
+                    truncated,
+                    pose_error,
+                    episode_length,
+                )| {
+                    let rows = Rows {
+                        obs,
+                        terminal_obs,
+                        amp_obs,
+                        reward,
+                        done,
+                        terminated,
+                        truncated,
+                        pose_error,
+                        episode_length,
+                    };
+                    step_one(env, action, rows);
+                },
+            );
+        });
+        Ok(())
+    }
+
+    /// Number of environments.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Worker threads in use.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// The environments.
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    /// The environments, e.g. to reset one by hand. The buffers are updated by the next
+    /// [`VecEnv::step`] or [`VecEnv::reset`] only.
+    pub fn envs_mut(&mut self) -> &mut [Env] {
+        &mut self.envs
+    }
+
+    /// `[num_envs, OBS_DIM]`: the observations to act on.
+    pub fn observations(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// `[num_envs, OBS_DIM]`: the last observation of each episode that ended at the last
+    /// step (before the automatic reset).
+    pub fn terminal_observations(&self) -> &[f32] {
+        &self.terminal_obs
+    }
+
+    /// `[num_envs, AMP_OBS_DIM]`: each environment's AMP transition of the last step.
+    pub fn amp_observations(&self) -> &[f32] {
+        &self.amp_obs
+    }
+
+    /// `[num_envs]`: task rewards of the last step.
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+
+    /// `[num_envs]`: how the last step ended each episode.
+    pub fn dones(&self) -> &[Done] {
+        &self.dones
+    }
+
+    /// `[num_envs]`: 1.0 where the last step ended in [`Done::Failure`].
+    pub fn terminated(&self) -> &[f32] {
+        &self.terminated
+    }
+
+    /// `[num_envs]`: 1.0 where the last step ended in [`Done::TimeLimit`].
+    pub fn truncated(&self) -> &[f32] {
+        &self.truncated
+    }
+
+    /// `[num_envs]`: pose errors (rad) of the last step.
+    pub fn pose_errors(&self) -> &[f32] {
+        &self.pose_errors
+    }
+
+    /// `[num_envs]`: the length in policy steps of each episode that ended at the last step,
+    /// 0 where none did.
+    pub fn episode_lengths(&self) -> &[u32] {
+        &self.episode_lengths
+    }
+}
+
+/// Steps one environment and fills its rows, resetting it if its episode ended.
+fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
+    let outcome = env.step_checked(action);
+    *rows.reward = outcome.reward;
+    *rows.done = outcome.done;
+    *rows.pose_error = outcome.pose_error;
+    *rows.terminated = f32::from(u8::from(outcome.done == Done::Failure));
+    *rows.truncated = f32::from(u8::from(outcome.done == Done::TimeLimit));
+    env.write_amp_observation(rows.amp_obs);
+    rows.terminal_obs.copy_from_slice(env.observation());
+    if outcome.done.is_done() {
+        *rows.episode_length = u32::try_from(env.episode_steps()).unwrap_or(u32::MAX);
+        env.reset();
+    } else {
+        *rows.episode_length = 0;
+    }
+    rows.obs.copy_from_slice(env.observation());
+}

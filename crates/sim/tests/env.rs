@@ -1,0 +1,499 @@
+//! The imitation environment: termination, reference tracking, AMP observations, the reward,
+//! determinism of the vector environment, time limits.
+
+mod common;
+
+use std::sync::Arc;
+
+use sim::env::{ReferenceSampler, clip_state, env_rng, reference_amp_obs};
+use sim::math::Quat;
+use sim::mujoco_rs::prelude::*;
+use sim::{
+    ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, Clip, Done, Env, EnvConfig, EnvError, Humanoid, Joint,
+    JointKind, OBS_DIM, ResetMode, VecEnv, VecEnvConfig,
+};
+
+fn humanoid() -> Arc<Humanoid> {
+    Arc::new(Humanoid::new().expect("the embedded model loads"))
+}
+
+fn load(name: &str) -> Option<Arc<Clip>> {
+    common::clip_path(name).map(|p| Arc::new(Clip::from_path(p).expect("clip loads")))
+}
+
+/// A clip that holds the zero pose, standing, for `seconds` (needs no data files).
+fn standing_clip(seconds: f64, looping: bool) -> Arc<Clip> {
+    let mut row = vec![seconds, 0.0, 0.8815, 0.0, 1.0, 0.0, 0.0, 0.0];
+    for joint in Joint::ALL {
+        match joint.kind() {
+            JointKind::Spherical => row.extend([1.0, 0.0, 0.0, 0.0]),
+            JointKind::Revolute => row.push(0.0),
+        }
+    }
+    let mut last = row.clone();
+    last[0] = 0.0;
+    let text = format!(
+        r#"{{"Loop": "{}", "Frames": [{row:?}, {last:?}]}}"#,
+        if looping { "wrap" } else { "none" }
+    );
+    Arc::new(Clip::from_json_str(&text, "standing").expect("standing clip parses"))
+}
+
+fn eval_env(h: &Arc<Humanoid>, clip: &Arc<Clip>) -> Env {
+    Env::new(h.clone(), clip.clone(), EnvConfig::eval(), env_rng(0, 0)).unwrap()
+}
+
+/// Steps with the clip's hinge angles at the end of each step as PD targets; returns the
+/// worst pose error, the root height range and the reward sum over `steps` steps, or the step
+/// at which the episode ended.
+fn track_reference(env: &mut Env, steps: usize) -> Result<(f32, f64, f64, f32), (usize, Done)> {
+    let mut targets = [0.0f32; ACTION_DIM];
+    let (mut worst, mut low, mut high, mut reward) = (0.0f32, f64::INFINITY, 0.0f64, 0.0f32);
+    for step in 0..steps {
+        env.reference_targets(env.motion_time() + env.policy_dt(), &mut targets);
+        let out = env.step(&targets).unwrap();
+        if out.done != Done::No {
+            return Err((step, out.done));
+        }
+        worst = worst.max(out.pose_error);
+        let z = env.data().qpos()[2];
+        low = low.min(z);
+        high = high.max(z);
+        reward += out.reward;
+    }
+    Ok((worst, low, high, reward / steps as f32))
+}
+
+#[test]
+fn sizes_are_as_documented() {
+    assert_eq!(OBS_DIM, 225);
+    assert_eq!(AMP_FRAME_DIM, 105);
+    assert_eq!(AMP_OBS_DIM, 210);
+    assert_eq!(ACTION_DIM, 28);
+    let h = humanoid();
+    let env = eval_env(&h, &standing_clip(1.0, true));
+    assert_eq!(env.observation().len(), OBS_DIM);
+    assert_eq!(env.amp_observation().len(), AMP_OBS_DIM);
+    // Standing at the zero pose: root height, feet below the root, phase sin/cos = (0, 1).
+    let obs = env.observation();
+    assert!((obs[0] - 0.8815).abs() < 0.01, "root height {}", obs[0]);
+    assert_eq!(&obs[OBS_DIM - 2..], &[0.0, 1.0]);
+    // Body 11 (right ankle, the 10th after the root) is below and right of the root.
+    let ankle = &obs[1 + 3 * 10..1 + 3 * 11];
+    assert!(
+        ankle[2] < -0.8 && ankle[1] < -0.05,
+        "right ankle at {ankle:?}"
+    );
+}
+
+#[test]
+fn passive_humanoid_falls_and_terminates_with_failure() {
+    let mut h = Humanoid::new().unwrap();
+    h.model_mut().opt_mut().disableflags |= MjtDisableBit::mjDSBL_ACTUATION as i32;
+    let h = Arc::new(h);
+    let mut env = eval_env(&h, &standing_clip(1.0, true));
+    let action = [0.0f32; ACTION_DIM];
+    let mut ended = None;
+    for step in 0..90 {
+        let out = env.step(&action).unwrap();
+        if out.done.is_done() {
+            ended = Some((step, out.done));
+            break;
+        }
+    }
+    let (step, done) = ended.expect("the passive humanoid terminates within 3 s");
+    assert_eq!(done, Done::Failure);
+    assert!(step >= 3, "terminated already at step {step}");
+    assert!(
+        env.data().qpos()[2] < 0.6,
+        "root height {} at termination",
+        env.data().qpos()[2]
+    );
+    // The same start with the PD controller on does not terminate in that time.
+    let mut active = eval_env(&humanoid(), &standing_clip(1.0, true));
+    for _ in 0..=step {
+        assert_eq!(active.step(&action).unwrap().done, Done::No);
+    }
+}
+
+#[test]
+fn reference_pd_targets_keep_the_walk_upright_and_close_for_half_a_second() {
+    let h = humanoid();
+    let Some(walk) = load("walk") else { return };
+    let mut env = eval_env(&h, &walk);
+    // From the clip start and from two other reference states.
+    for start in [0.0, 0.4, 0.8] {
+        env.reset_at(start);
+        let (worst, low, high, mean_reward) = track_reference(&mut env, 15)
+            .unwrap_or_else(|e| panic!("walk from {start} s ended early: {e:?}"));
+        // Measured: worst 0.19–0.22 rad, root 0.836–0.873 m, mean reward 0.83–0.89.
+        assert!(worst < 0.3, "walk from {start}: pose error {worst} rad");
+        assert!(
+            low > 0.80 && high < 0.95,
+            "walk from {start}: root height in [{low}, {high}]"
+        );
+        assert!(
+            mean_reward > 0.75,
+            "walk from {start}: mean reward {mean_reward}"
+        );
+    }
+}
+
+#[test]
+fn reference_pd_targets_hold_jog_and_run_for_a_quarter_second() {
+    // Open-loop PD tracking is not a controller: jog and run fall after 0.5–0.7 s (walk after
+    // about 1 s). The first quarter second still tracks.
+    let h = humanoid();
+    for name in ["jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        let mut env = eval_env(&h, &clip);
+        for start in [0.0, 0.3] {
+            env.reset_at(start);
+            let (worst, low, _, _) = track_reference(&mut env, 8)
+                .unwrap_or_else(|e| panic!("{name} from {start} s ended early: {e:?}"));
+            assert!(worst < 0.5, "{name} from {start}: pose error {worst} rad");
+            assert!(low > 0.6, "{name} from {start}: root height {low}");
+        }
+    }
+}
+
+#[test]
+fn time_outs_are_reported_as_time_limit_not_failure() {
+    let h = humanoid();
+    let config = EnvConfig {
+        episode_seconds: 0.5,
+        ..EnvConfig::eval()
+    };
+    let mut env = Env::new(h.clone(), standing_clip(1.0, true), config, env_rng(0, 0)).unwrap();
+    let action = [0.0f32; ACTION_DIM];
+    for step in 0..14 {
+        assert_eq!(env.step(&action).unwrap().done, Done::No, "step {step}");
+    }
+    assert_eq!(env.step(&action).unwrap().done, Done::TimeLimit);
+    assert!((env.episode_time() - 0.5).abs() < 1e-9);
+
+    // A clip that does not loop times out at its end.
+    let mut env = eval_env(&h, &standing_clip(0.2, false));
+    let dones: Vec<Done> = (0..6).map(|_| env.step(&action).unwrap().done).collect();
+    assert_eq!(dones[..5], [Done::No; 5]);
+    assert_eq!(dones[5], Done::TimeLimit);
+
+    // The vector environment flags it as truncated, keeps the terminal observation apart and
+    // resets.
+    let mut vec_env = VecEnv::new(
+        h,
+        standing_clip(1.0, true),
+        VecEnvConfig {
+            env: config,
+            num_envs: 2,
+            seed: 1,
+            threads: 1,
+        },
+    )
+    .unwrap();
+    let actions = [0.0f32; 2 * ACTION_DIM];
+    for _ in 0..14 {
+        vec_env.step(&actions).unwrap();
+        assert_eq!(vec_env.dones(), [Done::No; 2]);
+    }
+    let before = vec_env.observations().to_vec();
+    vec_env.step(&actions).unwrap();
+    assert_eq!(vec_env.dones(), [Done::TimeLimit; 2]);
+    assert_eq!(vec_env.truncated(), [1.0; 2]);
+    assert_eq!(vec_env.terminated(), [0.0; 2]);
+    assert_eq!(vec_env.episode_lengths(), [15; 2]);
+    assert_eq!(vec_env.envs()[0].episode_steps(), 0, "auto-reset");
+    // Terminal observation: after 15 steps, close to but not the one before; the new
+    // observation is the start again.
+    let terminal = &vec_env.terminal_observations()[..OBS_DIM];
+    assert_ne!(terminal, &before[..OBS_DIM]);
+    assert_ne!(terminal, &vec_env.observations()[..OBS_DIM]);
+}
+
+#[test]
+fn reference_amp_observations_are_finite_with_the_documented_size() {
+    let h = humanoid();
+    for name in ["walk", "jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        let mut rng = env_rng(3, 0);
+        let batch = reference_amp_obs(h.clone(), clip.clone(), &mut rng, 300).unwrap();
+        assert_eq!(batch.len(), 300 * AMP_OBS_DIM);
+        assert!(batch.iter().all(|x| x.is_finite()), "{name}");
+        for sample in batch.chunks_exact(AMP_OBS_DIM) {
+            let (a, b) = sample.split_at(AMP_FRAME_DIM);
+            // Root heights of a moving humanoid, tangent and normal are unit vectors, and the
+            // two frames of a pair are one policy step apart (close, but not equal).
+            for frame in [a, b] {
+                assert!(
+                    frame[0] > 0.6 && frame[0] < 1.0,
+                    "{name}: height {}",
+                    frame[0]
+                );
+                let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
+                assert!((norm(&frame[1..4]) - 1.0).abs() < 1e-5);
+                assert!((norm(&frame[4..7]) - 1.0).abs() < 1e-5);
+            }
+            let step: f32 = a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum();
+            assert!(step > 0.0, "{name}: the two frames are equal");
+        }
+        // Pairs never straddle the wrap: every first frame's time is at most duration − 1/30.
+        let sampler = ReferenceSampler::new(h.clone(), clip.clone(), 1.0 / 30.0).unwrap();
+        assert!((sampler.max_start_time() - (clip.duration() - 1.0 / 30.0)).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn reference_amp_obs_equal_the_env_amp_obs_for_the_same_state() {
+    let h = humanoid();
+    let Some(run) = load("run") else { return };
+    let mut env = eval_env(&h, &run);
+    let dt = env.policy_dt();
+    let mut sampler = ReferenceSampler::new(h.clone(), run.clone(), dt).unwrap();
+    for t in [0.0, 0.2, 0.41, run.duration() - dt - 1e-6] {
+        let (q0, v0) = clip_state(&h, &run, t);
+        let (q1, v1) = clip_state(&h, &run, t + dt);
+        env.set_state(&q0, &v0, t).unwrap();
+        let first = *env.amp_frame();
+        env.set_state(&q1, &v1, t + dt).unwrap();
+        let second = *env.amp_frame();
+        let mut reference = vec![0.0f32; AMP_OBS_DIM];
+        sampler.write_sample(t, &mut reference);
+        assert_eq!(&reference[..AMP_FRAME_DIM], &first[..], "t = {t}");
+        assert_eq!(&reference[AMP_FRAME_DIM..], &second[..], "t = {t}");
+    }
+}
+
+#[test]
+fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
+    let h = humanoid();
+    let Some(walk) = load("walk") else { return };
+    let mut env = eval_env(&h, &walk);
+    for t in [0.0, 0.5, 1.0] {
+        let (qpos, qvel) = clip_state(&h, &walk, t);
+        env.set_state(&qpos, &qvel, t).unwrap();
+        let (terms, pose_error) = env.evaluate();
+        assert!(terms.total >= 0.95, "t = {t}: {terms:?}");
+        assert!((terms.total - 1.0).abs() < 1e-9, "t = {t}: {terms:?}");
+        assert!(pose_error < 1e-6, "t = {t}: pose error {pose_error}");
+
+        // A bent knee lowers the pose and end-effector terms, not the velocity term.
+        let knee = h.joint(Joint::RightKnee).qpos.start;
+        let mut bent = qpos.clone();
+        bent[knee] -= 0.5;
+        env.set_state(&bent, &qvel, t).unwrap();
+        let (bent_terms, bent_error) = env.evaluate();
+        assert!(bent_terms.total < 0.95, "{bent_terms:?}");
+        assert!(bent_terms.pose < 0.99 && bent_terms.end_effector < 0.9);
+        assert!((bent_terms.velocity - 1.0).abs() < 1e-9);
+        let expected = (0.5f64.powi(2) / 12.0).sqrt();
+        assert!(
+            (bent_error - expected).abs() < 1e-6,
+            "pose error {bent_error}"
+        );
+
+        // Moving faster lowers the velocity and COM terms only.
+        let mut fast = qvel.clone();
+        fast[0] += 1.0;
+        let hip = h.joint(Joint::LeftHip).qvel.start;
+        fast[hip] += 3.0;
+        env.set_state(&qpos, &fast, t).unwrap();
+        let (fast_terms, _) = env.evaluate();
+        assert!(
+            fast_terms.velocity < 0.99 && fast_terms.com < 0.5,
+            "{fast_terms:?}"
+        );
+        assert!((fast_terms.pose - 1.0).abs() < 1e-9);
+    }
+    // After a step from the reference with reference targets the reward stays high.
+    env.reset_at(0.0);
+    let mut targets = [0.0f32; ACTION_DIM];
+    env.reference_targets(env.policy_dt(), &mut targets);
+    let out = env.step(&targets).unwrap();
+    assert!(out.reward > 0.8 && out.reward < 1.0, "{out:?}");
+}
+
+#[test]
+fn observations_do_not_depend_on_heading_or_position_on_the_floor() {
+    let h = humanoid();
+    let Some(jog) = load("jog") else { return };
+    let mut env = eval_env(&h, &jog);
+    let t = 0.37;
+    let (qpos, qvel) = clip_state(&h, &jog, t);
+    env.set_state(&qpos, &qvel, t).unwrap();
+    let (obs, amp) = (*env.observation(), *env.amp_frame());
+    // The same state turned by 2 rad about the vertical and moved on the floor.
+    let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], 2.0);
+    let mut turned = qpos.clone();
+    let p = yaw.rotate([qpos[0], qpos[1], qpos[2]]);
+    turned[0] = p[0] + 3.0;
+    turned[1] = p[1] - 1.5;
+    turned[2] = p[2];
+    let q = yaw * Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]);
+    turned[3..7].copy_from_slice(&q.to_array());
+    let mut turned_vel = qvel.clone();
+    turned_vel[..3].copy_from_slice(&yaw.rotate([qvel[0], qvel[1], qvel[2]]));
+    env.set_state(&turned, &turned_vel, t).unwrap();
+    let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 2e-5);
+    assert!(close(&obs, env.observation()), "policy observation changed");
+    assert!(close(&amp, env.amp_frame()), "AMP frame changed");
+}
+
+#[test]
+fn reference_state_init_lifts_sunk_feet_and_starts_at_random_times() {
+    let h = humanoid();
+    let Some(run) = load("run") else { return };
+    let mut env = Env::new(h.clone(), run.clone(), EnvConfig::default(), env_rng(5, 0)).unwrap();
+    let mut lifted = 0;
+    let mut times = Vec::new();
+    for _ in 0..60 {
+        env.reset();
+        let t = env.motion_time();
+        assert!((0.0..run.duration()).contains(&t));
+        times.push(t);
+        let lowest = h.lowest_point(env.data());
+        assert!(lowest > -1e-9, "a geom starts {lowest} m inside the floor");
+        let clip_height = run.pose_at(t).root_pos[2];
+        let height = env.data().qpos()[2];
+        assert!(height >= clip_height - 1e-12);
+        if height > clip_height + 1e-3 {
+            lifted += 1;
+            assert!(lowest.abs() < 1e-9, "lifted too far: lowest point {lowest}");
+        }
+    }
+    assert!(lifted > 0, "the run clip sinks: some starts must be lifted");
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    assert_eq!(times.len(), 60, "reset times repeat");
+    // Eval mode starts at the clip's start.
+    env.reset_with(ResetMode::ClipStart);
+    assert_eq!(env.motion_time(), 0.0);
+}
+
+/// Runs a vector environment for `steps` with actions that are the reference targets plus
+/// deterministic noise (large enough that episodes fail and reset); returns every buffer.
+fn run_vec_env(clip: &Arc<Clip>, seed: u64, threads: usize, steps: usize) -> Vec<Vec<f32>> {
+    let h = humanoid();
+    let mut vec_env = VecEnv::new(
+        h,
+        clip.clone(),
+        VecEnvConfig {
+            env: EnvConfig {
+                episode_seconds: 1.0,
+                ..EnvConfig::default()
+            },
+            num_envs: 5,
+            seed,
+            threads,
+        },
+    )
+    .unwrap();
+    assert_eq!(vec_env.threads(), threads);
+    let mut actions = vec![0.0f32; 5 * ACTION_DIM];
+    let mut out = vec![vec_env.observations().to_vec()];
+    let mut noise = 0x9e37_79b9_7f4a_7c15u64;
+    for _ in 0..steps {
+        for (i, row) in actions.chunks_exact_mut(ACTION_DIM).enumerate() {
+            let env = &vec_env.envs()[i];
+            env.reference_targets(env.motion_time() + env.policy_dt(), row);
+            for a in row.iter_mut() {
+                noise ^= noise << 13;
+                noise ^= noise >> 7;
+                noise ^= noise << 17;
+                *a += ((noise >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.6;
+            }
+        }
+        vec_env.step(&actions).unwrap();
+        out.push(vec_env.observations().to_vec());
+        out.push(vec_env.terminal_observations().to_vec());
+        out.push(vec_env.amp_observations().to_vec());
+        out.push(vec_env.rewards().to_vec());
+        out.push(vec_env.pose_errors().to_vec());
+        out.push(vec_env.terminated().to_vec());
+        out.push(vec_env.truncated().to_vec());
+    }
+    out
+}
+
+#[test]
+fn vector_runs_repeat_exactly_for_a_seed_with_any_thread_count() {
+    let Some(walk) = load("walk") else { return };
+    let steps = 60;
+    let one = run_vec_env(&walk, 11, 1, steps);
+    let again = run_vec_env(&walk, 11, 1, steps);
+    let two = run_vec_env(&walk, 11, 2, steps);
+    let three = run_vec_env(&walk, 11, 3, steps);
+    assert!(one == again, "two runs with one thread differ");
+    assert!(one == two, "one thread and two threads differ");
+    assert!(one == three, "one thread and three threads differ");
+    // The run did reset (failures and time-outs) and the seed matters.
+    let resets: f32 = one[1..]
+        .chunks(7)
+        .map(|s| s[5].iter().sum::<f32>() + s[6].iter().sum::<f32>())
+        .sum();
+    assert!(resets >= 2.0, "only {resets} episodes ended");
+    let other = run_vec_env(&walk, 12, 2, 5);
+    assert!(other[0] != one[0], "seeds 11 and 12 start alike");
+}
+
+#[test]
+fn bad_actions_and_states_are_refused() {
+    let h = humanoid();
+    let mut env = eval_env(&h, &standing_clip(1.0, true));
+    assert!(matches!(
+        env.step(&[0.0; 5]),
+        Err(EnvError::ActionLength {
+            expected: 28,
+            got: 5
+        })
+    ));
+    let mut action = [0.0f32; ACTION_DIM];
+    action[7] = f32::NAN;
+    assert!(matches!(
+        env.step(&action),
+        Err(EnvError::NonFiniteAction { index: 7, .. })
+    ));
+    assert_eq!(env.episode_steps(), 0, "a refused action does not step");
+    let (qpos, qvel) = clip_state(&h, &standing_clip(1.0, true), 0.0);
+    assert!(env.set_state(&qpos[..10], &qvel, 0.0).is_err());
+    let mut bad = qvel.clone();
+    bad[3] = f64::INFINITY;
+    let message = env.set_state(&qpos, &bad, 0.0).unwrap_err().to_string();
+    assert!(
+        message.contains("qvel") && message.contains("entry 3"),
+        "{message}"
+    );
+    let config = EnvConfig {
+        episode_seconds: -1.0,
+        ..EnvConfig::default()
+    };
+    let message = Env::new(h, standing_clip(1.0, true), config, env_rng(0, 0))
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("episode_seconds"), "{message}");
+}
+
+#[test]
+fn clip_velocities_match_clip_qvel_at_inside_a_cycle_and_stay_in_it_at_the_wrap() {
+    let h = humanoid();
+    let Some(walk) = load("walk") else { return };
+    let window = sim::env::CLIP_VELOCITY_WINDOW;
+    let (_, inside) = clip_state(&h, &walk, 0.5);
+    let expected = walk.qvel_at(&h, 0.5, window);
+    assert!(
+        inside
+            .iter()
+            .zip(&expected)
+            .all(|(a, b)| (a - b).abs() < 1e-9)
+    );
+    // At t = 0 a central difference would straddle the cut; the environment's is one-sided
+    // and so matches the forward difference over the first half window.
+    let (_, at_start) = clip_state(&h, &walk, 0.0);
+    let forward = walk.qvel_at(&h, window / 4.0, window / 2.0);
+    assert!(
+        at_start
+            .iter()
+            .zip(&forward)
+            .all(|(a, b)| (a - b).abs() < 1e-6)
+    );
+    assert!(at_start.iter().all(|v| v.is_finite() && v.abs() < 20.0));
+}
