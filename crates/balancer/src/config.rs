@@ -30,9 +30,10 @@ impl Bounds {
         }
     }
 
-    /// `x` clamped into the bounds.
+    /// `x` clamped into the bounds. (Written as max/min rather than `f32::clamp`, which
+    /// asserts `min <= max` on every call; validated configs guarantee it once.)
     pub fn clamp(&self, x: f32) -> f32 {
-        x.clamp(self.min, self.max)
+        x.max(self.min).min(self.max)
     }
 
     /// Whether `x` lies in the bounds.

@@ -237,7 +237,8 @@ impl Balancer {
             if c.smoothing && self.updates > 0 {
                 gamma = (rewards.style_mean - self.last_style_mean)
                     .abs()
-                    .clamp(c.gamma_min, c.gamma_max);
+                    .max(c.gamma_min)
+                    .min(c.gamma_max);
             }
             ((1.0 - gamma) * self.alpha + gamma * clipped, softmax)
         };
