@@ -7,8 +7,16 @@
 //! the floor geom, PD gains and torque limits — and whether a body other than the feet touches
 //! the ground ([`Humanoid::non_foot_ground_contact`]).
 //!
-//! It is not a training environment (yet), and it knows nothing of rewards, networks, AMP or
-//! the loss balancing; those live in other crates. It does not parse motion clips.
+//! On top of that it is the imitation environment ([`env`]): [`Env`] runs one humanoid against
+//! one clip — reference state initialisation, 28 PD targets per 30 Hz action, DeepMimic's
+//! imitation reward, early termination on non-foot ground contact, time-outs reported apart
+//! from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame
+//! ([`AMP_FRAME_DIM`], [`AMP_OBS_DIM`]); [`ReferenceSampler`] draws reference AMP samples from
+//! a clip through the same feature code; [`VecEnv`] steps many environments on a thread pool,
+//! seeded per environment so that a run does not depend on the thread count.
+//!
+//! It knows nothing of networks, the discriminator, PPO or the loss balancing; those live in
+//! other crates. The task reward is here; the style reward is the trainer's.
 //!
 //! Building it needs no manual MuJoCo set-up: the build script fetches `libmujoco.so.3.17.0`
 //! from the PyPI wheel `mujoco==3.17.0` into `target/mujoco/lib` (see `build.rs`), unless
