@@ -7,7 +7,7 @@
 //! the floor geom, PD gains and torque limits — and whether a body other than the feet touches
 //! the ground ([`Humanoid::non_foot_ground_contact`]).
 //!
-//! On top of that it is the imitation environment ([`env`]): [`Env`] runs one humanoid against
+//! On top of that it is the imitation environment ([`mod@env`]): [`Env`] runs one humanoid against
 //! one clip — reference state initialisation, 28 PD targets per 30 Hz action, DeepMimic's
 //! imitation reward, early termination on non-foot ground contact, time-outs reported apart
 //! from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame

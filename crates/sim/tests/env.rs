@@ -497,3 +497,51 @@ fn clip_velocities_match_clip_qvel_at_inside_a_cycle_and_stay_in_it_at_the_wrap(
     );
     assert!(at_start.iter().all(|v| v.is_finite() && v.abs() < 20.0));
 }
+
+#[test]
+fn body_velocities_in_the_observation_are_mujocos_object_velocities() {
+    let h = humanoid();
+    let Some(run) = load("run") else { return };
+    let mut env = eval_env(&h, &run);
+    let (qpos, qvel) = clip_state(&h, &run, 0.3);
+    env.set_state(&qpos, &qvel, 0.3).unwrap();
+    let data = env.data();
+    let q = &data.qpos()[3..7];
+    let heading = Quat::new(q[0], q[1], q[2], q[3]).heading();
+    let to_heading = Quat::from_axis_angle([0.0, 0.0, 1.0], -heading);
+    let obs = env.observation();
+    let (linear, angular) = (&obs[133..178], &obs[178..223]);
+    for i in 0..15 {
+        let body = h.root_body() + i;
+        let v = data.object_velocity(MjtObjBase::mjOBJ_XBODY, body, false);
+        let expected_angular = to_heading.rotate([v[0], v[1], v[2]]);
+        let expected_linear = to_heading.rotate([v[3], v[4], v[5]]);
+        for k in 0..3 {
+            assert!(
+                (linear[3 * i + k] as f64 - expected_linear[k]).abs() < 1e-4,
+                "body {i}"
+            );
+            assert!(
+                (angular[3 * i + k] as f64 - expected_angular[k]).abs() < 1e-4,
+                "body {i}"
+            );
+        }
+    }
+    // The root's entries are its free-joint velocity.
+    let root_linear = to_heading.rotate([qvel[0], qvel[1], qvel[2]]);
+    assert!((0..3).all(|k| (linear[k] as f64 - root_linear[k]).abs() < 1e-4));
+}
+
+#[test]
+fn an_exploding_state_fails_with_finite_observations() {
+    let h = humanoid();
+    let mut env = eval_env(&h, &standing_clip(1.0, true));
+    let (qpos, _) = clip_state(&h, &standing_clip(1.0, true), 0.0);
+    let qvel = vec![1e9; h.nv()];
+    env.set_state(&qpos, &qvel, 0.0).unwrap();
+    let out = env.step(&[0.0; ACTION_DIM]).unwrap();
+    assert_eq!(out.done, Done::Failure);
+    assert!(env.observation().iter().all(|x| x.is_finite()));
+    assert!(env.amp_observation().iter().all(|x| x.is_finite()));
+    assert!(out.reward.is_finite() && out.pose_error.is_finite());
+}

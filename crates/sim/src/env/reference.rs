@@ -70,7 +70,7 @@ impl ReferenceSampler {
     }
 
     /// The latest start time of a sample: `duration − frame_dt`, or 0 for a clip shorter than
-    /// one step (whose second frame is then the clip's end, held).
+    /// one step (all its samples then start at 0).
     pub fn max_start_time(&self) -> f64 {
         (self.clip.duration() - self.frame_dt).max(0.0)
     }
