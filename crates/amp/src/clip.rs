@@ -1,0 +1,60 @@
+//! Global gradient-norm clipping (torch's `clip_grad_norm_`): burn's built-in clipping works
+//! per parameter tensor, which changes the direction of the update; this scales all of one
+//! network's gradients by the same factor.
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::GradientsParams;
+use burn::tensor::Tensor;
+
+/// Sums the squared gradients of every float parameter it visits.
+struct SquaredNorm<'a> {
+    grads: &'a GradientsParams,
+    total: f64,
+}
+
+impl ModuleVisitor for SquaredNorm<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
+            self.total += f64::from(g.powi_scalar(2).sum().into_scalar::<f32>());
+        }
+    }
+}
+
+/// Multiplies the gradient of every float parameter it visits by `factor`.
+struct Scale<'a> {
+    grads: &'a mut GradientsParams,
+    factor: f32,
+}
+
+impl ModuleVisitor for Scale<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.remove::<D>(param.id) {
+            self.grads
+                .register::<D>(param.id, g.mul_scalar(self.factor));
+        }
+    }
+}
+
+/// The L2 norm of all of `module`'s gradients taken together.
+pub fn global_grad_norm<M: Module>(module: &M, grads: &GradientsParams) -> f32 {
+    let mut visitor = SquaredNorm { grads, total: 0.0 };
+    module.visit(&mut visitor);
+    visitor.total.sqrt() as f32
+}
+
+/// Scales `module`'s gradients so that their global norm is at most `max_norm`; returns the
+/// norm before clipping.
+pub fn clip_global_grad_norm<M: Module>(
+    module: &M,
+    grads: &mut GradientsParams,
+    max_norm: f32,
+) -> f32 {
+    let norm = global_grad_norm(module, grads);
+    // The same small guard as torch, so a zero gradient stays zero instead of NaN.
+    let factor = max_norm / (norm + 1e-6);
+    if factor < 1.0 {
+        let mut visitor = Scale { grads, factor };
+        module.visit(&mut visitor);
+    }
+    norm
+}

@@ -1,0 +1,307 @@
+//! The AMP discriminator: its loss (LSGAN or BCE, gradient penalty on reference samples, logit
+//! regularisation, weight decay), the style reward it gives the policy, and the replay buffer
+//! of policy samples it trains against.
+
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::Tensor;
+use burn::tensor::activation::softplus;
+use rand::Rng;
+
+use crate::clip::{clip_global_grad_norm, global_grad_norm};
+use crate::config::{StyleReward, TrainConfig};
+use crate::nets::Mlp;
+use crate::rng::index;
+
+/// The style reward of each discriminator logit `d`:
+/// LSGAN `2·max(0, 1 − 0.25·(d − 1)²)` (2 at d = 1, the reference target; 0 at d ≤ −1), or
+/// the log form `−log(max(1 − σ(d), 1e-4))`.
+pub fn style_reward(logits: &[f32], form: StyleReward) -> Vec<f32> {
+    match form {
+        StyleReward::Lsgan => logits
+            .iter()
+            .map(|&d| 2.0 * (1.0 - 0.25 * (d - 1.0) * (d - 1.0)).max(0.0))
+            .collect(),
+        StyleReward::Log => logits
+            .iter()
+            .map(|&d| {
+                let p = 1.0 / (1.0 + (-d).exp());
+                -(1.0 - p).max(1e-4).ln()
+            })
+            .collect(),
+    }
+}
+
+/// `E‖∇ₓD(x)‖²` over the rows of `x`, differentiable with respect to the weights (see
+/// [`Mlp::forward_with_input_gradient`]). Also returns the logits.
+pub fn gradient_penalty(disc: &Mlp, x: Tensor<2>) -> (Tensor<1>, Tensor<2>) {
+    let (logits, grad) = disc.forward_with_input_gradient(x);
+    (grad.powi_scalar(2).sum_dim(1).mean(), logits)
+}
+
+/// The discriminator's loss on one minibatch, and its parts as tensors.
+pub struct DiscLoss {
+    /// The total: classification + `w_gp/2`·penalty + logit reg + weight decay.
+    pub loss: Tensor<1>,
+    /// The classification part alone.
+    pub classification: Tensor<1>,
+    /// `E‖∇ₓD‖²` on the reference samples (before weighting).
+    pub grad_penalty: Tensor<1>,
+    /// Logits of the reference samples, `[m, 1]`.
+    pub reference_logits: Tensor<2>,
+    /// Logits of the policy samples, `[m, 1]`.
+    pub policy_logits: Tensor<2>,
+}
+
+/// The loss for normalised `reference` and `policy` AMP observations.
+///
+/// LSGAN: `½·E_ref[(D − 1)²] + ½·E_π[(D + 1)²]`; log form: `½·(E_ref[softplus(−D)] +
+/// E_π[softplus(D)])` (binary cross-entropy on logits). Both add `w_gp/2·E_ref‖∇ₓD‖²`,
+/// `w_logit·‖w_out‖²` and `wd/2·Σ‖W‖²` (weights only, not biases).
+pub fn disc_loss(
+    disc: &Mlp,
+    reference: Tensor<2>,
+    policy: Tensor<2>,
+    config: &TrainConfig,
+) -> DiscLoss {
+    let (grad_penalty, reference_logits) = gradient_penalty(disc, reference);
+    let policy_logits = disc.forward(policy);
+    let classification = match config.style_reward {
+        StyleReward::Lsgan => {
+            let pos = reference_logits
+                .clone()
+                .sub_scalar(1.0)
+                .powi_scalar(2)
+                .mean();
+            let neg = policy_logits.clone().add_scalar(1.0).powi_scalar(2).mean();
+            (pos + neg).mul_scalar(0.5)
+        }
+        StyleReward::Log => {
+            let pos = softplus(-reference_logits.clone(), 1.0).mean();
+            let neg = softplus(policy_logits.clone(), 1.0).mean();
+            (pos + neg).mul_scalar(0.5)
+        }
+    };
+    let loss = classification.clone()
+        + grad_penalty
+            .clone()
+            .mul_scalar(0.5 * config.disc_grad_penalty)
+        + disc
+            .output_weight_sq_sum()
+            .mul_scalar(config.disc_logit_reg)
+        + disc
+            .weight_sq_sum()
+            .mul_scalar(0.5 * config.disc_weight_decay);
+    DiscLoss {
+        loss,
+        classification,
+        grad_penalty,
+        reference_logits,
+        policy_logits,
+    }
+}
+
+/// Averages over the discriminator steps of one iteration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiscStats {
+    /// The total loss.
+    pub loss: f64,
+    /// `E‖∇ₓD‖²` on reference samples.
+    pub grad_penalty: f64,
+    /// Mean logit of reference samples.
+    pub logit_reference: f64,
+    /// Mean logit of policy samples.
+    pub logit_policy: f64,
+    /// Fraction classified right (reference D > 0, policy D < 0), both halves weighted equally.
+    pub accuracy: f64,
+    /// Global gradient norm before clipping.
+    pub grad_norm: f64,
+    /// Steps taken.
+    pub steps: usize,
+}
+
+impl DiscStats {
+    /// Turns the sums [`disc_step`] accumulates into means.
+    pub fn finish(mut self) -> Self {
+        let k = self.steps.max(1) as f64;
+        self.loss /= k;
+        self.grad_penalty /= k;
+        self.logit_reference /= k;
+        self.logit_policy /= k;
+        self.accuracy /= k;
+        self.grad_norm /= k;
+        self
+    }
+}
+
+/// One optimiser step of the discriminator on normalised samples (`[m, amp_obs_dim]` each);
+/// adds to `stats` (call [`DiscStats::finish`] to average).
+pub fn disc_step(
+    disc: &mut Mlp,
+    optim: &mut ModuleOptimizer,
+    reference: Tensor<2>,
+    policy: Tensor<2>,
+    config: &TrainConfig,
+    stats: &mut DiscStats,
+) {
+    let parts = disc_loss(disc, reference, policy, config);
+    let ref_logits = parts.reference_logits.inner();
+    let pol_logits = parts.policy_logits.inner();
+    let accuracy = 0.5
+        * (ref_logits
+            .clone()
+            .greater_elem(0.0)
+            .float()
+            .mean()
+            .into_scalar::<f32>()
+            + pol_logits
+                .clone()
+                .lower_elem(0.0)
+                .float()
+                .mean()
+                .into_scalar::<f32>());
+    stats.logit_reference += f64::from(ref_logits.mean().into_scalar::<f32>());
+    stats.logit_policy += f64::from(pol_logits.mean().into_scalar::<f32>());
+    stats.accuracy += f64::from(accuracy);
+    stats.grad_penalty += f64::from(parts.grad_penalty.inner().into_scalar::<f32>());
+    stats.loss += f64::from(parts.loss.clone().inner().into_scalar::<f32>());
+
+    let mut grads = parts.loss.backward();
+    let mut disc_grads = GradientsParams::from_module(&mut grads, &*disc);
+    let norm = match config.max_grad_norm {
+        Some(max) => clip_global_grad_norm(&*disc, &mut disc_grads, max),
+        None => global_grad_norm(&*disc, &disc_grads),
+    };
+    stats.grad_norm += f64::from(norm);
+    let module = std::mem::take(disc);
+    *disc = optim.step(config.disc_lr, module, disc_grads);
+    stats.steps += 1;
+}
+
+/// A ring buffer of past policy AMP observations (raw, not normalised), so the discriminator
+/// does not forget what earlier policies did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    dim: usize,
+    capacity: usize,
+    /// `[len, dim]`, filled up to `capacity` rows, then overwritten from `head`.
+    data: Vec<f32>,
+    head: usize,
+}
+
+impl Replay {
+    /// An empty buffer of `capacity` rows of `dim` features.
+    pub fn new(dim: usize, capacity: usize) -> Self {
+        Self {
+            dim,
+            capacity,
+            data: Vec::new(),
+            head: 0,
+        }
+    }
+
+    /// Rows stored.
+    pub fn len(&self) -> usize {
+        self.data.len() / self.dim.max(1)
+    }
+
+    /// Whether no row is stored.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// Row width.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Maximum rows.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Adds rows (`[n, dim]`), overwriting the oldest once full.
+    pub fn push(&mut self, rows: &[f32]) {
+        for row in rows.chunks_exact(self.dim) {
+            if self.len() < self.capacity {
+                self.data.extend_from_slice(row);
+            } else {
+                let at = self.head * self.dim;
+                self.data[at..at + self.dim].copy_from_slice(row);
+                self.head = (self.head + 1) % self.capacity;
+            }
+        }
+    }
+
+    /// Appends `count` rows drawn uniformly (with replacement) to `out`.
+    pub fn sample_into(&self, rng: &mut dyn Rng, count: usize, out: &mut Vec<f32>) {
+        let len = self.len();
+        for _ in 0..count {
+            let i = index(rng, len);
+            out.extend_from_slice(&self.data[i * self.dim..(i + 1) * self.dim]);
+        }
+    }
+
+    /// The stored rows and the ring position, for a checkpoint.
+    pub(crate) fn parts(&self) -> (&[f32], usize) {
+        (&self.data, self.head)
+    }
+
+    /// A buffer from checkpointed parts; `None` if they do not fit together.
+    pub(crate) fn from_parts(
+        dim: usize,
+        capacity: usize,
+        data: Vec<f32>,
+        head: usize,
+    ) -> Option<Self> {
+        let rows = data.len() / dim.max(1);
+        let fits = dim > 0
+            && data.len().is_multiple_of(dim)
+            && rows <= capacity
+            && (head == 0 || head < rows);
+        fits.then_some(Self {
+            dim,
+            capacity,
+            data,
+            head,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::seeded;
+
+    #[test]
+    fn lsgan_reward_peaks_at_the_reference_target() {
+        let r = style_reward(&[1.0, -1.0, 3.0, 0.0, -5.0], StyleReward::Lsgan);
+        assert_eq!(r[0], 2.0);
+        assert_eq!(r[1], 0.0);
+        assert_eq!(r[2], 0.0);
+        assert!((r[3] - 1.5).abs() < 1e-6);
+        assert_eq!(r[4], 0.0);
+    }
+
+    #[test]
+    fn log_reward_is_clipped() {
+        let r = style_reward(&[0.0, 100.0, -100.0], StyleReward::Log);
+        assert!((r[0] - std::f32::consts::LN_2).abs() < 1e-6);
+        assert!((r[1] - (1e4f32).ln()).abs() < 1e-3);
+        assert!(r[2].abs() < 1e-6);
+    }
+
+    #[test]
+    fn replay_overwrites_the_oldest() {
+        let mut replay = Replay::new(1, 3);
+        replay.push(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(replay.len(), 3);
+        let (data, head) = replay.parts();
+        assert_eq!(data, &[4.0, 5.0, 3.0]);
+        assert_eq!(head, 2);
+        let mut out = Vec::new();
+        replay.sample_into(&mut seeded(0), 50, &mut out);
+        assert!(out.iter().all(|x| [3.0, 4.0, 5.0].contains(x)));
+        assert!(Replay::from_parts(1, 3, data.to_vec(), head).is_some());
+        assert!(Replay::from_parts(1, 2, data.to_vec(), head).is_none());
+    }
+}

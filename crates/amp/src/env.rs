@@ -1,0 +1,168 @@
+//! What the trainer needs from an environment: a batch of environments stepped together, and a
+//! source of reference (expert) AMP observations.
+//!
+//! Every buffer is a flat `f32` slice, row-major `[num_envs, dim]`, so an implementation can
+//! fill it straight from its own arrays without allocating.
+
+use std::fmt;
+
+/// How a step ended for one environment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Done {
+    /// The episode goes on.
+    #[default]
+    Running,
+    /// Early termination (a fall): the return after this step is zero, so no bootstrapping.
+    Failure,
+    /// The episode hit its time limit: the return goes on in principle, so the value of the
+    /// terminal observation stands in for it (bootstrapping).
+    TimeOut,
+}
+
+impl Done {
+    /// Whether the episode ended (and the environment was reset).
+    pub fn is_done(self) -> bool {
+        self != Done::Running
+    }
+}
+
+/// The per-step output of all environments, filled in by [`VecEnv::step`].
+///
+/// The trainer allocates it once with [`StepBuffers::new`] and reuses it every step.
+#[derive(Clone, Debug, Default)]
+pub struct StepBuffers {
+    /// `[num_envs, obs_dim]`: the observation the policy acts on next. For an environment that
+    /// was done this step, the first observation of its new episode (environments reset
+    /// themselves).
+    pub obs: Vec<f32>,
+    /// `[num_envs, obs_dim]`: the last observation of an episode that ended this step (read
+    /// only where `done` is not [`Done::Running`]; time-outs bootstrap from its value).
+    pub terminal_obs: Vec<f32>,
+    /// `[num_envs]`: the task reward r_t of the step.
+    pub task_reward: Vec<f32>,
+    /// `[num_envs]`: how the step ended.
+    pub done: Vec<Done>,
+    /// `[num_envs, amp_obs_dim]`: the AMP observation of this transition — the features of the
+    /// frame before and after the step, already concatenated (the terminal frame for a done
+    /// environment, not the reset one).
+    pub amp_obs: Vec<f32>,
+    /// `[num_envs, extra_metric_names().len()]`: per-step values the environment reports for
+    /// logging only (e.g. pose error); the trainer averages them over the batch.
+    pub extra: Vec<f32>,
+}
+
+impl StepBuffers {
+    /// Buffers of the right sizes for `env`, zero-filled.
+    pub fn new<E: VecEnv + ?Sized>(env: &E) -> Self {
+        let n = env.num_envs();
+        Self {
+            obs: vec![0.0; n * env.obs_dim()],
+            terminal_obs: vec![0.0; n * env.obs_dim()],
+            task_reward: vec![0.0; n],
+            done: vec![Done::Running; n],
+            amp_obs: vec![0.0; n * env.amp_obs_dim()],
+            extra: vec![0.0; n * env.extra_metric_names().len()],
+        }
+    }
+}
+
+/// A failure reported by an environment.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The environment cannot save or restore its state (resuming then starts fresh episodes).
+    #[error("the environment does not support snapshots")]
+    SnapshotUnsupported,
+    /// A snapshot could not be restored (wrong size, other environment, corrupted).
+    #[error("cannot restore the environment snapshot: {0}")]
+    BadSnapshot(String),
+    /// Anything else (simulator error, bad model).
+    #[error("{0}")]
+    Other(String),
+}
+
+impl EnvError {
+    /// An [`EnvError::Other`] from any message.
+    pub fn other(message: impl fmt::Display) -> Self {
+        EnvError::Other(message.to_string())
+    }
+}
+
+/// A batch of `num_envs` environments that step together and reset themselves when done.
+///
+/// The dimensions must not change over the environment's life.
+pub trait VecEnv {
+    /// The number of environments stepped together.
+    fn num_envs(&self) -> usize;
+    /// Length of one policy observation.
+    fn obs_dim(&self) -> usize;
+    /// Length of one action.
+    fn action_dim(&self) -> usize;
+    /// Length of one AMP observation (both frames of a transition).
+    fn amp_obs_dim(&self) -> usize;
+
+    /// Names of the per-step values reported in [`StepBuffers::extra`] (e.g. `pose_error`);
+    /// none by default. Metrics carry them under these names.
+    fn extra_metric_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Resets every environment and writes the first observations into `obs`
+    /// (`[num_envs, obs_dim]`).
+    ///
+    /// # Errors
+    ///
+    /// Whatever the environment cannot do; the trainer passes it on.
+    fn reset(&mut self, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// Applies `actions` (`[num_envs, action_dim]`) to every environment, fills `out`, and resets
+    /// the environments that are done.
+    ///
+    /// # Errors
+    ///
+    /// Whatever the environment cannot do; the trainer passes it on.
+    fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError>;
+
+    /// The environments' complete state (including their random number generators), for a
+    /// checkpoint from which training resumes exactly. `None` (the default) when unsupported:
+    /// a resumed run then starts from freshly reset environments.
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        None
+    }
+
+    /// Restores a state taken by [`VecEnv::snapshot`].
+    ///
+    /// # Errors
+    ///
+    /// [`EnvError::SnapshotUnsupported`] by default; [`EnvError::BadSnapshot`] for a snapshot
+    /// that does not fit.
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let _ = snapshot;
+        Err(EnvError::SnapshotUnsupported)
+    }
+
+    /// One frame of environment `env`'s current state for a recorded trajectory (for example
+    /// the simulator's generalised coordinates), or `None` (the default) when the environment
+    /// records nothing. Evaluation calls it after the reset and after each step of the first
+    /// episode of environment 0.
+    fn trajectory_frame(&self, env: usize) -> Option<Vec<f32>> {
+        let _ = env;
+        None
+    }
+}
+
+/// A source of reference (expert) AMP observations: transitions taken from the motion clips,
+/// through the same feature code as [`StepBuffers::amp_obs`].
+pub trait ReferenceMotion {
+    /// Writes `count` reference AMP observations into `out` (`[count, amp_obs_dim]`), drawing
+    /// any randomness (clip times) from `rng`, so a seeded trainer gets the same samples.
+    ///
+    /// # Errors
+    ///
+    /// Whatever the sampler cannot do; the trainer passes it on.
+    fn sample_reference(
+        &mut self,
+        count: usize,
+        rng: &mut dyn rand::Rng,
+        out: &mut [f32],
+    ) -> Result<(), EnvError>;
+}

@@ -1,0 +1,165 @@
+//! Running observation normalisation: per-feature mean and variance over every sample seen,
+//! merged batch by batch (Chan et al.'s parallel form of Welford's update), so the networks see
+//! inputs of unit scale whatever the simulator's units.
+
+use serde::{Deserialize, Serialize};
+
+/// Per-feature running mean and variance; normalises to `(x − μ)/√(σ² + ε)`, clipped.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Normalizer {
+    count: f64,
+    mean: Vec<f64>,
+    /// Sum of squared deviations from the mean (M2 of Welford's algorithm).
+    m2: Vec<f64>,
+    clip: f32,
+}
+
+/// Keeps features that never vary (σ = 0) from blowing up.
+const EPSILON: f64 = 1e-4;
+
+impl Normalizer {
+    /// A normaliser of `dim` features that has seen nothing (identity until the first update).
+    pub fn new(dim: usize, clip: f32) -> Self {
+        Self {
+            count: 0.0,
+            mean: vec![0.0; dim],
+            m2: vec![0.0; dim],
+            clip,
+        }
+    }
+
+    /// Number of features.
+    pub fn dim(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// Samples folded in so far.
+    pub fn count(&self) -> f64 {
+        self.count
+    }
+
+    /// The running mean.
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// The running (population) variance.
+    pub fn variance(&self) -> Vec<f64> {
+        if self.count > 0.0 {
+            self.m2.iter().map(|m2| m2 / self.count).collect()
+        } else {
+            vec![1.0; self.dim()]
+        }
+    }
+
+    /// Folds a batch of rows (`[n, dim]`) into the statistics.
+    ///
+    /// # Panics
+    ///
+    /// If `rows.len()` is not a multiple of the dimension.
+    pub fn update(&mut self, rows: &[f32]) {
+        let dim = self.dim();
+        assert_eq!(
+            rows.len() % dim.max(1),
+            0,
+            "rows of {dim} features expected"
+        );
+        if dim == 0 || rows.is_empty() {
+            return;
+        }
+        let n = (rows.len() / dim) as f64;
+        // Batch mean and M2 first, then merge: exact in f64 and independent of batch order
+        // within a batch.
+        let mut batch_mean = vec![0.0f64; dim];
+        for row in rows.chunks_exact(dim) {
+            for (m, &x) in batch_mean.iter_mut().zip(row) {
+                *m += f64::from(x);
+            }
+        }
+        for m in &mut batch_mean {
+            *m /= n;
+        }
+        let mut batch_m2 = vec![0.0f64; dim];
+        for row in rows.chunks_exact(dim) {
+            for ((s, &x), m) in batch_m2.iter_mut().zip(row).zip(&batch_mean) {
+                let d = f64::from(x) - m;
+                *s += d * d;
+            }
+        }
+        let total = self.count + n;
+        for i in 0..dim {
+            let delta = batch_mean[i] - self.mean[i];
+            self.mean[i] += delta * n / total;
+            self.m2[i] += batch_m2[i] + delta * delta * self.count * n / total;
+        }
+        self.count = total;
+    }
+
+    /// Normalises `rows` (`[n, dim]`) in place.
+    pub fn normalize_in_place(&self, rows: &mut [f32]) {
+        let dim = self.dim();
+        if dim == 0 {
+            return;
+        }
+        let (shift, scale) = self.shift_scale();
+        let clip = self.clip;
+        for row in rows.chunks_exact_mut(dim) {
+            for ((x, &m), &s) in row.iter_mut().zip(&shift).zip(&scale) {
+                *x = ((*x - m) * s).clamp(-clip, clip);
+            }
+        }
+    }
+
+    /// A normalised copy of `rows`.
+    pub fn normalize(&self, rows: &[f32]) -> Vec<f32> {
+        let mut out = rows.to_vec();
+        self.normalize_in_place(&mut out);
+        out
+    }
+
+    /// Mean and inverse standard deviation as `f32`, computed once per batch.
+    fn shift_scale(&self) -> (Vec<f32>, Vec<f32>) {
+        let var = self.variance();
+        let shift = self.mean.iter().map(|&m| m as f32).collect();
+        let scale = var
+            .iter()
+            .map(|&v| (1.0 / (v + EPSILON).sqrt()) as f32)
+            .collect();
+        (shift, scale)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batched_update_matches_the_two_pass_statistics() {
+        let data: Vec<f32> = (0..60)
+            .map(|i| ((i * 37) % 11) as f32 * 0.5 - 1.0)
+            .collect();
+        let mut norm = Normalizer::new(3, 10.0);
+        norm.update(&data[..18]);
+        norm.update(&data[18..21]);
+        norm.update(&data[21..]);
+        for j in 0..3 {
+            let column: Vec<f64> = data.iter().skip(j).step_by(3).map(|&x| x as f64).collect();
+            let mean = column.iter().sum::<f64>() / column.len() as f64;
+            let var = column.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / column.len() as f64;
+            assert!((norm.mean()[j] - mean).abs() < 1e-12);
+            assert!((norm.variance()[j] - var).abs() < 1e-12);
+        }
+        let normalized = norm.normalize(&data);
+        let m0: f32 = normalized.iter().step_by(3).sum::<f32>() / 20.0;
+        assert!(m0.abs() < 1e-5);
+    }
+
+    #[test]
+    fn clips_and_survives_constant_features() {
+        let mut norm = Normalizer::new(2, 5.0);
+        norm.update(&[1.0, 0.0, 1.0, 1.0]);
+        let out = norm.normalize(&[1.0, 100.0]);
+        assert_eq!(out[0], 0.0);
+        assert_eq!(out[1], 5.0);
+    }
+}

@@ -1,0 +1,731 @@
+//! The training loop: rollout, style rewards, the balancer, PPO and the discriminator, one
+//! iteration per call.
+
+use std::time::Instant;
+
+use balancer::{Balancer, IterationRewards, mix};
+use burn::module::Module;
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::tensor::Device;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{Budget, ConfigError, TrainConfig};
+use crate::disc::{DiscStats, Replay, disc_step, style_reward};
+use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
+use crate::metrics::IterationMetrics;
+use crate::nets::{Actor, Mlp, forward_host, tensor2};
+use crate::normalizer::Normalizer;
+use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae, log_prob_of_noise};
+use crate::rng::{TrainRng, fill_standard_normal, index, seeded};
+
+/// Why training cannot go on.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The configuration is invalid.
+    #[error("invalid training configuration: {0}")]
+    Config(#[from] ConfigError),
+    /// The environment failed.
+    #[error("environment: {0}")]
+    Env(#[from] EnvError),
+    /// The environment's sizes do not fit (zero, or changed buffers).
+    #[error("environment {what} is {got}, expected {expected}")]
+    Shape {
+        what: &'static str,
+        expected: String,
+        got: String,
+    },
+}
+
+/// The sizes of the environment a trainer was built for.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dims {
+    /// Environments stepped together.
+    pub num_envs: usize,
+    /// Policy observation length.
+    pub obs_dim: usize,
+    /// Action length.
+    pub action_dim: usize,
+    /// AMP observation length (two frames).
+    pub amp_obs_dim: usize,
+    /// Names of the environment's extra metrics.
+    pub extra_metrics: Vec<String>,
+}
+
+impl Dims {
+    /// The sizes `env` reports.
+    pub fn of<E: VecEnv + ?Sized>(env: &E) -> Self {
+        Self {
+            num_envs: env.num_envs(),
+            obs_dim: env.obs_dim(),
+            action_dim: env.action_dim(),
+            amp_obs_dim: env.amp_obs_dim(),
+            extra_metrics: env.extra_metric_names(),
+        }
+    }
+
+    fn check_nonzero(&self) -> Result<(), TrainError> {
+        for (what, v) in [
+            ("num_envs", self.num_envs),
+            ("obs_dim", self.obs_dim),
+            ("action_dim", self.action_dim),
+            ("amp_obs_dim", self.amp_obs_dim),
+        ] {
+            if v == 0 {
+                return Err(TrainError::Shape {
+                    what,
+                    expected: ">= 1".into(),
+                    got: "0".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The networks, optimisers and statistics — everything that learns.
+pub(crate) struct Learners {
+    pub actor: Actor,
+    pub critic: Mlp,
+    pub disc: Mlp,
+    pub actor_optim: ModuleOptimizer,
+    pub critic_optim: ModuleOptimizer,
+    pub disc_optim: ModuleOptimizer,
+    pub obs_norm: Normalizer,
+    pub amp_norm: Normalizer,
+    pub replay: Replay,
+    pub balancer: Balancer,
+}
+
+/// Progress counters and the per-environment episode bookkeeping.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Progress {
+    pub iteration: u64,
+    pub samples: u64,
+    /// Steps so far of each environment's running episode.
+    pub episode_len: Vec<u64>,
+    /// Task return so far of each environment's running episode.
+    pub episode_return: Vec<f64>,
+}
+
+/// PPO + AMP training of a policy on an environment, with the balancer weighting task
+/// against style reward.
+///
+/// One seed fixes everything the trainer draws (network initialisation, action noise,
+/// minibatch order, discriminator samples, reference clip times); with one worker thread
+/// (`RAYON_NUM_THREADS=1`) and an environment that is itself seeded, a run is reproducible,
+/// and one resumed from a checkpoint continues exactly as if it had not stopped (when the
+/// environment supports [`VecEnv::snapshot`]).
+pub struct Trainer<E> {
+    pub(crate) config: TrainConfig,
+    pub(crate) env: E,
+    pub(crate) dims: Dims,
+    pub(crate) device: Device,
+    pub(crate) learners: Learners,
+    pub(crate) rng: TrainRng,
+    pub(crate) seed: u64,
+    /// The environments' current raw observations, `[num_envs, obs_dim]`.
+    pub(crate) obs: Vec<f32>,
+    pub(crate) progress: Progress,
+    step_buffers: StepBuffers,
+}
+
+pub(crate) fn optimizer(config: &TrainConfig) -> ModuleOptimizer {
+    AdamConfig::new().with_epsilon(config.adam_epsilon).init()
+}
+
+impl<E: VecEnv + ReferenceMotion> Trainer<E> {
+    /// A trainer at iteration 0: networks drawn from `seed`, environments reset.
+    ///
+    /// # Errors
+    ///
+    /// An invalid configuration, an environment with a zero size, or a failed reset.
+    pub fn new(config: TrainConfig, mut env: E, seed: u64) -> Result<Self, TrainError> {
+        config.validate()?;
+        let dims = Dims::of(&env);
+        dims.check_nonzero()?;
+        let device = Device::flex().autodiff();
+        let mut rng = seeded(seed);
+        // Drawn in a fixed order from the trainer's generator (see `nets`).
+        let actor = Actor::new(dims.obs_dim, dims.action_dim, &config, &mut rng, &device);
+        let critic = Mlp::new(
+            dims.obs_dim,
+            &config.critic_hidden,
+            1,
+            config.output_init_scale,
+            &mut rng,
+            &device,
+        );
+        let disc = Mlp::new(
+            dims.amp_obs_dim,
+            &config.disc_hidden,
+            1,
+            config.output_init_scale,
+            &mut rng,
+            &device,
+        );
+        let learners = Learners {
+            actor,
+            critic,
+            disc,
+            actor_optim: optimizer(&config),
+            critic_optim: optimizer(&config),
+            disc_optim: optimizer(&config),
+            obs_norm: Normalizer::new(dims.obs_dim, config.obs_clip),
+            amp_norm: Normalizer::new(dims.amp_obs_dim, config.obs_clip),
+            replay: Replay::new(dims.amp_obs_dim, config.replay_capacity),
+            balancer: Balancer::new(config.balancer_config()?)
+                .map_err(|e| TrainError::Config(ConfigError::Balancer(e)))?,
+        };
+        let mut obs = vec![0.0; dims.num_envs * dims.obs_dim];
+        env.reset(&mut obs)?;
+        let mut trainer = Self::assemble(config, env, dims, device, learners, rng, seed, obs);
+        trainer.observe(&trainer.obs.clone());
+        Ok(trainer)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn assemble(
+        config: TrainConfig,
+        env: E,
+        dims: Dims,
+        device: Device,
+        learners: Learners,
+        rng: TrainRng,
+        seed: u64,
+        obs: Vec<f32>,
+    ) -> Self {
+        let step_buffers = StepBuffers::new(&env);
+        let progress = Progress {
+            iteration: 0,
+            samples: 0,
+            episode_len: vec![0; dims.num_envs],
+            episode_return: vec![0.0; dims.num_envs],
+        };
+        Self {
+            config,
+            env,
+            dims,
+            device,
+            learners,
+            rng,
+            seed,
+            obs,
+            progress,
+            step_buffers,
+        }
+    }
+
+    /// Folds newly arrived observations into the running statistics (until the configured
+    /// sample limit), before the policy sees them, so stored observations and the log-probs
+    /// taken with them agree.
+    fn observe(&mut self, obs: &[f32]) {
+        let active = self
+            .config
+            .normalizer_max_samples
+            .is_none_or(|max| self.learners.obs_norm.count() < max as f64);
+        if active {
+            self.learners.obs_norm.update(obs);
+        }
+    }
+
+    fn amp_normalizer_active(&self) -> bool {
+        self.config
+            .normalizer_max_samples
+            .is_none_or(|max| self.learners.amp_norm.count() < max as f64)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    /// The seed the run started from.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The environment's sizes.
+    pub fn dims(&self) -> &Dims {
+        &self.dims
+    }
+
+    /// The environment.
+    pub fn env(&self) -> &E {
+        &self.env
+    }
+
+    /// The environment, mutably (e.g. to change a curriculum; not part of checkpoints).
+    pub fn env_mut(&mut self) -> &mut E {
+        &mut self.env
+    }
+
+    /// Gives the environment back.
+    pub fn into_env(self) -> E {
+        self.env
+    }
+
+    /// Iterations completed.
+    pub fn iterations_done(&self) -> u64 {
+        self.progress.iteration
+    }
+
+    /// Environment steps taken.
+    pub fn samples_done(&self) -> u64 {
+        self.progress.samples
+    }
+
+    /// The current task weight.
+    pub fn alpha(&self) -> f32 {
+        self.learners.balancer.alpha()
+    }
+
+    /// The balancer, with its state.
+    pub fn balancer(&self) -> &Balancer {
+        &self.learners.balancer
+    }
+
+    /// Changes the budget (e.g. to extend a resumed run).
+    ///
+    /// # Errors
+    ///
+    /// A zero budget.
+    pub fn set_budget(&mut self, budget: Budget) -> Result<(), ConfigError> {
+        let config = TrainConfig {
+            budget,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// Fraction of the budget done, in [0, 1].
+    pub fn progress(&self) -> f32 {
+        let fraction = match self.config.budget {
+            Budget::Iterations(n) => self.progress.iteration as f64 / n as f64,
+            Budget::Samples(n) => self.progress.samples as f64 / n as f64,
+        };
+        fraction.clamp(0.0, 1.0) as f32
+    }
+
+    /// Whether the budget is used up.
+    pub fn is_done(&self) -> bool {
+        match self.config.budget {
+            Budget::Iterations(n) => self.progress.iteration >= n,
+            Budget::Samples(n) => self.progress.samples >= n,
+        }
+    }
+
+    /// The policy's mean actions for raw observations (`[rows, obs_dim]`), normalised with the
+    /// current statistics; no noise.
+    pub fn mean_actions(&self, obs: &[f32]) -> Vec<f32> {
+        let rows = obs.len() / self.dims.obs_dim;
+        let x = self.learners.obs_norm.normalize(obs);
+        forward_host(&self.learners.actor.mean.valid(), &x, rows, &Device::flex())
+    }
+
+    /// The value function on raw observations.
+    pub fn values(&self, obs: &[f32]) -> Vec<f32> {
+        let rows = obs.len() / self.dims.obs_dim;
+        let x = self.learners.obs_norm.normalize(obs);
+        forward_host(&self.learners.critic.valid(), &x, rows, &Device::flex())
+    }
+
+    /// Discriminator logits of raw AMP observations (`[rows, amp_obs_dim]`).
+    pub fn disc_logits(&self, amp_obs: &[f32]) -> Vec<f32> {
+        let rows = amp_obs.len() / self.dims.amp_obs_dim;
+        let x = self.learners.amp_norm.normalize(amp_obs);
+        forward_host(&self.learners.disc.valid(), &x, rows, &Device::flex())
+    }
+
+    /// Style rewards of raw AMP observations.
+    pub fn style_rewards(&self, amp_obs: &[f32]) -> Vec<f32> {
+        style_reward(&self.disc_logits(amp_obs), self.config.style_reward)
+    }
+
+    fn check_step_buffers(&self) -> Result<(), TrainError> {
+        let n = self.dims.num_envs;
+        let b = &self.step_buffers;
+        for (what, got, expected) in [
+            ("obs buffer", b.obs.len(), n * self.dims.obs_dim),
+            (
+                "terminal_obs buffer",
+                b.terminal_obs.len(),
+                n * self.dims.obs_dim,
+            ),
+            ("task_reward buffer", b.task_reward.len(), n),
+            ("done buffer", b.done.len(), n),
+            ("amp_obs buffer", b.amp_obs.len(), n * self.dims.amp_obs_dim),
+            (
+                "extra buffer",
+                b.extra.len(),
+                n * self.dims.extra_metrics.len(),
+            ),
+        ] {
+            if got != expected {
+                return Err(TrainError::Shape {
+                    what,
+                    expected: format!("{expected} values"),
+                    got: format!("{got} values"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs one iteration: a rollout of `steps_per_env` steps in every environment, the style
+    /// rewards, the balancer update and reward mixing, the PPO update and the discriminator
+    /// update.
+    ///
+    /// # Errors
+    ///
+    /// The environment failed or returned buffers of the wrong size. The trainer's state is
+    /// then partly advanced; restart from a checkpoint.
+    pub fn iteration(&mut self) -> Result<IterationMetrics, TrainError> {
+        let start = Instant::now();
+        let Dims {
+            num_envs: n,
+            obs_dim,
+            action_dim,
+            amp_obs_dim,
+            ..
+        } = self.dims;
+        let n_extra = self.dims.extra_metrics.len();
+        let steps = self.config.steps_per_env;
+        let rows = n * steps;
+        let progress = self.progress();
+        let inference_device = Device::flex();
+        let mut time_sim = 0.0;
+        let mut time_inference = 0.0;
+
+        // ---- rollout (no autodiff) ----
+        let t = Instant::now();
+        let actor = self.learners.actor.mean.valid();
+        let critic = self.learners.critic.valid();
+        let log_std = current_log_std(&self.learners.actor, action_dim, &self.config);
+        let std: Vec<f32> = log_std.iter().map(|s| s.exp()).collect();
+        time_inference += t.elapsed().as_secs_f64();
+
+        let mut obs_buf = vec![0.0f32; rows * obs_dim];
+        let mut actions_buf = vec![0.0f32; rows * action_dim];
+        let mut log_probs = vec![0.0f32; rows];
+        let mut values = vec![0.0f32; rows];
+        let mut task = vec![0.0f32; rows];
+        let mut dones = vec![Done::Running; rows];
+        let mut amp_buf = vec![0.0f32; rows * amp_obs_dim];
+        let mut extra_sum = vec![0.0f64; n_extra];
+        // Time-outs: (row, normalised terminal observation) for one batched value pass.
+        let mut timeout_rows = Vec::new();
+        let mut timeout_obs = Vec::new();
+        let mut noise = vec![0.0f32; n * action_dim];
+        let mut completed_len = Vec::new();
+        let mut completed_return = Vec::new();
+        let mut falls = 0u64;
+
+        for step in 0..steps {
+            let t = Instant::now();
+            let base = step * n;
+            let x = &mut obs_buf[base * obs_dim..(base + n) * obs_dim];
+            x.copy_from_slice(&self.obs);
+            self.learners.obs_norm.normalize_in_place(x);
+            let x_tensor = tensor2(x.to_vec(), n, obs_dim, &inference_device);
+            let mean = crate::nets::to_vec(actor.forward(x_tensor.clone()));
+            let value = crate::nets::to_vec(critic.forward(x_tensor));
+            fill_standard_normal(&mut self.rng, &mut noise);
+            let actions = &mut actions_buf[base * action_dim..(base + n) * action_dim];
+            for e in 0..n {
+                let row = e * action_dim..(e + 1) * action_dim;
+                for (j, i) in row.clone().enumerate() {
+                    actions[i] = mean[i] + std[j] * noise[i];
+                }
+                log_probs[base + e] = log_prob_of_noise(&noise[row], &log_std);
+            }
+            values[base..base + n].copy_from_slice(&value);
+            time_inference += t.elapsed().as_secs_f64();
+
+            let t = Instant::now();
+            self.env.step(actions, &mut self.step_buffers)?;
+            time_sim += t.elapsed().as_secs_f64();
+            self.check_step_buffers()?;
+
+            let b = &self.step_buffers;
+            task[base..base + n].copy_from_slice(&b.task_reward);
+            dones[base..base + n].copy_from_slice(&b.done);
+            amp_buf[base * amp_obs_dim..(base + n) * amp_obs_dim].copy_from_slice(&b.amp_obs);
+            for (i, v) in b.extra.iter().enumerate() {
+                extra_sum[i % n_extra.max(1)] += f64::from(*v);
+            }
+            for e in 0..n {
+                self.progress.episode_len[e] += 1;
+                self.progress.episode_return[e] += f64::from(b.task_reward[e]);
+                let done = b.done[e];
+                if done.is_done() {
+                    completed_len.push(self.progress.episode_len[e] as f64);
+                    completed_return.push(self.progress.episode_return[e]);
+                    self.progress.episode_len[e] = 0;
+                    self.progress.episode_return[e] = 0.0;
+                }
+                match done {
+                    Done::Failure => falls += 1,
+                    Done::TimeOut => {
+                        timeout_rows.push(base + e);
+                        timeout_obs
+                            .extend_from_slice(&b.terminal_obs[e * obs_dim..(e + 1) * obs_dim]);
+                    }
+                    Done::Running => {}
+                }
+            }
+            self.obs.copy_from_slice(&self.step_buffers.obs);
+            let arrived = self.obs.clone();
+            self.observe(&arrived);
+        }
+        self.progress.samples += rows as u64;
+
+        // ---- bootstrap values and style rewards ----
+        let t = Instant::now();
+        let mut terminal_values = vec![0.0f32; rows];
+        if !timeout_rows.is_empty() {
+            self.learners.obs_norm.normalize_in_place(&mut timeout_obs);
+            let v = forward_host(&critic, &timeout_obs, timeout_rows.len(), &inference_device);
+            for (&row, value) in timeout_rows.iter().zip(v) {
+                terminal_values[row] = value;
+            }
+        }
+        let last_obs = self.learners.obs_norm.normalize(&self.obs);
+        let last_values = forward_host(&critic, &last_obs, n, &inference_device);
+        let amp_normalized = self.learners.amp_norm.normalize(&amp_buf);
+        let logits = forward_host(
+            &self.learners.disc.valid(),
+            &amp_normalized,
+            rows,
+            &inference_device,
+        );
+        let style = style_reward(&logits, self.config.style_reward);
+        time_inference += t.elapsed().as_secs_f64();
+
+        // ---- the balancer: α from this iteration's rewards, then the mixed reward ----
+        let t = Instant::now();
+        let balancer = &mut self.learners.balancer;
+        let (alpha, alpha_raw) =
+            match balancer.update(IterationRewards::from_batch(&task, &style, progress)) {
+                Ok(update) => (update.alpha, update.alpha_raw),
+                // A non-finite reward: the balancer counts the refusal and keeps α.
+                Err(_) => (balancer.alpha(), balancer.alpha_raw()),
+            };
+        let mut rewards = vec![0.0f32; rows];
+        mix(alpha, &task, &style, &mut rewards);
+        let time_balancer = t.elapsed().as_secs_f64();
+
+        // ---- PPO ----
+        let t = Instant::now();
+        let (mut advantages, returns) = gae(
+            &rewards,
+            &values,
+            &dones,
+            &terminal_values,
+            &last_values,
+            n,
+            self.config.gamma,
+            self.config.lambda,
+        );
+        let explained_variance = explained_variance(&values, &returns);
+        if self.config.normalize_advantages {
+            normalize(&mut advantages);
+        }
+        let ppo_stats = {
+            let l = &mut self.learners;
+            let mut learner = PpoLearner {
+                actor: &mut l.actor,
+                critic: &mut l.critic,
+                actor_optim: &mut l.actor_optim,
+                critic_optim: &mut l.critic_optim,
+            };
+            let batch = PpoBatch {
+                obs: &obs_buf,
+                actions: &actions_buf,
+                log_probs: &log_probs,
+                advantages: &advantages,
+                returns: &returns,
+            };
+            learner.update(&batch, &self.config, &mut self.rng, &self.device)
+        };
+        let time_ppo = t.elapsed().as_secs_f64();
+
+        // ---- discriminator ----
+        let t = Instant::now();
+        let disc_stats = self.update_discriminator(&amp_buf)?;
+        let time_disc = t.elapsed().as_secs_f64();
+
+        self.progress.iteration += 1;
+        let time_total = start.elapsed().as_secs_f64();
+        let mean = |xs: &[f32]| xs.iter().map(|&x| f64::from(x)).sum::<f64>() / xs.len() as f64;
+        let mean64 = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        let episode_length = if completed_len.is_empty() {
+            mean64(
+                &self
+                    .progress
+                    .episode_len
+                    .iter()
+                    .map(|&l| l as f64)
+                    .collect::<Vec<_>>(),
+            )
+        } else {
+            mean64(&completed_len)
+        };
+        let balancer = &self.learners.balancer;
+        Ok(IterationMetrics {
+            iteration: self.progress.iteration,
+            samples: self.progress.samples,
+            alpha: f64::from(alpha),
+            alpha_raw: f64::from(alpha_raw),
+            task_reward: mean(&task),
+            disc_reward: mean(&style),
+            reward: mean(&rewards),
+            episode_length,
+            episode_task_return: if completed_return.is_empty() {
+                f64::NAN
+            } else {
+                mean64(&completed_return)
+            },
+            episodes: completed_len.len() as u64,
+            falls,
+            samples_per_s: rows as f64 / time_total,
+            task_ema: f64::from(balancer.task_ema()),
+            style_ema: f64::from(balancer.style_ema()),
+            balancer_skipped: balancer.skipped(),
+            policy_loss: ppo_stats.policy_loss,
+            value_loss: ppo_stats.value_loss,
+            action_bound_loss: ppo_stats.action_bound_loss,
+            approx_kl: ppo_stats.approx_kl,
+            clip_fraction: ppo_stats.clip_fraction,
+            explained_variance,
+            actor_grad_norm: ppo_stats.actor_grad_norm,
+            critic_grad_norm: ppo_stats.critic_grad_norm,
+            disc_loss: disc_stats.loss,
+            disc_grad_penalty: disc_stats.grad_penalty,
+            disc_accuracy: disc_stats.accuracy,
+            disc_logit_reference: disc_stats.logit_reference,
+            disc_logit_policy: disc_stats.logit_policy,
+            disc_grad_norm: disc_stats.grad_norm,
+            time_simulation_s: time_sim,
+            time_inference_s: time_inference,
+            time_ppo_s: time_ppo,
+            time_disc_s: time_disc,
+            time_balancer_s: time_balancer,
+            time_total_s: time_total,
+            extra: self
+                .dims
+                .extra_metrics
+                .iter()
+                .cloned()
+                .zip(extra_sum.iter().map(|s| s / rows as f64))
+                .collect(),
+        })
+    }
+
+    /// Trains until the budget is used up, calling `on_iteration` after every iteration; stops
+    /// early when it returns `false`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Trainer::iteration`].
+    pub fn train(
+        &mut self,
+        mut on_iteration: impl FnMut(&Self, &IterationMetrics) -> bool,
+    ) -> Result<(), TrainError> {
+        while !self.is_done() {
+            let metrics = self.iteration()?;
+            if !on_iteration(self, &metrics) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// `disc_updates_per_iteration` steps on reference samples against policy samples from
+    /// this rollout (`amp_obs`, raw) and the replay buffer; then the rollout joins the replay.
+    fn update_discriminator(&mut self, amp_obs: &[f32]) -> Result<DiscStats, TrainError> {
+        let dim = self.dims.amp_obs_dim;
+        let m = self.config.disc_minibatch_size;
+        let updates = self.config.disc_updates_per_iteration;
+        let rows = amp_obs.len() / dim;
+        let mut stats = DiscStats::default();
+        if updates == 0 {
+            self.learners.replay.push(amp_obs);
+            return Ok(stats);
+        }
+        let mut reference = vec![0.0f32; updates * m * dim];
+        self.env
+            .sample_reference(updates * m, &mut self.rng, &mut reference)?;
+        if self.amp_normalizer_active() {
+            self.learners.amp_norm.update(&reference);
+        }
+        let from_replay = if self.learners.replay.is_empty() {
+            0
+        } else {
+            ((m as f32) * self.config.replay_fraction).round() as usize
+        };
+        for k in 0..updates {
+            let mut policy = Vec::with_capacity(m * dim);
+            for _ in 0..m - from_replay {
+                let i = index(&mut self.rng, rows);
+                policy.extend_from_slice(&amp_obs[i * dim..(i + 1) * dim]);
+            }
+            self.learners
+                .replay
+                .sample_into(&mut self.rng, from_replay, &mut policy);
+            self.learners.amp_norm.normalize_in_place(&mut policy);
+            let reference_k = self
+                .learners
+                .amp_norm
+                .normalize(&reference[k * m * dim..(k + 1) * m * dim]);
+            let reference_t = tensor2(reference_k, m, dim, &self.device);
+            let policy_t = tensor2(policy, m, dim, &self.device);
+            let l = &mut self.learners;
+            disc_step(
+                &mut l.disc,
+                &mut l.disc_optim,
+                reference_t,
+                policy_t,
+                &self.config,
+                &mut stats,
+            );
+        }
+        self.learners.replay.push(amp_obs);
+        Ok(stats.finish())
+    }
+}
+
+/// `1 − Var(R − V)/Var(R)`: 1 for perfect values, 0 for a constant guess.
+fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
+    let var = |xs: &mut dyn Iterator<Item = f64>| {
+        let v: Vec<f64> = xs.collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64
+    };
+    let var_r = var(&mut returns.iter().map(|&r| f64::from(r)));
+    let var_d = var(&mut returns
+        .iter()
+        .zip(values)
+        .map(|(&r, &v)| f64::from(r) - f64::from(v)));
+    if var_r > 0.0 {
+        1.0 - var_d / var_r
+    } else {
+        f64::NAN
+    }
+}
+
+/// Shifts and scales `xs` to zero mean and unit variance.
+fn normalize(xs: &mut [f32]) {
+    let n = xs.len() as f64;
+    let mean = xs.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+    let var = xs
+        .iter()
+        .map(|&x| (f64::from(x) - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let scale = 1.0 / (var.sqrt() + 1e-8);
+    for x in xs {
+        *x = ((f64::from(*x) - mean) * scale) as f32;
+    }
+}
