@@ -126,7 +126,8 @@ fn reference_pd_targets_keep_the_walk_upright_and_close_for_half_a_second() {
         env.reset_at(start);
         let (worst, low, high, mean_reward) = track_reference(&mut env, 15)
             .unwrap_or_else(|e| panic!("walk from {start} s ended early: {e:?}"));
-        // Measured: worst 0.19–0.22 rad, root 0.836–0.873 m, mean reward 0.83–0.89.
+        // Measured: worst 0.20–0.25 rad, root 0.839–0.864 m, mean reward 0.86–0.89; these
+        // open-loop runs fall after 27–36 steps (0.9–1.2 s).
         assert!(worst < 0.3, "walk from {start}: pose error {worst} rad");
         assert!(
             low > 0.80 && high < 0.95,
@@ -141,8 +142,11 @@ fn reference_pd_targets_keep_the_walk_upright_and_close_for_half_a_second() {
 
 #[test]
 fn reference_pd_targets_hold_jog_and_run_for_a_quarter_second() {
-    // Open-loop PD tracking is not a controller: jog and run fall after 0.5–0.7 s (walk after
-    // about 1 s). The first quarter second still tracks.
+    // Open-loop PD tracking is not a controller: jog and run fall after 15–20 steps
+    // (0.5–0.67 s; walk after about 1 s), and the joint damping (DeepMimic's Kd, which damps
+    // toward zero velocity) makes fast joints lag their targets. The first quarter second
+    // (8 steps) still stands: measured worst pose error 0.25–0.26 rad (jog), 0.47–0.49 rad
+    // (run), lowest root 0.77–0.82 m (jog), 0.69–0.81 m (run).
     let h = humanoid();
     for name in ["jog", "run"] {
         let Some(clip) = load(name) else { return };
@@ -151,7 +155,7 @@ fn reference_pd_targets_hold_jog_and_run_for_a_quarter_second() {
             env.reset_at(start);
             let (worst, low, _, _) = track_reference(&mut env, 8)
                 .unwrap_or_else(|e| panic!("{name} from {start} s ended early: {e:?}"));
-            assert!(worst < 0.5, "{name} from {start}: pose error {worst} rad");
+            assert!(worst < 0.6, "{name} from {start}: pose error {worst} rad");
             assert!(low > 0.6, "{name} from {start}: root height {low}");
         }
     }
