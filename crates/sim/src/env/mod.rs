@@ -636,7 +636,8 @@ impl Env {
     /// order): the PD targets that would track the reference exactly.
     pub fn reference_targets(&self, time: f64, targets: &mut [f32]) {
         let pose = self.clip.pose_at(time);
-        let mut qpos = [0.0f64; 64];
+        // On the stack, to stay allocation-free: `check_layout` fixed nq at 7 + ACTION_DIM.
+        let mut qpos = [0.0f64; 7 + ACTION_DIM];
         let nq = self.humanoid.nq();
         pose.write_qpos(&self.humanoid, &mut qpos[..nq]);
         let hinges = self.humanoid.root_qpos().end;
