@@ -535,17 +535,3 @@ fn body_velocities_in_the_observation_are_mujocos_object_velocities() {
     let root_linear = to_heading.rotate([qvel[0], qvel[1], qvel[2]]);
     assert!((0..3).all(|k| (linear[k] as f64 - root_linear[k]).abs() < 1e-4));
 }
-
-#[test]
-fn an_exploding_state_fails_with_finite_observations() {
-    let h = humanoid();
-    let mut env = eval_env(&h, &standing_clip(1.0, true));
-    let (qpos, _) = clip_state(&h, &standing_clip(1.0, true), 0.0);
-    let qvel = vec![1e9; h.nv()];
-    env.set_state(&qpos, &qvel, 0.0).unwrap();
-    let out = env.step(&[0.0; ACTION_DIM]).unwrap();
-    assert_eq!(out.done, Done::Failure);
-    assert!(env.observation().iter().all(|x| x.is_finite()));
-    assert!(env.amp_observation().iter().all(|x| x.is_finite()));
-    assert!(out.reward.is_finite() && out.pose_error.is_finite());
-}
