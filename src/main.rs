@@ -17,6 +17,10 @@ use crate::error::BadInput;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // MuJoCo's warnings go to stderr (a few, then quiet) instead of a MUJOCO_LOG.TXT in the
+    // working directory.
+    // SAFETY: called once, before any other MuJoCo call, on the main thread.
+    unsafe { sim::mujoco_rs::prelude::set_log_handler(mujoco_message) };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) if error::is_broken_pipe(&err) => ExitCode::SUCCESS,
@@ -28,6 +32,23 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         }
+    }
+}
+
+/// Prints MuJoCo's warnings and errors, at most a few: a diverging simulation in one of many
+/// environments repeats the same warning, and the environment already ends that episode.
+fn mujoco_message(message: &sim::mujoco_rs::prelude::MjLogMessage) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static SHOWN: AtomicUsize = AtomicUsize::new(0);
+    const MOST: usize = 5;
+    use sim::mujoco_rs::mujoco_c::mjtLogLevel;
+    if !matches!(message.level(), mjtLogLevel::mjLOG_WARNING | mjtLogLevel::mjLOG_ERROR) {
+        return;
+    }
+    match SHOWN.fetch_add(1, Ordering::Relaxed) {
+        n if n < MOST => eprintln!("stride: mujoco: {}", message.subject()),
+        MOST => eprintln!("stride: mujoco: further messages are not shown"),
+        _ => {}
     }
 }
 
