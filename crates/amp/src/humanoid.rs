@@ -1,0 +1,109 @@
+//! The trainer's view of the simulated humanoid: `sim`'s vector of imitation environments and
+//! its reference sampler behind [`VecEnv`] and [`ReferenceMotion`].
+
+use std::sync::Arc;
+
+use sim::env::{ACTION_DIM, AMP_OBS_DIM, OBS_DIM, ReferenceSampler, VecEnvConfig};
+use sim::{Clip, Humanoid};
+
+use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
+
+/// Names of the per-step values the humanoid reports besides rewards.
+pub const EXTRA_METRICS: [&str; 1] = ["pose_error"];
+
+/// Environments imitating one clip, and reference AMP samples from that clip.
+pub struct HumanoidTask {
+    envs: sim::VecEnv,
+    reference: ReferenceSampler,
+}
+
+impl HumanoidTask {
+    /// `config.num_envs` environments of `clip`, stepped on `config.threads` threads.
+    ///
+    /// # Errors
+    ///
+    /// A configuration `sim` refuses (the message names the field).
+    pub fn new(
+        humanoid: Arc<Humanoid>,
+        clip: Arc<Clip>,
+        config: VecEnvConfig,
+    ) -> Result<Self, EnvError> {
+        let envs = sim::VecEnv::new(Arc::clone(&humanoid), Arc::clone(&clip), config)
+            .map_err(EnvError::other)?;
+        let frame_dt = envs.envs()[0].policy_dt();
+        let reference = ReferenceSampler::new(humanoid, clip, frame_dt).map_err(EnvError::other)?;
+        Ok(Self { envs, reference })
+    }
+
+    /// The environments.
+    pub fn envs(&self) -> &sim::VecEnv {
+        &self.envs
+    }
+}
+
+impl VecEnv for HumanoidTask {
+    fn num_envs(&self) -> usize {
+        self.envs.num_envs()
+    }
+
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    fn action_dim(&self) -> usize {
+        ACTION_DIM
+    }
+
+    fn amp_obs_dim(&self) -> usize {
+        AMP_OBS_DIM
+    }
+
+    fn extra_metric_names(&self) -> Vec<String> {
+        EXTRA_METRICS.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn reset(&mut self, obs: &mut [f32]) -> Result<(), EnvError> {
+        obs.copy_from_slice(self.envs.reset());
+        Ok(())
+    }
+
+    fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
+        self.envs.step(actions).map_err(EnvError::other)?;
+        out.obs.copy_from_slice(self.envs.observations());
+        out.terminal_obs
+            .copy_from_slice(self.envs.terminal_observations());
+        out.task_reward.copy_from_slice(self.envs.rewards());
+        out.amp_obs.copy_from_slice(self.envs.amp_observations());
+        out.extra.copy_from_slice(self.envs.pose_errors());
+        for (done, env_done) in out.done.iter_mut().zip(self.envs.dones()) {
+            *done = match env_done {
+                sim::Done::No => Done::Running,
+                sim::Done::Failure => Done::Failure,
+                sim::Done::TimeLimit => Done::TimeOut,
+            };
+        }
+        Ok(())
+    }
+
+    /// The motion time, the simulated `qpos` and the reference `qpos` at that time.
+    fn trajectory_frame(&self, env: usize) -> Option<Vec<f32>> {
+        let env = self.envs.envs().get(env)?;
+        let mut frame = vec![env.motion_time() as f32];
+        frame.extend(env.data().qpos().iter().map(|&q| q as f32));
+        frame.extend(env.reference_data().qpos().iter().map(|&q| q as f32));
+        Some(frame)
+    }
+}
+
+impl ReferenceMotion for HumanoidTask {
+    fn sample_reference(
+        &mut self,
+        count: usize,
+        rng: &mut dyn rand::Rng,
+        out: &mut [f32],
+    ) -> Result<(), EnvError> {
+        self.reference
+            .sample_into(rng, &mut out[..count * AMP_OBS_DIM]);
+        Ok(())
+    }
+}
