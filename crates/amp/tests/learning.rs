@@ -1,12 +1,41 @@
-//! Learning tests on the toy point-mass task. Run with `--release`: they train networks.
+//! Learning tests on the toy point-mass task (see `common`). Run with `--release`: they train
+//! networks (about 1 s each there; minutes unoptimised).
 
 mod common;
 
-use amp::{Budget, Trainer};
+use amp::{Budget, IterationMetrics, Trainer};
 use common::{PointMass, task_only, toy_config};
 
-/// PPO alone (α = 1) learns to reach and hold the target: the mean per-step task reward goes
-/// from about 0.45 (the untrained policy) to above 0.80 within 60 iterations of 512 samples.
+fn mean_task_reward(metrics: &[IterationMetrics]) -> f64 {
+    metrics.iter().map(|m| m.task_reward).sum::<f64>() / metrics.len() as f64
+}
+
+fn train(config: amp::TrainConfig, seed: u64) -> Vec<IterationMetrics> {
+    let mut trainer = Trainer::new(config, PointMass::new(16, 50, seed), seed).unwrap();
+    let mut history = Vec::new();
+    trainer
+        .train(|_, m| {
+            eprintln!(
+                "it {:3} task {:.3} disc {:.3} acc {:.3} len {:4.1} vloss {:.4} kl {:.4} samples/s {:.0}",
+                m.iteration,
+                m.task_reward,
+                m.disc_reward,
+                m.disc_accuracy,
+                m.episode_length,
+                m.value_loss,
+                m.approx_kl,
+                m.samples_per_s
+            );
+            history.push(m.clone());
+            true
+        })
+        .unwrap();
+    history
+}
+
+/// PPO alone (α = 1): the mean per-step task reward goes from about 0.5 (the untrained policy)
+/// to above 0.8 within 60 iterations of 512 samples, and averages above 0.8 over iterations
+/// 51–60. (Seeds 1–5 and 7 reach 0.8 at iterations 29–42.)
 #[test]
 fn ppo_learns_the_point_mass_task() {
     let config = amp::TrainConfig {
@@ -14,37 +43,79 @@ fn ppo_learns_the_point_mass_task() {
         balancer: Some(task_only()),
         ..toy_config()
     };
-    let mut trainer = Trainer::new(config, PointMass::new(16, 50, 1), 7).unwrap();
-    let mut first = None;
-    let mut best = 0.0f64;
-    let mut reached = None;
-    trainer
-        .train(|_, m| {
-            eprintln!(
-                "it {:3} task {:.3} len {:5.1} vloss {:.4} kl {:.4} sps {:.0}",
-                m.iteration,
-                m.task_reward,
-                m.episode_length,
-                m.value_loss,
-                m.approx_kl,
-                m.samples_per_s
-            );
-            first.get_or_insert(m.task_reward);
-            best = best.max(m.task_reward);
-            if m.task_reward > 0.8 && reached.is_none() {
-                reached = Some(m.iteration);
-            }
-            true
-        })
-        .unwrap();
-    let first = first.unwrap();
-    eprintln!("first {first:.3}, best {best:.3}, reached 0.8 at {reached:?}");
+    let history = train(config, 7);
+    let first = history[0].task_reward;
+    let reached = history
+        .iter()
+        .find(|m| m.task_reward > 0.8)
+        .map(|m| m.iteration);
+    let last10 = mean_task_reward(&history[50..]);
+    eprintln!("first {first:.3}, reached 0.8 at {reached:?}, mean of the last 10 {last10:.3}");
     assert!(
         first < 0.6,
         "the untrained policy should not already solve the task: {first}"
     );
+    assert!(reached.is_some(), "the task reward never exceeded 0.8");
     assert!(
-        reached.is_some(),
-        "task reward never exceeded 0.8 (best {best:.3})"
+        last10 > 0.8,
+        "mean task reward of iterations 51–60: {last10}"
     );
+}
+
+/// AMP alone (α = 0, style reward only): imitating the reference transitions of the PD expert,
+/// which heads for its target, the policy gets to the target too without ever seeing the task
+/// reward: the mean task reward of iterations 91–100 is above 0.75 (seeds 1–5: 0.81–0.85).
+#[test]
+fn style_reward_alone_imitates_the_reference() {
+    let config = amp::TrainConfig {
+        budget: Budget::Iterations(100),
+        balancer: Some(balancer::BalancerConfig {
+            fixed_alpha: Some(0.0),
+            ..task_only()
+        }),
+        ..toy_config()
+    };
+    let history = train(config, 7);
+    let first = history[0].task_reward;
+    let last10 = mean_task_reward(&history[90..]);
+    eprintln!("first {first:.3}, mean of the last 10 {last10:.3}");
+    assert!(first < 0.6, "{first}");
+    assert!(
+        last10 > 0.75,
+        "mean task reward of iterations 91–100: {last10}"
+    );
+    // The discriminator is still telling the two apart (it has not collapsed).
+    let accuracy = history[90..].iter().map(|m| m.disc_accuracy).sum::<f64>() / 10.0;
+    assert!(accuracy > 0.6, "discriminator accuracy {accuracy}");
+}
+
+/// Evaluation with the mean action scores the trained policy and records the first episode.
+#[test]
+fn evaluation_reports_episodes_and_the_first_trajectory() {
+    let config = amp::TrainConfig {
+        budget: Budget::Iterations(40),
+        balancer: Some(task_only()),
+        ..toy_config()
+    };
+    let mut trainer = Trainer::new(config, PointMass::new(16, 50, 3), 3).unwrap();
+    trainer.train(|_, _| true).unwrap();
+    let mut eval_env = PointMass::new(4, 50, 100);
+    let report = trainer.evaluate(&mut eval_env, 8, 1000).unwrap();
+    eprintln!("{report:?}");
+    assert_eq!(report.episodes, 8);
+    assert!(!report.truncated);
+    assert_eq!(report.falls, 0);
+    assert_eq!(report.episode_length, 50.0);
+    // The first episode: the reset frame plus 49 steps (the last step ends it).
+    assert_eq!(report.trajectory.len(), 50);
+    assert_eq!(report.extra[0].0, "distance");
+    assert!(
+        report.extra[0].1 < 0.6,
+        "mean distance {}",
+        report.extra[0].1
+    );
+    assert!(report.task_reward > 0.7, "{}", report.task_reward);
+    assert!(report.disc_reward.is_finite());
+    // Evaluation does not touch the learning state.
+    assert_eq!(trainer.iterations_done(), 40);
 }
