@@ -58,3 +58,38 @@ pub fn clip_global_grad_norm<M: Module>(
     }
     norm
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nets::Mlp;
+    use crate::rng::seeded;
+    use burn::tensor::Device;
+
+    #[test]
+    fn clipping_scales_all_gradients_to_the_global_norm() {
+        let device = Device::flex().autodiff();
+        let net = Mlp::new(3, &[5], 2, 1.0, &mut seeded(1), &device);
+        let x = Tensor::<2>::ones([4, 3], &device).mul_scalar(10.0);
+        let loss = net.forward(x).powi_scalar(2).sum();
+        let mut grads = GradientsParams::from_grads(loss.backward(), &net);
+        let before = global_grad_norm(&net, &grads);
+        assert!(before > 1.0, "{before}");
+        // The direction is kept: every gradient is scaled by the same factor.
+        let w0 = grads.get::<2>(net.layers[0].weight.id).unwrap().into_data();
+        let w0 = w0.try_into_vec::<f32>().unwrap();
+        let returned = clip_global_grad_norm(&net, &mut grads, 0.5);
+        assert_eq!(returned, before);
+        let after = global_grad_norm(&net, &grads);
+        assert!((after - 0.5).abs() < 1e-4, "{after}");
+        let w0_after = grads.get::<2>(net.layers[0].weight.id).unwrap().into_data();
+        let w0_after = w0_after.try_into_vec::<f32>().unwrap();
+        let factor = 0.5 / (before + 1e-6);
+        for (a, b) in w0.iter().zip(&w0_after) {
+            assert!((a * factor - b).abs() <= 1e-6 * a.abs().max(1.0));
+        }
+        // Below the limit nothing changes.
+        assert_eq!(clip_global_grad_norm(&net, &mut grads, 10.0), after);
+        assert_eq!(global_grad_norm(&net, &grads), after);
+    }
+}

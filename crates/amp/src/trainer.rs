@@ -34,6 +34,14 @@ pub enum TrainError {
         expected: String,
         got: String,
     },
+    /// The environment returned NaN or infinity (an exploded simulation should end its episode
+    /// as a failure instead); training stops before the value poisons the networks.
+    #[error("environment {env} returned a non-finite {what} ({value})")]
+    NonFinite {
+        what: &'static str,
+        env: usize,
+        value: f32,
+    },
 }
 
 /// The sizes of the environment a trainer was built for.
@@ -370,6 +378,35 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
                 });
             }
         }
+        let first_bad = |what: &'static str, xs: &[f32], dim: usize| {
+            xs.iter()
+                .position(|x| !x.is_finite())
+                .map(|i| TrainError::NonFinite {
+                    what,
+                    env: i / dim.max(1),
+                    value: xs[i],
+                })
+        };
+        let checks = [
+            first_bad("observation", &b.obs, self.dims.obs_dim),
+            first_bad("task reward", &b.task_reward, 1),
+            first_bad("AMP observation", &b.amp_obs, self.dims.amp_obs_dim),
+        ];
+        if let Some(e) = checks.into_iter().flatten().next() {
+            return Err(e);
+        }
+        for (e, done) in b.done.iter().enumerate() {
+            let terminal = &b.terminal_obs[e * self.dims.obs_dim..(e + 1) * self.dims.obs_dim];
+            if *done == Done::TimeOut
+                && let Some(&value) = terminal.iter().find(|x| !x.is_finite())
+            {
+                return Err(TrainError::NonFinite {
+                    what: "terminal observation",
+                    env: e,
+                    value,
+                });
+            }
+        }
         Ok(())
     }
 
@@ -379,8 +416,8 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
     ///
     /// # Errors
     ///
-    /// The environment failed or returned buffers of the wrong size. The trainer's state is
-    /// then partly advanced; restart from a checkpoint.
+    /// The environment failed, returned buffers of the wrong size or a non-finite value. The
+    /// trainer's state is then partly advanced; restart from a checkpoint.
     pub fn iteration(&mut self) -> Result<IterationMetrics, TrainError> {
         let start = Instant::now();
         let Dims {
