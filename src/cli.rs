@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use balancer::{BalancerConfig, Bounds, Scheme};
+use balancer::{BalancerConfig, Scheme};
 use clap::{Args, Parser, Subcommand};
 
-use crate::error::bad_input;
+use crate::config::BalancerOverrides;
 
 /// Trains a simulated humanoid to imitate motion clips with AMP and PPO, balancing the task and
 /// style rewards with bounded dynamic loss balancing.
@@ -18,6 +18,13 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Train the humanoid to imitate a motion.
+    ///
+    /// The run directory (--out, default runs/<motion>-<scheme>-<seed>-<time>) receives the
+    /// resolved config.toml, metrics.csv (one row per log), checkpoint.ckpt and summary.json.
+    /// Ctrl-C stops after the current iteration and writes a checkpoint; --resume continues.
+    Train(TrainArgs),
+
     /// Replay a CSV of per-iteration rewards through a balancing scheme and print α per row.
     ///
     /// The input needs a header with the columns task_abs, style_abs and style_mean (any
@@ -79,6 +86,73 @@ pub struct PlayArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The motion: walk, jog, run, any humanoid3d clip name, or a clip file's path.
+    #[arg(long, value_name = "NAME|PATH")]
+    pub motion: Option<String>,
+
+    /// Balancing scheme: fixed, basic, bounded, phase, smoothing or full.
+    #[arg(long, value_name = "NAME")]
+    pub scheme: Option<Scheme>,
+
+    /// A TOML configuration (see configs/): the defaults, then this file, then the flags.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+
+    /// Seed of everything random in the run.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+
+    /// Train for this many PPO iterations.
+    #[arg(long, value_name = "N", conflicts_with = "samples")]
+    pub iterations: Option<u64>,
+
+    /// Train for this many environment steps.
+    #[arg(long, value_name = "N")]
+    pub samples: Option<u64>,
+
+    /// Worker threads (0: every core).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// The run directory to create.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+
+    /// Continue the run in DIR from its checkpoint (with --iterations/--samples: to a new
+    /// budget).
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+
+    /// Plain progress lines instead of a progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+
+    #[command(flatten)]
+    pub overrides: BalancerOverrides,
+}
+
+impl TrainArgs {
+    /// The budget the flags ask for, if any.
+    pub fn budget(&self) -> anyhow::Result<Option<amp::Budget>> {
+        let budget = match (self.iterations, self.samples) {
+            (Some(n), _) => Some(amp::Budget::Iterations(n)),
+            (None, Some(n)) => Some(amp::Budget::Samples(n)),
+            (None, None) => None,
+        };
+        if matches!(
+            budget,
+            Some(amp::Budget::Iterations(0) | amp::Budget::Samples(0))
+        ) {
+            return Err(crate::error::bad_input(
+                "--iterations/--samples must be at least 1",
+            ));
+        }
+        Ok(budget)
+    }
+}
+
+#[derive(Debug, Args)]
 pub struct BalanceArgs {
     /// The CSV trace to replay; `-` reads standard input.
     #[arg(value_name = "TRACE.csv")]
@@ -88,7 +162,7 @@ pub struct BalanceArgs {
     pub balancer: BalancerArgs,
 }
 
-/// The balancing scheme and overrides of its numbers (shared by every command that balances).
+/// The balancing scheme and overrides of its numbers, for `stride balance`.
 #[derive(Debug, Clone, Args)]
 #[command(next_help_heading = "Balancing")]
 pub struct BalancerArgs {
@@ -100,95 +174,16 @@ pub struct BalancerArgs {
     #[arg(long, value_name = "NAME")]
     pub motion: Option<String>,
 
-    /// α bounds, overriding the motion's (e.g. `0.3,0.7`).
-    #[arg(long, value_name = "MIN,MAX", value_parser = parse_bounds)]
-    pub bounds: Option<Bounds>,
-
-    /// Softmax temperature T.
-    #[arg(long, value_name = "T")]
-    pub temperature: Option<f32>,
-
-    /// EMA decay β of the reward magnitudes.
-    #[arg(long, value_name = "BETA")]
-    pub beta: Option<f32>,
-
-    /// Initial task weight α⁽⁰⁾ (clipped into the bounds).
-    #[arg(long, value_name = "ALPHA")]
-    pub alpha0: Option<f32>,
-
-    /// ε added to the magnitudes before the logarithm.
-    #[arg(long, value_name = "EPS")]
-    pub epsilon: Option<f32>,
-
-    /// Adaptive smoothing on or off.
-    #[arg(long, value_name = "BOOL")]
-    pub smoothing: Option<bool>,
-
-    /// Smoothing factor clamp, lower end.
-    #[arg(long, value_name = "GAMMA")]
-    pub gamma_min: Option<f32>,
-
-    /// Smoothing factor clamp, upper end.
-    #[arg(long, value_name = "GAMMA")]
-    pub gamma_max: Option<f32>,
-
-    /// Fraction of training during which α is held at the warm-up weight (`phase`: 0.2).
-    #[arg(long, value_name = "FRACTION")]
-    pub warmup_fraction: Option<f32>,
-
-    /// The weight held during the warm-up (`phase`: 0.7).
-    #[arg(long, value_name = "ALPHA")]
-    pub warmup_alpha: Option<f32>,
+    #[command(flatten)]
+    pub overrides: BalancerOverrides,
 }
 
 impl BalancerArgs {
     /// The scheme's preset for the motion, with the overrides applied and checked.
     pub fn resolve(&self) -> anyhow::Result<BalancerConfig> {
-        let scheme = self.scheme;
-        let mut config = match (self.bounds, self.motion.as_deref()) {
-            (Some(bounds), _) => BalancerConfig {
-                bounds,
-                ..BalancerConfig::preset(scheme, bounds)
-            },
-            (None, Some(motion)) => BalancerConfig::for_motion(scheme, motion)
-                .map_err(|e| bad_input(format!("{e} (--bounds MIN,MAX)")))?,
-            (None, None) if scheme.uses_motion_bounds() => {
-                return Err(bad_input(format!(
-                    "scheme `{scheme}` clips α to a motion's bounds: pass --motion walk|jog|run \
-                     or --bounds MIN,MAX"
-                )));
-            }
-            (None, None) => BalancerConfig::preset(scheme, Bounds::UNBOUNDED),
-        };
-        let set = |field: &mut f32, value: Option<f32>| {
-            if let Some(v) = value {
-                *field = v;
-            }
-        };
-        set(&mut config.temperature, self.temperature);
-        set(&mut config.beta, self.beta);
-        set(&mut config.alpha0, self.alpha0);
-        set(&mut config.epsilon, self.epsilon);
-        set(&mut config.gamma_min, self.gamma_min);
-        set(&mut config.gamma_max, self.gamma_max);
-        set(&mut config.warmup_fraction, self.warmup_fraction);
-        set(&mut config.warmup_alpha, self.warmup_alpha);
-        if let Some(smoothing) = self.smoothing {
-            config.smoothing = smoothing;
-        }
-        config.validate().map_err(|e| {
-            let flag = e.field().split('.').next().unwrap_or("").replace('_', "-");
-            bad_input(format!("--{flag}: {e}"))
-        })?;
-        Ok(config)
+        self.overrides
+            .resolve(self.scheme, self.motion.as_deref(), true)
     }
-}
-
-fn parse_bounds(text: &str) -> Result<Bounds, String> {
-    let expected = || format!("`{text}` is not MIN,MAX (two numbers, e.g. 0.3,0.7)");
-    let (min, max) = text.split_once(',').ok_or_else(expected)?;
-    let number = |s: &str| s.trim().parse::<f32>().map_err(|_| expected());
-    Ok(Bounds::new(number(min)?, number(max)?))
 }
 
 #[cfg(test)]
@@ -200,9 +195,12 @@ mod tests {
         argv.extend_from_slice(args);
         Cli::try_parse_from(argv).map(|cli| match cli.command {
             Command::Balance(b) => b.balancer,
-            other => panic!("parsed as {other:?}"),
+            _ => panic!("not parsed as `balance`"),
         })
     }
+
+    use crate::config::parse_bounds;
+    use balancer::Bounds;
 
     #[test]
     fn bounds_parse_as_two_numbers() {

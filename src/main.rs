@@ -2,11 +2,13 @@
 
 mod balance;
 mod cli;
+mod config;
 mod error;
 mod motion;
 mod output;
 mod report;
 mod run_dir;
+mod train;
 
 use std::process::ExitCode;
 
@@ -22,7 +24,8 @@ fn main() -> ExitCode {
     // SAFETY: called once, before any other MuJoCo call, on the main thread.
     unsafe { sim::mujoco_rs::prelude::set_log_handler(mujoco_message) };
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(Finished::Done) => ExitCode::SUCCESS,
+        Ok(Finished::Interrupted) => ExitCode::from(train::INTERRUPTED_EXIT),
         Err(err) if error::is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("stride: {err:#}");
@@ -42,7 +45,10 @@ fn mujoco_message(message: &sim::mujoco_rs::prelude::MjLogMessage) {
     static SHOWN: AtomicUsize = AtomicUsize::new(0);
     const MOST: usize = 5;
     use sim::mujoco_rs::mujoco_c::mjtLogLevel;
-    if !matches!(message.level(), mjtLogLevel::mjLOG_WARNING | mjtLogLevel::mjLOG_ERROR) {
+    if !matches!(
+        message.level(),
+        mjtLogLevel::mjLOG_WARNING | mjtLogLevel::mjLOG_ERROR
+    ) {
         return;
     }
     match SHOWN.fetch_add(1, Ordering::Relaxed) {
@@ -52,10 +58,22 @@ fn mujoco_message(message: &sim::mujoco_rs::prelude::MjLogMessage) {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
+/// How a command that did not fail ended.
+enum Finished {
+    Done,
+    /// Stopped early by Ctrl-C, with its state saved.
+    Interrupted,
+}
+
+fn run(cli: Cli) -> anyhow::Result<Finished> {
+    let done = |result: anyhow::Result<()>| result.map(|()| Finished::Done);
     match cli.command {
-        Command::Balance(args) => balance::run(&args),
-        Command::Motion(command) => motion::run(&command),
-        Command::Report { dir } => report::run(&dir),
+        Command::Train(args) => Ok(match train::run(&args)? {
+            train::Outcome::Complete => Finished::Done,
+            train::Outcome::Interrupted => Finished::Interrupted,
+        }),
+        Command::Balance(args) => done(balance::run(&args)),
+        Command::Motion(command) => done(motion::run(&command)),
+        Command::Report { dir } => done(report::run(&dir)),
     }
 }

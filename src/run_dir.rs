@@ -8,9 +8,12 @@ use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
 use crate::error::bad_input;
+use crate::output::write_atomically;
 
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const METRICS_FILE: &str = "metrics.csv";
+pub const CONFIG_FILE: &str = "config.toml";
+pub const CHECKPOINT_FILE: &str = "checkpoint.ckpt";
 
 /// `summary.json`: written when a run starts (incomplete) and again when it ends.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,6 +43,11 @@ impl RunSummary {
         }
         let summary = RunSummary::read(&path)?;
         Ok(summary.complete.then_some(summary))
+    }
+
+    pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
+        let json = serde_json::to_string_pretty(self).context("serialising the run summary")?;
+        write_atomically(&dir.join(SUMMARY_FILE), format!("{json}\n").as_bytes())
     }
 
     pub fn read(path: &Path) -> anyhow::Result<RunSummary> {

@@ -1,0 +1,465 @@
+//! The configuration of a training run: built-in defaults, then a TOML file, then flags.
+//!
+//! A file needs to list only what it changes. Its sections are `[run]`, `[env]`, `[balancer]`
+//! and `[train]` (the trainer's keys, [`amp::TrainConfig`]); `configs/default.toml` documents
+//! every key with its default value. An unknown key, a wrong type or a value out of range is
+//! an error that names the key and the file.
+
+use std::path::Path;
+
+use amp::TrainConfig;
+use balancer::{BalancerConfig, Bounds, Scheme};
+use serde::{Deserialize, Serialize};
+
+use crate::error::bad_input;
+
+/// What a run is: which motion, which scheme, how many environments, how often to log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunSection {
+    /// The motion: a name (walk, jog, run, …) or a clip file's path.
+    pub motion: String,
+    /// The balancing scheme: fixed, basic, bounded, phase, smoothing or full.
+    pub scheme: Scheme,
+    /// Seeds everything: networks, environments, sampling.
+    pub seed: u64,
+    /// Worker threads (environments and tensor kernels); 0 uses every core.
+    pub threads: usize,
+    /// Environments stepped together.
+    pub num_envs: usize,
+    /// Iterations between rows of metrics.csv (and progress lines).
+    pub log_every: u64,
+    /// Iterations between checkpoints (one is also written at the end and on Ctrl-C).
+    pub checkpoint_every: u64,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        RunSection {
+            motion: "walk".to_owned(),
+            scheme: Scheme::Full,
+            seed: 0,
+            threads: 0,
+            num_envs: 32,
+            log_every: 1,
+            checkpoint_every: 25,
+        }
+    }
+}
+
+/// The imitation environment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvSection {
+    /// Episode time limit in simulated seconds (time-outs bootstrap; falls do not).
+    pub episode_seconds: f64,
+    /// End an episode when a body other than the feet touches the ground.
+    pub early_termination: bool,
+}
+
+impl Default for EnvSection {
+    fn default() -> Self {
+        let env = sim::EnvConfig::default();
+        EnvSection {
+            episode_seconds: env.episode_seconds,
+            early_termination: env.early_termination,
+        }
+    }
+}
+
+impl EnvSection {
+    /// The simulator's configuration for training (random reference starts) or evaluation
+    /// (episodes from the clip's start).
+    pub fn env_config(&self, evaluation: bool) -> sim::EnvConfig {
+        let base = if evaluation {
+            sim::EnvConfig::eval()
+        } else {
+            sim::EnvConfig::default()
+        };
+        sim::EnvConfig {
+            episode_seconds: self.episode_seconds,
+            early_termination: self.early_termination,
+            ..base
+        }
+    }
+}
+
+/// Changes to the scheme's preset numbers, from the `[balancer]` section or from flags.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, clap::Args)]
+#[serde(default, deny_unknown_fields)]
+#[command(next_help_heading = "Balancing")]
+pub struct BalancerOverrides {
+    /// α bounds, overriding the motion's (e.g. `0.3,0.7`).
+    #[arg(long, value_name = "MIN,MAX", value_parser = parse_bounds)]
+    pub bounds: Option<Bounds>,
+
+    /// Softmax temperature T.
+    #[arg(long, value_name = "T")]
+    pub temperature: Option<f32>,
+
+    /// EMA decay β of the reward magnitudes.
+    #[arg(long, value_name = "BETA")]
+    pub beta: Option<f32>,
+
+    /// Initial task weight α⁽⁰⁾ (clipped into the bounds).
+    #[arg(long, value_name = "ALPHA")]
+    pub alpha0: Option<f32>,
+
+    /// ε added to the magnitudes before the logarithm.
+    #[arg(long, value_name = "EPS")]
+    pub epsilon: Option<f32>,
+
+    /// Adaptive smoothing on or off.
+    #[arg(long, value_name = "BOOL")]
+    pub smoothing: Option<bool>,
+
+    /// Smoothing factor clamp, lower end.
+    #[arg(long, value_name = "GAMMA")]
+    pub gamma_min: Option<f32>,
+
+    /// Smoothing factor clamp, upper end.
+    #[arg(long, value_name = "GAMMA")]
+    pub gamma_max: Option<f32>,
+
+    /// Fraction of training during which α is held at the warm-up weight (`phase`: 0.2).
+    #[arg(long, value_name = "FRACTION")]
+    pub warmup_fraction: Option<f32>,
+
+    /// The weight held during the warm-up (`phase`: 0.7).
+    #[arg(long, value_name = "ALPHA")]
+    pub warmup_alpha: Option<f32>,
+}
+
+impl BalancerOverrides {
+    /// `later`'s values where it has them, else these.
+    pub fn then(self, later: BalancerOverrides) -> BalancerOverrides {
+        BalancerOverrides {
+            bounds: later.bounds.or(self.bounds),
+            temperature: later.temperature.or(self.temperature),
+            beta: later.beta.or(self.beta),
+            alpha0: later.alpha0.or(self.alpha0),
+            epsilon: later.epsilon.or(self.epsilon),
+            smoothing: later.smoothing.or(self.smoothing),
+            gamma_min: later.gamma_min.or(self.gamma_min),
+            gamma_max: later.gamma_max.or(self.gamma_max),
+            warmup_fraction: later.warmup_fraction.or(self.warmup_fraction),
+            warmup_alpha: later.warmup_alpha.or(self.warmup_alpha),
+        }
+    }
+
+    /// The preset of `scheme` for `motion` with these changes, checked. `flag_names` words
+    /// the error for flags (`--beta`) rather than config keys (`balancer.beta`).
+    pub fn resolve(
+        &self,
+        scheme: Scheme,
+        motion: Option<&str>,
+        flag_names: bool,
+    ) -> anyhow::Result<BalancerConfig> {
+        let name = |field: &str| {
+            if flag_names {
+                format!("--{}", field.replace('_', "-"))
+            } else {
+                format!("balancer.{field}")
+            }
+        };
+        let mut config = match (self.bounds, motion) {
+            (Some(bounds), _) => BalancerConfig {
+                bounds,
+                ..BalancerConfig::preset(scheme, bounds)
+            },
+            (None, Some(motion)) => BalancerConfig::for_motion(scheme, motion).map_err(|e| {
+                bad_input(format!(
+                    "{e} ({} MIN,MAX)",
+                    if flag_names {
+                        "--bounds"
+                    } else {
+                        "balancer.bounds ="
+                    }
+                ))
+            })?,
+            (None, None) if scheme.uses_motion_bounds() => {
+                return Err(bad_input(format!(
+                    "scheme `{scheme}` clips α to a motion's bounds: pass --motion walk|jog|run or --bounds MIN,MAX"
+                )));
+            }
+            (None, None) => BalancerConfig::preset(scheme, Bounds::UNBOUNDED),
+        };
+        let set = |field: &mut f32, value: Option<f32>| {
+            if let Some(v) = value {
+                *field = v;
+            }
+        };
+        set(&mut config.temperature, self.temperature);
+        set(&mut config.beta, self.beta);
+        set(&mut config.alpha0, self.alpha0);
+        set(&mut config.epsilon, self.epsilon);
+        set(&mut config.gamma_min, self.gamma_min);
+        set(&mut config.gamma_max, self.gamma_max);
+        set(&mut config.warmup_fraction, self.warmup_fraction);
+        set(&mut config.warmup_alpha, self.warmup_alpha);
+        if let Some(smoothing) = self.smoothing {
+            config.smoothing = smoothing;
+        }
+        config.validate().map_err(|e| {
+            let field = e.field().split('.').next().unwrap_or("").to_owned();
+            bad_input(format!("{}: {e}", name(&field)))
+        })?;
+        Ok(config)
+    }
+}
+
+/// `MIN,MAX` as bounds.
+pub fn parse_bounds(text: &str) -> Result<Bounds, String> {
+    let expected = || format!("`{text}` is not MIN,MAX (two numbers, e.g. 0.3,0.7)");
+    let (min, max) = text.split_once(',').ok_or_else(expected)?;
+    let number = |s: &str| s.trim().parse::<f32>().map_err(|_| expected());
+    Ok(Bounds::new(number(min)?, number(max)?))
+}
+
+/// A whole run's configuration, as written to the run directory's `config.toml`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    pub run: RunSection,
+    pub env: EnvSection,
+    pub balancer: BalancerOverrides,
+    pub train: TrainConfig,
+}
+
+impl Default for RunConfig {
+    /// What learns best on a 2-core CPU (see `configs/default.toml`, which lists the same
+    /// values with their documentation).
+    fn default() -> Self {
+        RunConfig {
+            run: RunSection::default(),
+            env: EnvSection::default(),
+            balancer: BalancerOverrides::default(),
+            train: TrainConfig {
+                budget: amp::Budget::Iterations(500),
+                steps_per_env: 32,
+                actor_hidden: vec![256, 256],
+                critic_hidden: vec![256, 256],
+                disc_hidden: vec![256, 256],
+                minibatch_size: 256,
+                epochs: 5,
+                disc_minibatch_size: 256,
+                disc_updates_per_iteration: 4,
+                replay_capacity: 100_000,
+                ..TrainConfig::default()
+            },
+        }
+    }
+}
+
+impl RunConfig {
+    /// The defaults with `path`'s values on top.
+    ///
+    /// # Errors
+    ///
+    /// An unreadable file, bad TOML, an unknown key or a wrong type (naming the key and the
+    /// file), or keys that belong elsewhere.
+    pub fn from_file(path: &Path) -> anyhow::Result<RunConfig> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
+        RunConfig::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The defaults with the TOML `text` on top; `source` names it in errors.
+    pub fn from_toml(text: &str, source: &str) -> anyhow::Result<RunConfig> {
+        // Parsed alone first: toml's errors then point at the line and key in the file.
+        let own: RunConfig =
+            toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+        if let Some(train) = table.get("train").and_then(|t| t.as_table()) {
+            for key in ["motion", "scheme"] {
+                if train.contains_key(key) {
+                    return Err(bad_input(format!(
+                        "{source}: set `{key}` in [run], not in [train]"
+                    )));
+                }
+            }
+        }
+        drop(own);
+        // Then laid over the defaults, section by section: a key replaces the default's whole
+        // value (so `budget = { samples = … }` replaces `{ iterations = … }`).
+        let mut merged = RunConfig::default().to_table();
+        for (section, values) in table {
+            match (merged.get_mut(&section), values) {
+                (Some(toml::Value::Table(base)), toml::Value::Table(values)) => base.extend(values),
+                (_, values) => {
+                    merged.insert(section, values);
+                }
+            }
+        }
+        let config: RunConfig = merged
+            .try_into()
+            .map_err(|e| bad_input(format!("{source}: {e}")))?;
+        config.validate(source)?;
+        Ok(config)
+    }
+
+    /// Checks the ranges the types cannot: the error names the key and `source`.
+    pub fn validate(&self, source: &str) -> anyhow::Result<()> {
+        let fail =
+            |key: &str, message: String| Err(bad_input(format!("{source}: {key}: {message}")));
+        if self.run.num_envs == 0 {
+            return fail("run.num_envs", "is 0, expected at least 1".into());
+        }
+        if self.run.log_every == 0 {
+            return fail("run.log_every", "is 0, expected at least 1".into());
+        }
+        if self.run.checkpoint_every == 0 {
+            return fail("run.checkpoint_every", "is 0, expected at least 1".into());
+        }
+        if self.run.motion.is_empty() {
+            return fail(
+                "run.motion",
+                "is empty, expected a motion name or a clip path".into(),
+            );
+        }
+        if let Err(e) = self.env.env_config(false).validate() {
+            return fail("env", e.to_string());
+        }
+        let mut train = self.train.clone();
+        train.balancer = None;
+        train.scheme = self.run.scheme;
+        train.motion = "walk".into();
+        if let Err(e) = train.validate() {
+            return fail(&format!("train.{}", e.field()), e.to_string());
+        }
+        Ok(())
+    }
+
+    /// The configuration as a TOML table, without the trainer's `motion` and `scheme` (which
+    /// `[run]` sets).
+    fn to_table(&self) -> toml::Table {
+        let mut table = toml::Table::try_from(self).expect("a run configuration serialises");
+        if let Some(train) = table.get_mut("train").and_then(|t| t.as_table_mut()) {
+            train.remove("motion");
+            train.remove("scheme");
+        }
+        table
+    }
+
+    /// The configuration as `config.toml` text, which [`RunConfig::from_toml`] reads back.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(&self.to_table()).expect("a TOML table serialises")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_documented_defaults_are_the_built_in_ones() {
+        let text = include_str!("../configs/default.toml");
+        assert_eq!(
+            RunConfig::from_toml(text, "default.toml").unwrap(),
+            RunConfig::default()
+        );
+        // And the file states every key of every section.
+        let table: toml::Table = toml::from_str(text).unwrap();
+        let defaults = RunConfig::default().to_table();
+        for (section, values) in defaults {
+            let documented = table[&section].as_table().unwrap();
+            for key in values.as_table().unwrap().keys() {
+                assert!(
+                    documented.contains_key(key),
+                    "configs/default.toml lacks {section}.{key}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_shipped_presets_load() {
+        for (name, text) in [
+            ("paper.toml", include_str!("../configs/paper.toml")),
+            ("quick.toml", include_str!("../configs/quick.toml")),
+        ] {
+            RunConfig::from_toml(text, name).unwrap();
+        }
+        let paper =
+            RunConfig::from_toml(include_str!("../configs/paper.toml"), "paper.toml").unwrap();
+        assert_eq!(paper.train.actor_hidden, vec![1024, 1024]);
+        assert_eq!(paper.train.minibatch_size, 32);
+        assert_eq!(paper.train.replay_capacity, 100_000);
+    }
+
+    #[test]
+    fn a_file_changes_only_what_it_lists() {
+        let config = RunConfig::from_toml(
+            "[train]\nepochs = 3\nbudget = { samples = 5000 }\n",
+            "x.toml",
+        )
+        .unwrap();
+        assert_eq!(config.train.epochs, 3);
+        assert_eq!(config.train.budget, amp::Budget::Samples(5000));
+        assert_eq!(
+            config.train.actor_hidden,
+            RunConfig::default().train.actor_hidden
+        );
+        assert_eq!(config.run, RunSection::default());
+    }
+
+    #[test]
+    fn bad_keys_types_and_values_name_the_key_and_file() {
+        for (text, expected) in [
+            ("[train]\nepoch = 3\n", "unknown field `epoch`"),
+            ("[run]\nseed = \"one\"\n", "seed"),
+            ("[trian]\n", "unknown field `trian`"),
+            ("[train]\nactor_lr = -1.0\n", "train.actor_lr"),
+            ("[run]\nnum_envs = 0\n", "run.num_envs"),
+            ("[balancer]\nbeta = 2.0\n", ""),
+            ("[train]\nscheme = \"basic\"\n", "set `scheme` in [run]"),
+            ("[env]\nepisode_seconds = -1.0\n", "episode_seconds"),
+            ("not toml at all", "x.toml"),
+        ] {
+            match RunConfig::from_toml(text, "x.toml") {
+                Err(e) => {
+                    let message = e.to_string();
+                    assert!(
+                        message.contains("x.toml") && message.contains(expected),
+                        "{text:?}: {message}"
+                    );
+                }
+                // [balancer] values are checked when resolved against the scheme.
+                Ok(config) => {
+                    assert!(text.starts_with("[balancer]"), "{text:?} was accepted");
+                    let err = config
+                        .balancer
+                        .resolve(Scheme::Full, Some("walk"), false)
+                        .unwrap_err();
+                    assert!(err.to_string().starts_with("balancer.beta:"), "{err}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn config_toml_round_trips() {
+        let mut config = RunConfig::default();
+        config.run.motion = "run".into();
+        config.balancer.beta = Some(0.8);
+        config.train.budget = amp::Budget::Samples(12345);
+        let back = RunConfig::from_toml(&config.to_toml(), "config.toml").unwrap();
+        assert_eq!(back, config);
+    }
+
+    #[test]
+    fn later_overrides_win() {
+        let file = BalancerOverrides {
+            beta: Some(0.8),
+            temperature: Some(3.0),
+            ..Default::default()
+        };
+        let flags = BalancerOverrides {
+            beta: Some(0.7),
+            ..Default::default()
+        };
+        let merged = file.then(flags);
+        assert_eq!((merged.beta, merged.temperature), (Some(0.7), Some(3.0)));
+    }
+}

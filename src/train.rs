@@ -1,0 +1,536 @@
+//! `stride train`: one training run, from its configuration to a complete run directory —
+//! `config.toml`, `metrics.csv`, `checkpoint.ckpt` and `summary.json`.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use amp::{Budget, HumanoidTask, IterationMetrics, Trainer};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::cli::TrainArgs;
+use crate::config::RunConfig;
+use crate::error::bad_input;
+use crate::motion::resolve;
+use crate::output::write_atomically;
+use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
+
+/// Set by Ctrl-C: the run stops after the current iteration and writes a checkpoint.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The exit code of a run stopped by Ctrl-C (128 + SIGINT, as shells report it).
+pub const INTERRUPTED_EXIT: u8 = 130;
+
+/// What a finished `stride train` reports to its caller.
+pub enum Outcome {
+    Complete,
+    Interrupted,
+}
+
+pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
+    match &args.resume {
+        Some(dir) => resume(dir, args),
+        None => start(args),
+    }
+}
+
+/// The configuration of a new run: defaults, then `--config`, then flags.
+fn configure(args: &TrainArgs) -> anyhow::Result<RunConfig> {
+    let mut config = match &args.config {
+        Some(path) => RunConfig::from_file(path)?,
+        None => RunConfig::default(),
+    };
+    if let Some(motion) = &args.motion {
+        config.run.motion = motion.clone();
+    }
+    if let Some(scheme) = args.scheme {
+        config.run.scheme = scheme;
+    }
+    if let Some(seed) = args.seed {
+        config.run.seed = seed;
+    }
+    if let Some(threads) = args.threads {
+        config.run.threads = threads;
+    }
+    if let Some(budget) = args.budget()? {
+        config.train.budget = budget;
+    }
+    config.balancer = config.balancer.then(args.overrides);
+    Ok(config)
+}
+
+fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
+    let config = configure(args)?;
+    let motion = resolve(&config.run.motion)?;
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}-{}-{}-{}",
+            motion.name,
+            config.run.scheme,
+            config.run.seed,
+            utc_stamp()
+        ))
+    });
+    prepare_new_dir(&dir)?;
+    let setup = Setup::new(config, motion.name.clone(), motion.clip, args.quiet)?;
+    write_atomically(&dir.join(CONFIG_FILE), setup.config.to_toml().as_bytes())?;
+    let trainer = setup.new_trainer()?;
+    eprintln!(
+        "stride: training {} ({}) with scheme {} for {}, seed {}, into {}",
+        motion.name,
+        motion.origin,
+        setup.config.run.scheme,
+        describe(setup.config.train.budget),
+        setup.config.run.seed,
+        dir.display()
+    );
+    let metrics = MetricsLog::create(&dir.join(METRICS_FILE))?;
+    setup.train(trainer, &dir, metrics)
+}
+
+fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
+    for (given, flag) in [
+        (args.config.is_some(), "--config"),
+        (args.motion.is_some(), "--motion"),
+        (args.scheme.is_some(), "--scheme"),
+        (args.seed.is_some(), "--seed"),
+        (args.out.is_some(), "--out"),
+        (args.overrides != Default::default(), "the balancing flags"),
+    ] {
+        if given {
+            return Err(bad_input(format!(
+                "--resume continues {} as it was configured; {flag} cannot change it",
+                dir.display()
+            )));
+        }
+    }
+    let config_path = dir.join(CONFIG_FILE);
+    let checkpoint = dir.join(CHECKPOINT_FILE);
+    if !config_path.is_file() || !checkpoint.is_file() {
+        return Err(bad_input(format!(
+            "{} is not a stride run to resume (it needs {CONFIG_FILE} and {CHECKPOINT_FILE})",
+            dir.display()
+        )));
+    }
+    let mut config = RunConfig::from_file(&config_path)?;
+    if let Some(threads) = args.threads {
+        config.run.threads = threads;
+    }
+    let motion = resolve(&config.run.motion)?;
+    let setup = Setup::new(config, motion.name.clone(), motion.clip, args.quiet)?;
+    let mut trainer = Trainer::load_checkpoint(&checkpoint, setup.task(false)?)
+        .map_err(|e| bad_input(e.to_string()))?;
+    if let Some(budget) = args.budget()? {
+        trainer
+            .set_budget(budget)
+            .map_err(|e| bad_input(format!("--iterations/--samples: {e}")))?;
+        let mut updated = setup.config.clone();
+        updated.train.budget = budget;
+        write_atomically(&config_path, updated.to_toml().as_bytes())?;
+    }
+    let done = trainer.iterations_done();
+    let metrics = MetricsLog::truncate(&dir.join(METRICS_FILE), done)?;
+    if trainer.is_done() {
+        eprintln!(
+            "stride: {} is complete ({done} iterations); pass --iterations or --samples to train further",
+            dir.display()
+        );
+        write_summary(&setup, &trainer, dir, metrics.last.clone(), true)?;
+        return Ok(Outcome::Complete);
+    }
+    eprintln!(
+        "stride: resuming {} at iteration {done} ({})",
+        dir.display(),
+        describe(trainer.config().budget)
+    );
+    setup.train(trainer, dir, metrics)
+}
+
+/// The bits every run needs, resolved once.
+struct Setup {
+    config: RunConfig,
+    motion: String,
+    clip: Arc<sim::Clip>,
+    humanoid: Arc<sim::Humanoid>,
+    quiet: bool,
+}
+
+impl Setup {
+    fn new(
+        mut config: RunConfig,
+        motion: String,
+        clip: sim::Clip,
+        quiet: bool,
+    ) -> anyhow::Result<Setup> {
+        let balancer = config
+            .balancer
+            .resolve(config.run.scheme, Some(&motion), false)?;
+        config.train.scheme = config.run.scheme;
+        config.train.motion = motion.clone();
+        config.train.balancer = Some(balancer);
+        let threads = match config.run.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        };
+        config.run.threads = threads;
+        // burn's kernels run on rayon's global pool; it can be sized once per process.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global();
+        let humanoid = Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
+        Ok(Setup {
+            config,
+            motion,
+            clip: Arc::new(clip),
+            humanoid,
+            quiet,
+        })
+    }
+
+    /// The environments of this run (evaluation: episodes from the clip's start).
+    fn task(&self, evaluation: bool) -> anyhow::Result<HumanoidTask> {
+        let config = sim::env::VecEnvConfig {
+            env: self.config.env.env_config(evaluation),
+            num_envs: self.config.run.num_envs,
+            seed: self.config.run.seed,
+            threads: self.config.run.threads,
+        };
+        HumanoidTask::new(Arc::clone(&self.humanoid), Arc::clone(&self.clip), config)
+            .map_err(|e| bad_input(format!("env: {e}")))
+    }
+
+    fn new_trainer(&self) -> anyhow::Result<Trainer<HumanoidTask>> {
+        Trainer::new(
+            self.config.train.clone(),
+            self.task(false)?,
+            self.config.run.seed,
+        )
+        .map_err(|e| bad_input(e.to_string()))
+    }
+
+    /// Trains to the budget or to Ctrl-C, logging and checkpointing on the way.
+    fn train(
+        &self,
+        mut trainer: Trainer<HumanoidTask>,
+        dir: &Path,
+        mut metrics: MetricsLog,
+    ) -> anyhow::Result<Outcome> {
+        let _ = ctrlc::set_handler(|| {
+            if INTERRUPTED.swap(true, Ordering::SeqCst) {
+                // A second Ctrl-C: stop now.
+                std::process::exit(i32::from(INTERRUPTED_EXIT));
+            }
+            eprintln!("\nstride: stopping after this iteration (Ctrl-C again to abort)");
+        });
+        write_summary(self, &trainer, dir, metrics.last.clone(), false)?;
+        let progress = Progress::new(&trainer, self.quiet);
+        let checkpoint = dir.join(CHECKPOINT_FILE);
+        let mut failure = None;
+        let started = Instant::now();
+        trainer
+            .train(|trainer, m| {
+                let iteration = trainer.iterations_done();
+                let last = trainer.is_done();
+                if iteration % self.config.run.log_every == 0 || last {
+                    if let Err(e) = metrics.append(m) {
+                        failure = Some(e);
+                        return false;
+                    }
+                    progress.log(trainer, m);
+                }
+                progress.tick(trainer, m);
+                if iteration % self.config.run.checkpoint_every == 0
+                    && !last
+                    && let Err(e) = trainer.save_checkpoint(&checkpoint)
+                {
+                    failure = Some(e.into());
+                    return false;
+                }
+                !INTERRUPTED.load(Ordering::SeqCst)
+            })
+            .context("training")?;
+        progress.finish();
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        trainer
+            .save_checkpoint(&checkpoint)
+            .context("writing the final checkpoint")?;
+        let complete = trainer.is_done();
+        write_summary(self, &trainer, dir, metrics.last.clone(), complete)?;
+        let elapsed = started.elapsed().as_secs_f64();
+        if complete {
+            eprintln!(
+                "stride: done: {} iterations, {} samples in {elapsed:.0} s; results in {}",
+                trainer.iterations_done(),
+                trainer.samples_done(),
+                dir.display()
+            );
+            Ok(Outcome::Complete)
+        } else {
+            eprintln!(
+                "stride: stopped at iteration {}; checkpoint written. Continue with: stride train --resume {}",
+                trainer.iterations_done(),
+                dir.display()
+            );
+            Ok(Outcome::Interrupted)
+        }
+    }
+}
+
+fn write_summary(
+    setup: &Setup,
+    trainer: &Trainer<HumanoidTask>,
+    dir: &Path,
+    last: Option<Vec<(String, f64)>>,
+    complete: bool,
+) -> anyhow::Result<()> {
+    RunSummary {
+        motion: setup.motion.clone(),
+        scheme: setup.config.run.scheme.name().to_owned(),
+        seed: setup.config.run.seed,
+        complete,
+        iterations: trainer.iterations_done(),
+        samples: trainer.samples_done(),
+        // JSON has no NaN (e.g. a return before any episode ended): such values are left out.
+        final_metrics: last
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|(_, v)| v.is_finite())
+            .collect(),
+    }
+    .write(dir)
+}
+
+/// A new run directory: created, or an empty folder. Anything else is refused untouched.
+fn prepare_new_dir(dir: &Path) -> anyhow::Result<()> {
+    if dir.exists() {
+        if !dir.is_dir() {
+            return Err(bad_input(format!(
+                "--out {} exists and is not a folder",
+                dir.display()
+            )));
+        }
+        if dir.join(CONFIG_FILE).is_file() {
+            return Err(bad_input(format!(
+                "{} already holds a run; continue it with --resume {} or choose another --out",
+                dir.display(),
+                dir.display()
+            )));
+        }
+        let mut entries =
+            std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))?;
+        if entries.next().is_some() {
+            return Err(bad_input(format!(
+                "--out {} exists, is not empty and is not a stride run; refusing to write into it",
+                dir.display()
+            )));
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+}
+
+/// `metrics.csv`: a header, then one row per log, flushed as it is written.
+struct MetricsLog {
+    file: std::fs::File,
+    columns: Option<Vec<String>>,
+    /// The last row written, by column.
+    last: Option<Vec<(String, f64)>>,
+}
+
+impl MetricsLog {
+    fn create(path: &Path) -> anyhow::Result<MetricsLog> {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(MetricsLog {
+            file,
+            columns: None,
+            last: None,
+        })
+    }
+
+    /// Keeps the rows up to `iteration` (later ones came after the checkpoint and are made
+    /// again), rewriting the file atomically, and appends from there.
+    fn truncate(path: &Path, iteration: u64) -> anyhow::Result<MetricsLog> {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let mut lines = text.lines();
+        let header = lines.next().filter(|h| h.starts_with("iteration,"));
+        let mut kept = String::new();
+        let mut last = None;
+        let columns: Option<Vec<String>> =
+            header.map(|h| h.split(',').map(str::to_owned).collect());
+        if let (Some(header), Some(columns)) = (header, &columns) {
+            kept.push_str(header);
+            kept.push('\n');
+            for line in lines {
+                let values: Vec<f64> = line.split(',').filter_map(|v| v.parse().ok()).collect();
+                if values.len() != columns.len() || values[0] > iteration as f64 {
+                    break;
+                }
+                kept.push_str(line);
+                kept.push('\n');
+                last = Some(columns.iter().cloned().zip(values).collect());
+            }
+        }
+        write_atomically(path, kept.as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        Ok(MetricsLog {
+            file,
+            columns,
+            last,
+        })
+    }
+
+    fn append(&mut self, metrics: &IterationMetrics) -> anyhow::Result<()> {
+        let named = metrics.named_values();
+        let mut text = String::new();
+        if self.columns.is_none() {
+            let names: Vec<String> = named.iter().map(|(n, _)| n.clone()).collect();
+            text.push_str(&names.join(","));
+            text.push('\n');
+            self.columns = Some(names);
+        }
+        let row: Vec<String> = named.iter().map(|(_, v)| format_value(*v)).collect();
+        text.push_str(&row.join(","));
+        text.push('\n');
+        self.file
+            .write_all(text.as_bytes())
+            .context("writing metrics.csv")?;
+        self.file.flush().context("writing metrics.csv")?;
+        self.last = Some(named);
+        Ok(())
+    }
+}
+
+fn format_value(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.6}")
+    }
+}
+
+/// A progress bar on a terminal; plain lines otherwise or with `--quiet`.
+struct Progress {
+    bar: Option<ProgressBar>,
+    budget: Budget,
+}
+
+impl Progress {
+    fn new(trainer: &Trainer<HumanoidTask>, quiet: bool) -> Progress {
+        let budget = trainer.config().budget;
+        let bar = (!quiet && std::io::stdout().is_terminal()).then(|| {
+            let (length, position, unit) = match budget {
+                Budget::Iterations(n) => (n, trainer.iterations_done(), "it"),
+                Budget::Samples(n) => (n, trainer.samples_done(), "samples"),
+            };
+            let bar = ProgressBar::with_draw_target(Some(length), ProgressDrawTarget::stdout());
+            bar.set_style(
+                ProgressStyle::with_template(&format!(
+                    "{{bar:30}} {{pos}}/{{len}} {unit}  ETA {{eta}}  {{msg}}"
+                ))
+                .expect("a valid progress template"),
+            );
+            bar.set_position(position);
+            bar
+        });
+        Progress { bar, budget }
+    }
+
+    fn tick(&self, trainer: &Trainer<HumanoidTask>, m: &IterationMetrics) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(match self.budget {
+                Budget::Iterations(_) => trainer.iterations_done(),
+                Budget::Samples(_) => trainer.samples_done(),
+            });
+            bar.set_message(status(m));
+        }
+    }
+
+    fn log(&self, trainer: &Trainer<HumanoidTask>, m: &IterationMetrics) {
+        if self.bar.is_none() {
+            let total = match self.budget {
+                Budget::Iterations(n) => format!("{}/{n}", trainer.iterations_done()),
+                Budget::Samples(n) => format!(
+                    "{} ({}/{n} samples)",
+                    trainer.iterations_done(),
+                    trainer.samples_done()
+                ),
+            };
+            let mut out = std::io::stdout().lock();
+            let _ = writeln!(out, "iteration {total}  {}", status(m));
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
+    }
+}
+
+fn status(m: &IterationMetrics) -> String {
+    let pose = m.get("pose_error").unwrap_or(f64::NAN);
+    format!(
+        "{:.0} samples/s  α {:.3}  disc {:.3}  pose {pose:.3} rad  task {:.3}  ep {:.0}",
+        m.samples_per_s, m.alpha, m.disc_reward, m.task_reward, m.episode_length
+    )
+}
+
+fn describe(budget: Budget) -> String {
+    match budget {
+        Budget::Iterations(n) => format!("{n} iterations"),
+        Budget::Samples(n) => format!("{n} samples"),
+    }
+}
+
+/// The current UTC time as `YYYYmmdd-HHMMSS`, for default run names.
+fn utc_stamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stamp_is_a_date_and_time() {
+        let stamp = utc_stamp();
+        assert_eq!(stamp.len(), 15);
+        assert!(
+            stamp.starts_with("20") && stamp.as_bytes()[8] == b'-',
+            "{stamp}"
+        );
+    }
+
+    #[test]
+    fn values_are_written_compactly() {
+        assert_eq!(format_value(12.0), "12");
+        assert_eq!(format_value(0.5), "0.500000");
+    }
+}
