@@ -84,7 +84,7 @@ pub struct TrainConfig {
     pub value_loss_weight: f32,
     /// Clip the global gradient norm of each network to this value; `None` for no clipping.
     pub max_grad_norm: Option<f32>,
-    /// Normalise advantages to zero mean and unit variance over each minibatch.
+    /// Normalise advantages to zero mean and unit variance over the whole batch.
     pub normalize_advantages: bool,
     /// Adam ε (CleanRL and burn: 1e-5).
     pub adam_epsilon: f32,
