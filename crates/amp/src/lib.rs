@@ -8,8 +8,8 @@
 //! reference transitions from the policy's, and a reward per step of
 //! `α·r_task + (1−α)·r_style` with α from the balancer.
 //!
-//! What it is not: it has no simulator (the `sim` crate implements the traits), no command
-//! line, no metrics files, progress bars or signal handling (the CLI's job: it gets an
+//! What it is not: it has no simulator (the `sim` crate has it; [`humanoid::HumanoidTask`]
+//! puts it behind the traits, and the tests use a pure-Rust toy task), no command line, no metrics files, progress bars or signal handling (the CLI's job: it gets an
 //! [`IterationMetrics`] per iteration with stable column names), and no GPU support.
 //!
 //! # One iteration ([`Trainer::iteration`])
