@@ -25,6 +25,18 @@ pub enum Command {
     /// Ctrl-C stops after the current iteration and writes a checkpoint; --resume continues.
     Train(TrainArgs),
 
+    /// Evaluate a trained policy: episodes from the clip's start with the mean action.
+    ///
+    /// Prints and writes (eval.json in the run directory) the discriminator reward, task
+    /// reward, pose error, episode length and falls, and the first episode's trajectory.csv
+    /// (time, qpos, reference qpos).
+    Eval(EvalArgs),
+
+    /// Run the paper's grid: every motion × scheme × seed, each a `stride train` in
+    /// OUT/<motion>-<scheme>-<seed>. Complete runs are skipped and stopped ones resumed, so
+    /// running the same command again continues a stopped ablation. Compare with `report`.
+    Ablate(AblateArgs),
+
     /// Replay a CSV of per-iteration rewards through a balancing scheme and print α per row.
     ///
     /// The input needs a header with the columns task_abs, style_abs and style_mean (any
@@ -150,6 +162,64 @@ impl TrainArgs {
         }
         Ok(budget)
     }
+}
+
+#[derive(Debug, Args)]
+pub struct AblateArgs {
+    /// Motions, comma-separated.
+    #[arg(long, default_value = "walk,jog,run", value_name = "LIST")]
+    pub motions: String,
+
+    /// Schemes, comma-separated.
+    #[arg(
+        long,
+        default_value = "fixed,basic,bounded,phase,smoothing",
+        value_name = "LIST"
+    )]
+    pub schemes: String,
+
+    /// Seeds per motion and scheme (seeds 0 to N−1).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub seeds: u64,
+
+    /// Runs at a time; the cores are shared among them.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub jobs: usize,
+
+    /// Threads per run (default: the cores divided among the jobs).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// A TOML configuration for every run.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+
+    /// Iterations per run (overrides the configuration's budget).
+    #[arg(long, value_name = "N", conflicts_with = "samples")]
+    pub iterations: Option<u64>,
+
+    /// Environment steps per run (overrides the configuration's budget).
+    #[arg(long, value_name = "N")]
+    pub samples: Option<u64>,
+
+    /// The folder of the grid's run directories.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A run directory, or a checkpoint file inside one.
+    #[arg(value_name = "RUN_DIR|CHECKPOINT")]
+    pub run: PathBuf,
+
+    /// Episodes to evaluate.
+    #[arg(long, default_value_t = 10, value_name = "K")]
+    pub episodes: usize,
+
+    /// Steps each environment may take at most (default: the episode time limit).
+    #[arg(long, value_name = "N")]
+    pub max_steps: Option<usize>,
 }
 
 #[derive(Debug, Args)]

@@ -42,7 +42,7 @@ impl Default for RunSection {
             threads: 0,
             num_envs: 32,
             log_every: 1,
-            checkpoint_every: 25,
+            checkpoint_every: 100,
         }
     }
 }

@@ -1,9 +1,11 @@
 //! `stride`: the command line of the trainer. The CLI plus glue; the work is in the crates.
 
+mod ablate;
 mod balance;
 mod cli;
 mod config;
 mod error;
+mod eval;
 mod motion;
 mod output;
 mod report;
@@ -71,6 +73,12 @@ fn run(cli: Cli) -> anyhow::Result<Finished> {
         Command::Train(args) => Ok(match train::run(&args)? {
             train::Outcome::Complete => Finished::Done,
             train::Outcome::Interrupted => Finished::Interrupted,
+        }),
+        Command::Eval(args) => done(eval::run(&args)),
+        Command::Ablate(args) => Ok(if ablate::run(&args)? {
+            Finished::Done
+        } else {
+            Finished::Interrupted
         }),
         Command::Balance(args) => done(balance::run(&args)),
         Command::Motion(command) => done(motion::run(&command)),

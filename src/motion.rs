@@ -102,7 +102,7 @@ fn play(args: &PlayArgs) -> anyhow::Result<()> {
 }
 
 /// Column names of `qpos`: the root's position and quaternion, then each hinge by name.
-fn qpos_columns(humanoid: &Humanoid) -> Vec<String> {
+pub fn qpos_columns(humanoid: &Humanoid) -> Vec<String> {
     let mut names: Vec<String> = [
         "root_x", "root_y", "root_z", "root_qw", "root_qx", "root_qy", "root_qz",
     ]

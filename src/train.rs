@@ -150,16 +150,16 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
 }
 
 /// The bits every run needs, resolved once.
-struct Setup {
-    config: RunConfig,
-    motion: String,
+pub struct Setup {
+    pub config: RunConfig,
+    pub motion: String,
     clip: Arc<sim::Clip>,
-    humanoid: Arc<sim::Humanoid>,
+    pub humanoid: Arc<sim::Humanoid>,
     quiet: bool,
 }
 
 impl Setup {
-    fn new(
+    pub fn new(
         mut config: RunConfig,
         motion: String,
         clip: sim::Clip,
@@ -191,10 +191,15 @@ impl Setup {
     }
 
     /// The environments of this run (evaluation: episodes from the clip's start).
-    fn task(&self, evaluation: bool) -> anyhow::Result<HumanoidTask> {
+    pub fn task(&self, evaluation: bool) -> anyhow::Result<HumanoidTask> {
+        self.task_of(evaluation, self.config.run.num_envs)
+    }
+
+    /// `num_envs` environments of this run's clip.
+    pub fn task_of(&self, evaluation: bool, num_envs: usize) -> anyhow::Result<HumanoidTask> {
         let config = sim::env::VecEnvConfig {
             env: self.config.env.env_config(evaluation),
-            num_envs: self.config.run.num_envs,
+            num_envs,
             seed: self.config.run.seed,
             threads: self.config.run.threads,
         };

@@ -4,13 +4,21 @@
 
 use std::path::PathBuf;
 
-/// DeepMimic's data folder: `STRIDE_DEEPMIMIC_DATA`, else `../shared/data/deepmimic` beside the
-/// checkout. `None` (the test then says it skipped) only outside CI: under `CI` a missing
+/// DeepMimic's data folder: `STRIDE_DEEPMIMIC_DATA`, else `shared/data/deepmimic` beside the
+/// checkout (or beside any folder above it). `None` (the test then says it skipped) only outside CI: under `CI` a missing
 /// folder fails the test, so CI cannot pass without reading the clips.
 pub fn deepmimic_dir() -> Option<PathBuf> {
     let dir = match std::env::var_os("STRIDE_DEEPMIMIC_DATA") {
         Some(dir) => PathBuf::from(dir),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/deepmimic"),
+        None => {
+            let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+            let beside = |dir: &std::path::Path| dir.join("shared/data/deepmimic");
+            manifest
+                .ancestors()
+                .map(beside)
+                .find(|d| d.is_dir())
+                .unwrap_or_else(|| beside(&manifest))
+        }
     };
     if dir.join("motions").is_dir() {
         return Some(dir);

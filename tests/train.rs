@@ -1,0 +1,335 @@
+//! `stride train`, `eval` and `ablate` end to end on the humanoid, with configs/quick.toml.
+
+#[path = "../crates/sim/tests/common/mod.rs"]
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stride-train-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs stride with DeepMimic's clips on the search path and nothing downloaded.
+fn stride(args: &[&str]) -> Option<Output> {
+    let motions = common::deepmimic_dir()?.join("motions");
+    Some(
+        Command::new(env!("CARGO_BIN_EXE_stride"))
+            .args(args)
+            .env("STRIDE_MOTION_PATH", motions)
+            .env("STRIDE_OFFLINE", "1")
+            .env(
+                "STRIDE_CACHE_DIR",
+                std::env::temp_dir().join("stride-test-empty-cache"),
+            )
+            .output()
+            .unwrap(),
+    )
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+}
+
+/// The numbers of one metrics.csv column.
+fn column(dir: &Path, name: &str) -> Vec<f64> {
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+        .collect()
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn train_resume_and_eval_make_a_complete_run() {
+    let root = scratch("run");
+    let run = root.join("walk");
+    let run_s = run.to_str().unwrap();
+    let Some(out) = stride(&[
+        "train", "--motion", "walk", "--config", QUICK, "--seed", "3", "--out", run_s,
+    ]) else {
+        return;
+    };
+    ok(&out);
+    for file in [
+        "config.toml",
+        "metrics.csv",
+        "checkpoint.ckpt",
+        "summary.json",
+    ] {
+        assert!(run.join(file).is_file(), "{file} missing");
+    }
+    assert_eq!(column(&run, "iteration"), vec![1.0, 2.0, 3.0]);
+    for name in [
+        "samples",
+        "alpha",
+        "alpha_raw",
+        "task_reward",
+        "disc_reward",
+        "pose_error",
+        "episode_length",
+        "samples_per_s",
+    ] {
+        assert!(column(&run, name).iter().all(|v| v.is_finite()), "{name}");
+    }
+    let s = summary(&run);
+    assert_eq!(
+        (
+            s["complete"].as_bool(),
+            s["iterations"].as_u64(),
+            s["seed"].as_u64()
+        ),
+        (Some(true), Some(3), Some(3))
+    );
+    // Plain progress lines when stdout is not a terminal.
+    assert!(
+        text(&out.stdout).contains("iteration 3/3"),
+        "{}",
+        text(&out.stdout)
+    );
+    // The resolved configuration is complete and reads back.
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        config.contains("motion = \"walk\"") && config.contains("[train.balancer]"),
+        "{config}"
+    );
+
+    // Resume to a longer budget: the rows continue where they stopped.
+    ok(&stride(&["train", "--resume", run_s, "--iterations", "5"]).unwrap());
+    assert_eq!(column(&run, "iteration"), vec![1.0, 2.0, 3.0, 4.0, 5.0]);
+    assert_eq!(summary(&run)["iterations"].as_u64(), Some(5));
+
+    // Evaluate it.
+    let out = stride(&["eval", run_s, "--episodes", "2"]).unwrap();
+    ok(&out);
+    assert!(
+        text(&out.stdout).contains("disc reward"),
+        "{}",
+        text(&out.stdout)
+    );
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(eval["episodes"].as_u64(), Some(2));
+    assert!(eval["pose_error"].as_f64().unwrap() >= 0.0);
+    let trajectory = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = trajectory.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 35 + 35);
+    assert_eq!(
+        (header[0], header[1], header[36]),
+        ("time", "root_x", "ref_root_x")
+    );
+    assert!(trajectory.lines().count() > 2);
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn alpha_follows_the_scheme() {
+    let root = scratch("alpha");
+    let fixed = root.join("fixed");
+    let Some(out) = stride(&[
+        "train",
+        "--motion",
+        "walk",
+        "--scheme",
+        "fixed",
+        "--config",
+        QUICK,
+        "--out",
+        fixed.to_str().unwrap(),
+    ]) else {
+        return;
+    };
+    ok(&out);
+    assert!(column(&fixed, "alpha").iter().all(|a| *a == 0.5));
+    let bounded = root.join("bounded");
+    ok(&stride(&[
+        "train",
+        "--motion",
+        "run",
+        "--scheme",
+        "bounded",
+        "--config",
+        QUICK,
+        "--out",
+        bounded.to_str().unwrap(),
+    ])
+    .unwrap());
+    assert!(
+        column(&bounded, "alpha")
+            .iter()
+            .all(|a| (0.2..=0.6).contains(a)),
+        "{:?}",
+        column(&bounded, "alpha")
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn ablate_then_report_reproduce_the_comparison() {
+    let root = scratch("ablate");
+    let grid = root.join("grid");
+    let grid_s = grid.to_str().unwrap();
+    let args = [
+        "ablate",
+        "--motions",
+        "walk",
+        "--schemes",
+        "fixed,full",
+        "--seeds",
+        "2",
+        "--jobs",
+        "2",
+        "--config",
+        QUICK,
+        "--iterations",
+        "2",
+        "--out",
+        grid_s,
+    ];
+    let Some(out) = stride(&args) else { return };
+    ok(&out);
+    for name in ["walk-fixed-0", "walk-fixed-1", "walk-full-0", "walk-full-1"] {
+        assert_eq!(
+            summary(&grid.join(name))["complete"].as_bool(),
+            Some(true),
+            "{name}"
+        );
+    }
+    // Again: nothing left to do.
+    let again = stride(&args).unwrap();
+    ok(&again);
+    assert!(
+        text(&again.stderr).contains("0 runs to do, 4 already complete"),
+        "{}",
+        text(&again.stderr)
+    );
+
+    ok(&stride(&["report", grid_s]).unwrap());
+    let csv = std::fs::read_to_string(grid.join("report.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    assert!(
+        rows[0].starts_with("walk,fixed,2,") && rows[1].starts_with("walk,full,2,"),
+        "{csv}"
+    );
+    assert!(grid.join("figure1.png").is_file() && grid.join("figure1.svg").is_file());
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn bad_input_is_refused_with_exit_2_and_leaves_runs_alone() {
+    let root = scratch("bad");
+    let out_dir = root.join("run");
+    let out_s = out_dir.to_str().unwrap();
+    let Some(out) = stride(&[
+        "train", "--motion", "moonwalk", "--config", QUICK, "--out", out_s,
+    ]) else {
+        return;
+    };
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("motion `moonwalk` not found")
+            && text(&out.stderr).contains("known motions")
+    );
+    assert!(!out_dir.exists(), "nothing is created for a failed start");
+
+    let out = stride(&["train", "--scheme", "magic"]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("fixed, basic, bounded, phase, smoothing, full"));
+
+    let out = stride(&["train", "--config", "/no/such.toml"]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("cannot read config /no/such.toml"));
+
+    let bad_config = root.join("bad.toml");
+    std::fs::write(&bad_config, "[train]\nepochs = \"five\"\n").unwrap();
+    let out = stride(&["train", "--config", bad_config.to_str().unwrap()]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("epochs"),
+        "{stderr}"
+    );
+
+    // A folder that is not a stride run is not written into.
+    let foreign = root.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let out = stride(&[
+        "train",
+        "--config",
+        QUICK,
+        "--out",
+        foreign.to_str().unwrap(),
+    ])
+    .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("is not a stride run"));
+    assert_eq!(std::fs::read_dir(&foreign).unwrap().count(), 1);
+    let out = stride(&["train", "--resume", foreign.to_str().unwrap()]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+
+    // An existing run is neither overwritten nor resumed with other settings.
+    ok(&stride(&[
+        "train", "--motion", "walk", "--config", QUICK, "--out", out_s,
+    ])
+    .unwrap());
+    let before = std::fs::read(out_dir.join("metrics.csv")).unwrap();
+    let out = stride(&["train", "--config", QUICK, "--out", out_s]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("already holds a run"));
+    let out = stride(&["train", "--resume", out_s, "--scheme", "basic"]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(std::fs::read(out_dir.join("metrics.csv")).unwrap(), before);
+
+    // A checkpoint made for environments of another shape, and a foreign checkpoint file.
+    let config_path = out_dir.join("config.toml");
+    let config = std::fs::read_to_string(&config_path).unwrap();
+    assert!(config.contains("num_envs = 4"), "{config}");
+    std::fs::write(&config_path, config.replace("num_envs = 4", "num_envs = 8")).unwrap();
+    let out = stride(&["eval", out_s]).unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("num_envs"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::write(&config_path, &config).unwrap();
+    std::fs::write(
+        out_dir.join("checkpoint.ckpt"),
+        b"definitely not a checkpoint",
+    )
+    .unwrap();
+    let out = stride(&["eval", out_s]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("not a stride amp checkpoint"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
