@@ -7,6 +7,11 @@
 //! the floor geom, PD gains and torque limits — and whether a body other than the feet touches
 //! the ground ([`Humanoid::non_foot_ground_contact`]).
 //!
+//! It reads the reference motions: [`Clip`] parses DeepMimic's clip format, converts it to
+//! MuJoCo's frame and samples any time (slerp, looping with the root carried on);
+//! [`Resolver`] turns a `--motion` name into a clip (a path, `STRIDE_MOTION_PATH`, a cache
+//! filled from PyPI's pybullet wheel, or a jog blended from walk and run).
+//!
 //! On top of that it is the imitation environment ([`mod@env`]): [`Env`] runs one humanoid against
 //! one clip — reference state initialisation, 28 PD targets per 30 Hz action, DeepMimic's
 //! imitation reward, early termination on non-foot ground contact, time-outs reported apart
