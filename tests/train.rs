@@ -46,8 +46,8 @@ fn ok(out: &Output) {
     );
 }
 
-/// The numbers of one metrics.csv column.
-fn column(dir: &Path, name: &str) -> Vec<f64> {
+/// One metrics.csv column as written.
+fn cells(dir: &Path, name: &str) -> Vec<String> {
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -56,7 +56,15 @@ fn column(dir: &Path, name: &str) -> Vec<f64> {
         .position(|h| *h == name)
         .unwrap_or_else(|| panic!("no column {name}"));
     lines
-        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+        .map(|l| l.split(',').nth(i).unwrap().to_owned())
+        .collect()
+}
+
+/// The numbers of one metrics.csv column.
+fn column(dir: &Path, name: &str) -> Vec<f64> {
+    cells(dir, name)
+        .iter()
+        .map(|c| c.parse().unwrap())
         .collect()
 }
 
@@ -143,6 +151,70 @@ fn train_resume_and_eval_make_a_complete_run() {
         ("time", "root_x", "ref_root_x")
     );
     assert!(trajectory.lines().count() > 2);
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+/// With one thread and one seed, stopping and resuming gives the rows of an unbroken run.
+#[test]
+fn a_resumed_run_repeats_the_unbroken_one() {
+    let root = scratch("resume");
+    let (whole, parts) = (root.join("whole"), root.join("parts"));
+    let base = [
+        "train",
+        "--motion",
+        "walk",
+        "--config",
+        QUICK,
+        "--threads",
+        "1",
+        "--seed",
+        "5",
+    ];
+    let Some(out) = stride(
+        &[
+            &base[..],
+            &["--iterations", "4", "--out", whole.to_str().unwrap()],
+        ]
+        .concat(),
+    ) else {
+        return;
+    };
+    ok(&out);
+    ok(&stride(
+        &[
+            &base[..],
+            &["--iterations", "2", "--out", parts.to_str().unwrap()],
+        ]
+        .concat(),
+    )
+    .unwrap());
+    ok(&stride(&[
+        "train",
+        "--resume",
+        parts.to_str().unwrap(),
+        "--iterations",
+        "4",
+        "--threads",
+        "1",
+    ])
+    .unwrap());
+    let header: Vec<String> = std::fs::read_to_string(whole.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let mut compared = 0;
+    for name in header
+        .iter()
+        .filter(|n| !n.starts_with("time_") && *n != "samples_per_s")
+    {
+        assert_eq!(cells(&whole, name), cells(&parts, name), "column {name}");
+        compared += 1;
+    }
+    assert!(compared > 20);
     std::fs::remove_dir_all(root).unwrap();
 }
 

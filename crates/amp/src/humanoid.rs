@@ -85,6 +85,16 @@ impl VecEnv for HumanoidTask {
         Ok(())
     }
 
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        Some(self.envs.snapshot())
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        self.envs
+            .restore(snapshot)
+            .map_err(|e| EnvError::BadSnapshot(e.to_string()))
+    }
+
     /// The motion time, the simulated `qpos` and the reference `qpos` at that time.
     fn trajectory_frame(&self, env: usize) -> Option<Vec<f32>> {
         let env = self.envs.envs().get(env)?;

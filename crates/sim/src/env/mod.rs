@@ -303,6 +303,21 @@ impl std::fmt::Debug for Env {
     }
 }
 
+/// One environment's state as [`Env::write_snapshot`] wrote it, parsed and checked.
+pub(crate) struct EnvSnapshot {
+    qpos: Vec<f64>,
+    qvel: Vec<f64>,
+    act: Vec<f64>,
+    ctrl: Vec<f64>,
+    warmstart: Vec<f64>,
+    time: f64,
+    start_time: f64,
+    physics_steps: u64,
+    policy_steps: u64,
+    amp_prev: [f32; AMP_FRAME_DIM],
+    rng: EnvRng,
+}
+
 /// Checks that `humanoid` has the body and actuator layout the observation sizes assume.
 fn check_layout(humanoid: &Humanoid) -> Result<(), EnvError> {
     let nbody = humanoid.model().nbody() as usize;
@@ -457,6 +472,138 @@ impl Env {
         self.sim.subtree_vel();
         self.read_sim_features();
         self.amp_prev = self.amp_frame;
+        self.update_reference();
+    }
+
+    /// Appends the environment's complete state to `out`, for a checkpoint from which it
+    /// continues exactly: the simulator (positions, velocities, controls, actuator states, the
+    /// solver's warm start, time), the episode's start and counters, the previous AMP frame and
+    /// the random generator. Read it back with [`Env::restore_snapshot`].
+    pub fn write_snapshot(&self, out: &mut Vec<u8>) {
+        let f64s = |out: &mut Vec<u8>, values: &[f64]| {
+            out.extend((values.len() as u64).to_le_bytes());
+            values.iter().for_each(|v| out.extend(v.to_le_bytes()));
+        };
+        f64s(out, self.sim.qpos());
+        f64s(out, self.sim.qvel());
+        f64s(out, self.sim.act());
+        f64s(out, self.sim.ctrl());
+        f64s(out, self.sim.qacc_warmstart());
+        f64s(out, &[self.sim.time(), self.start_time]);
+        out.extend(self.physics_steps.to_le_bytes());
+        out.extend(self.policy_steps.to_le_bytes());
+        self.amp_prev
+            .iter()
+            .for_each(|v| out.extend(v.to_le_bytes()));
+        out.extend(self.rng.get_seed());
+        out.extend(self.rng.get_stream().to_le_bytes());
+        out.extend(self.rng.get_word_pos().to_le_bytes());
+    }
+
+    /// Restores a state written by [`Env::write_snapshot`] of an environment of the same model,
+    /// advancing `bytes` past it.
+    ///
+    /// # Errors
+    ///
+    /// [`EnvError::State`] for a snapshot that is cut short, of other sizes, or not finite;
+    /// the environment is then unchanged.
+    pub fn restore_snapshot(&mut self, bytes: &mut &[u8]) -> Result<(), EnvError> {
+        let state = self.read_snapshot(bytes)?;
+        self.apply_snapshot(state);
+        Ok(())
+    }
+
+    /// Parses one environment's snapshot without applying it.
+    pub(crate) fn read_snapshot(&self, bytes: &mut &[u8]) -> Result<EnvSnapshot, EnvError> {
+        let bad = |message: String| EnvError::State {
+            what: "snapshot",
+            message,
+        };
+        let take = |bytes: &mut &[u8], n: usize| -> Result<Vec<u8>, EnvError> {
+            if bytes.len() < n {
+                return Err(bad("is cut short".into()));
+            }
+            let (head, rest) = bytes.split_at(n);
+            *bytes = rest;
+            Ok(head.to_vec())
+        };
+        let u64_of = |b: Vec<u8>| u64::from_le_bytes(b.try_into().expect("8 bytes"));
+        let f64s = |bytes: &mut &[u8], expected: usize, what: &str| -> Result<Vec<f64>, EnvError> {
+            let n = u64_of(take(bytes, 8)?) as usize;
+            if n != expected {
+                return Err(bad(format!("{what} has {n} numbers, expected {expected}")));
+            }
+            let values: Vec<f64> = take(bytes, 8 * n)?
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                .collect();
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(bad(format!("{what} is not finite")));
+            }
+            Ok(values)
+        };
+        let model = self.humanoid.model();
+        let (nq, nv, na, nu) = (
+            model.nq() as usize,
+            model.nv() as usize,
+            model.na() as usize,
+            model.nu() as usize,
+        );
+        let qpos = f64s(bytes, nq, "qpos")?;
+        let qvel = f64s(bytes, nv, "qvel")?;
+        let act = f64s(bytes, na, "act")?;
+        let ctrl = f64s(bytes, nu, "ctrl")?;
+        let warmstart = f64s(bytes, nv, "qacc_warmstart")?;
+        let times = f64s(bytes, 2, "times")?;
+        let physics_steps = u64_of(take(bytes, 8)?);
+        let policy_steps = u64_of(take(bytes, 8)?);
+        let mut amp_prev = [0.0f32; AMP_FRAME_DIM];
+        for (v, c) in amp_prev
+            .iter_mut()
+            .zip(take(bytes, 4 * AMP_FRAME_DIM)?.chunks_exact(4))
+        {
+            *v = f32::from_le_bytes(c.try_into().expect("4 bytes"));
+        }
+        let seed: [u8; 32] = take(bytes, 32)?.try_into().expect("32 bytes");
+        let stream = u64_of(take(bytes, 8)?);
+        let word_pos = u128::from_le_bytes(take(bytes, 16)?.try_into().expect("16 bytes"));
+        let mut rng = EnvRng::from_seed(seed);
+        rng.set_stream(stream);
+        rng.set_word_pos(word_pos);
+        Ok(EnvSnapshot {
+            qpos,
+            qvel,
+            act,
+            ctrl,
+            warmstart,
+            time: times[0],
+            start_time: times[1],
+            physics_steps,
+            policy_steps,
+            amp_prev,
+            rng,
+        })
+    }
+
+    /// Puts a parsed snapshot in place.
+    pub(crate) fn apply_snapshot(&mut self, state: EnvSnapshot) {
+        self.sim.reset();
+        self.sim.qpos_mut().copy_from_slice(&state.qpos);
+        self.sim.qvel_mut().copy_from_slice(&state.qvel);
+        self.sim.act_mut().copy_from_slice(&state.act);
+        self.sim.ctrl_mut().copy_from_slice(&state.ctrl);
+        self.sim
+            .qacc_warmstart_mut()
+            .copy_from_slice(&state.warmstart);
+        self.sim.set_time(state.time);
+        self.start_time = state.start_time;
+        self.physics_steps = state.physics_steps;
+        self.policy_steps = state.policy_steps;
+        self.rng = state.rng;
+        // The derived quantities, as a step leaves them: kinematics, features, the reference.
+        features::update_kinematics(&mut self.sim);
+        self.read_sim_features();
+        self.amp_prev = state.amp_prev;
         self.update_reference();
     }
 

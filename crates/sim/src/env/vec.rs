@@ -35,6 +35,9 @@ impl Default for VecEnvConfig {
     }
 }
 
+/// Marks the start of a [`VecEnv::snapshot`].
+const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
+
 /// `num_envs` [`Env`]s stepped together on a thread pool, auto-resetting finished episodes.
 ///
 /// After [`VecEnv::step`] the buffers hold, row-major `[num_envs, dim]`:
@@ -143,6 +146,59 @@ impl VecEnv {
             self.terminal_obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
             env.write_amp_observation(&mut self.amp_obs[i * AMP_OBS_DIM..(i + 1) * AMP_OBS_DIM]);
         }
+    }
+
+    /// Every environment's complete state ([`Env::write_snapshot`]), for a checkpoint from
+    /// which the vector continues exactly.
+    pub fn snapshot(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend(SNAPSHOT_MAGIC);
+        out.extend((self.envs.len() as u64).to_le_bytes());
+        for env in &self.envs {
+            env.write_snapshot(&mut out);
+        }
+        out
+    }
+
+    /// Restores a state taken by [`VecEnv::snapshot`] of a vector of as many environments.
+    ///
+    /// # Errors
+    ///
+    /// [`EnvError::State`] for another kind of data, another number of environments, or a
+    /// damaged snapshot.
+    pub fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let bad = |message: String| EnvError::State {
+            what: "snapshot",
+            message,
+        };
+        let rest = snapshot
+            .strip_prefix(SNAPSHOT_MAGIC.as_slice())
+            .ok_or_else(|| bad("is not a stride environment snapshot".into()))?;
+        if rest.len() < 8 {
+            return Err(bad("is cut short".into()));
+        }
+        let (count, mut rest) = rest.split_at(8);
+        let count = u64::from_le_bytes(count.try_into().expect("8 bytes")) as usize;
+        if count != self.envs.len() {
+            return Err(bad(format!(
+                "holds {count} environments, this vector has {}",
+                self.envs.len()
+            )));
+        }
+        // Everything is parsed before anything is applied: a damaged snapshot changes nothing.
+        let states = self
+            .envs
+            .iter()
+            .map(|env| env.read_snapshot(&mut rest))
+            .collect::<Result<Vec<_>, _>>()?;
+        if !rest.is_empty() {
+            return Err(bad(format!("has {} bytes too many", rest.len())));
+        }
+        for (env, state) in self.envs.iter_mut().zip(states) {
+            env.apply_snapshot(state);
+        }
+        self.copy_observations();
+        Ok(())
     }
 
     /// Resets every environment (by its configured mode); returns the observations.
