@@ -90,13 +90,13 @@ impl IterationRewards {
 
     fn check(&self) -> Result<(), InputError> {
         // One branch on the hot path; the field is looked up only for a refusal.
-        let valid = (self.task_abs >= 0.0)
-            & (self.task_abs < f32::INFINITY)
-            & (self.style_abs >= 0.0)
-            & (self.style_abs < f32::INFINITY)
-            & self.style_mean.is_finite()
-            & (self.progress >= 0.0)
-            & (self.progress <= 1.0);
+        let valid = self.task_abs >= 0.0
+            && self.task_abs < f32::INFINITY
+            && self.style_abs >= 0.0
+            && self.style_abs < f32::INFINITY
+            && self.style_mean.is_finite()
+            && self.progress >= 0.0
+            && self.progress <= 1.0;
         if valid {
             return Ok(());
         }
@@ -290,15 +290,19 @@ impl Balancer {
     }
 }
 
-/// The first component of `softmax(log(m_s+ε)/T, log(m_t+ε)/T)`, written as
-/// `1 / (1 + ((m_t+ε)/(m_s+ε))^(1/T))`: one division and one root instead of two logarithms
-/// and two exponentials, with the paper's T = 1 and T = 2 taking no transcendental call at all.
+/// The first component of `softmax(log(m_s+ε)/T, log(m_t+ε)/T)`, which is
+/// `(m_s+ε)^(1/T) / ((m_s+ε)^(1/T) + (m_t+ε)^(1/T))`: at the paper's T = 2 two square roots
+/// (computed side by side) and one division, otherwise written through the ratio of the
+/// magnitudes so that no power can overflow.
 fn task_share(task_ema: f32, style_ema: f32, temperature: f32, epsilon: f32) -> f32 {
-    let ratio = (task_ema + epsilon) / (style_ema + epsilon);
+    let (task, style) = (task_ema + epsilon, style_ema + epsilon);
+    if temperature == 2.0 {
+        let (task, style) = (task.sqrt(), style.sqrt());
+        return style / (style + task);
+    }
+    let ratio = task / style;
     let scaled = if temperature == 1.0 {
         ratio
-    } else if temperature == 2.0 {
-        ratio.sqrt()
     } else {
         ratio.powf(temperature.recip())
     };
