@@ -222,7 +222,7 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
         .filter(|r| r.scheme == "fixed")
         .map(|r| (r.motion.clone(), r.disc_reward.mean))
         .collect();
-    for row in &mut rows {
+    for row in rows.iter_mut().filter(|r| r.scheme != "fixed") {
         row.change_vs_fixed = baselines
             .get(&row.motion)
             .filter(|b| b.abs() > f64::EPSILON)
