@@ -240,7 +240,11 @@ impl Balancer {
                     .max(c.gamma_min)
                     .min(c.gamma_max);
             }
-            ((1.0 - gamma) * self.alpha + gamma * clipped, softmax)
+            // Rounding can put the blend a hair outside its two ends (and so outside the
+            // bounds); it is held between them.
+            let blended = (1.0 - gamma) * self.alpha + gamma * clipped;
+            let (low, high) = (self.alpha.min(clipped), self.alpha.max(clipped));
+            (blended.max(low).min(high), softmax)
         };
 
         self.alpha = alpha;

@@ -339,3 +339,19 @@ fn every_bad_field_is_named() {
         assert!(err.to_string().contains(field), "{err}");
     }
 }
+
+#[test]
+fn smoothing_never_rounds_alpha_out_of_the_bounds() {
+    // Found by the bounds property: the blend of 0.4 and 0.4 computed as 0.39999998.
+    let mut balancer = Balancer::new(preset(Scheme::Full, "walk")).unwrap();
+    let at = |task_abs| IterationRewards {
+        task_abs,
+        style_abs: 0.0,
+        style_mean: 0.0,
+        progress: 0.0,
+    };
+    for task_abs in [8.545553, 0.0, 0.0] {
+        let alpha = balancer.update(at(task_abs)).unwrap().alpha;
+        assert!((0.4..=0.8).contains(&alpha), "α = {alpha}");
+    }
+}
