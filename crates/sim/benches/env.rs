@@ -12,41 +12,16 @@
 //!   and resets included), when DeepMimic's data is found.
 //! * `vec_env`: 32 standing environments stepped by a [`sim::VecEnv`] on 1 and on 2 threads.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use std::hint::black_box;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use sim::env::env_rng;
-use sim::{ACTION_DIM, Clip, Env, EnvConfig, Humanoid, Joint, JointKind, VecEnv, VecEnvConfig};
-
-/// A looping clip that holds the zero pose standing.
-fn standing_clip() -> Arc<Clip> {
-    let mut row = vec![1.0, 0.0, 0.8815, 0.0, 1.0, 0.0, 0.0, 0.0];
-    for joint in Joint::ALL {
-        match joint.kind() {
-            JointKind::Spherical => row.extend([1.0, 0.0, 0.0, 0.0]),
-            JointKind::Revolute => row.push(0.0),
-        }
-    }
-    let mut last = row.clone();
-    last[0] = 0.0;
-    let text = format!(r#"{{"Loop": "wrap", "Frames": [{row:?}, {last:?}]}}"#);
-    Arc::new(Clip::from_json_str(&text, "standing").expect("standing clip parses"))
-}
-
-/// DeepMimic's walk clip, if its data folder is found.
-fn walk_clip() -> Option<Arc<Clip>> {
-    let dir = std::env::var_os("STRIDE_DEEPMIMIC_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/deepmimic")
-        });
-    Clip::from_path(dir.join("motions/humanoid3d_walk.txt"))
-        .ok()
-        .map(Arc::new)
-}
+use sim::{ACTION_DIM, Clip, Env, EnvConfig, Humanoid, VecEnv, VecEnvConfig};
 
 /// Long episodes: the overhead measurement should not be about resets.
 fn long_episodes() -> EnvConfig {
@@ -77,7 +52,7 @@ fn env_overhead(c: &mut Criterion) {
 
     let mut env = Env::new(
         humanoid.clone(),
-        standing_clip(),
+        common::standing_clip(1.0, true),
         long_episodes(),
         env_rng(0, 0),
     )
@@ -93,7 +68,9 @@ fn env_overhead(c: &mut Criterion) {
         })
     });
 
-    if let Some(walk) = walk_clip() {
+    if let Some(walk) =
+        common::clip_path("walk").map(|p| Arc::new(Clip::from_path(p).expect("walk clip loads")))
+    {
         let mut env = Env::new(humanoid.clone(), walk, EnvConfig::default(), env_rng(0, 0))
             .expect("env builds");
         let mut targets = [0.0f32; ACTION_DIM];
@@ -114,7 +91,7 @@ fn env_overhead(c: &mut Criterion) {
 fn vec_env(c: &mut Criterion) {
     const NUM_ENVS: usize = 32;
     let humanoid = Arc::new(Humanoid::new().expect("model loads"));
-    let clip = standing_clip();
+    let clip = common::standing_clip(1.0, true);
     let mut group = c.benchmark_group("vec_env");
     group.throughput(Throughput::Elements(NUM_ENVS as u64));
     group.measurement_time(Duration::from_secs(8));

@@ -10,7 +10,7 @@ use sim::math::Quat;
 use sim::mujoco_rs::prelude::*;
 use sim::{
     ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, Clip, Done, Env, EnvConfig, EnvError, Humanoid, Joint,
-    JointKind, OBS_DIM, ResetMode, VecEnv, VecEnvConfig,
+    OBS_DIM, ResetMode, VecEnv, VecEnvConfig,
 };
 
 fn humanoid() -> Arc<Humanoid> {
@@ -19,24 +19,6 @@ fn humanoid() -> Arc<Humanoid> {
 
 fn load(name: &str) -> Option<Arc<Clip>> {
     common::clip_path(name).map(|p| Arc::new(Clip::from_path(p).expect("clip loads")))
-}
-
-/// A clip that holds the zero pose, standing, for `seconds` (needs no data files).
-fn standing_clip(seconds: f64, looping: bool) -> Arc<Clip> {
-    let mut row = vec![seconds, 0.0, 0.8815, 0.0, 1.0, 0.0, 0.0, 0.0];
-    for joint in Joint::ALL {
-        match joint.kind() {
-            JointKind::Spherical => row.extend([1.0, 0.0, 0.0, 0.0]),
-            JointKind::Revolute => row.push(0.0),
-        }
-    }
-    let mut last = row.clone();
-    last[0] = 0.0;
-    let text = format!(
-        r#"{{"Loop": "{}", "Frames": [{row:?}, {last:?}]}}"#,
-        if looping { "wrap" } else { "none" }
-    );
-    Arc::new(Clip::from_json_str(&text, "standing").expect("standing clip parses"))
 }
 
 fn eval_env(h: &Arc<Humanoid>, clip: &Arc<Clip>) -> Env {
@@ -71,7 +53,7 @@ fn sizes_are_as_documented() {
     assert_eq!(AMP_OBS_DIM, 210);
     assert_eq!(ACTION_DIM, 28);
     let h = humanoid();
-    let env = eval_env(&h, &standing_clip(1.0, true));
+    let env = eval_env(&h, &common::standing_clip(1.0, true));
     assert_eq!(env.observation().len(), OBS_DIM);
     assert_eq!(env.amp_observation().len(), AMP_OBS_DIM);
     // Standing at the zero pose: root height, feet below the root, phase sin/cos = (0, 1).
@@ -91,7 +73,7 @@ fn passive_humanoid_falls_and_terminates_with_failure() {
     let mut h = Humanoid::new().unwrap();
     h.model_mut().opt_mut().disableflags |= MjtDisableBit::mjDSBL_ACTUATION as i32;
     let h = Arc::new(h);
-    let mut env = eval_env(&h, &standing_clip(1.0, true));
+    let mut env = eval_env(&h, &common::standing_clip(1.0, true));
     let action = [0.0f32; ACTION_DIM];
     let mut ended = None;
     for step in 0..90 {
@@ -110,7 +92,7 @@ fn passive_humanoid_falls_and_terminates_with_failure() {
         env.data().qpos()[2]
     );
     // The same start with the PD controller on does not terminate in that time.
-    let mut active = eval_env(&humanoid(), &standing_clip(1.0, true));
+    let mut active = eval_env(&humanoid(), &common::standing_clip(1.0, true));
     for _ in 0..=step {
         assert_eq!(active.step(&action).unwrap().done, Done::No);
     }
@@ -168,7 +150,13 @@ fn time_outs_are_reported_as_time_limit_not_failure() {
         episode_seconds: 0.5,
         ..EnvConfig::eval()
     };
-    let mut env = Env::new(h.clone(), standing_clip(1.0, true), config, env_rng(0, 0)).unwrap();
+    let mut env = Env::new(
+        h.clone(),
+        common::standing_clip(1.0, true),
+        config,
+        env_rng(0, 0),
+    )
+    .unwrap();
     let action = [0.0f32; ACTION_DIM];
     for step in 0..14 {
         assert_eq!(env.step(&action).unwrap().done, Done::No, "step {step}");
@@ -177,7 +165,7 @@ fn time_outs_are_reported_as_time_limit_not_failure() {
     assert!((env.episode_time() - 0.5).abs() < 1e-9);
 
     // A clip that does not loop times out at its end.
-    let mut env = eval_env(&h, &standing_clip(0.2, false));
+    let mut env = eval_env(&h, &common::standing_clip(0.2, false));
     let dones: Vec<Done> = (0..6).map(|_| env.step(&action).unwrap().done).collect();
     assert_eq!(dones[..5], [Done::No; 5]);
     assert_eq!(dones[5], Done::TimeLimit);
@@ -186,7 +174,7 @@ fn time_outs_are_reported_as_time_limit_not_failure() {
     // resets.
     let mut vec_env = VecEnv::new(
         h,
-        standing_clip(1.0, true),
+        common::standing_clip(1.0, true),
         VecEnvConfig {
             env: config,
             num_envs: 2,
@@ -442,7 +430,7 @@ fn vector_runs_repeat_exactly_for_a_seed_with_any_thread_count() {
 #[test]
 fn bad_actions_and_states_are_refused() {
     let h = humanoid();
-    let mut env = eval_env(&h, &standing_clip(1.0, true));
+    let mut env = eval_env(&h, &common::standing_clip(1.0, true));
     assert!(matches!(
         env.step(&[0.0; 5]),
         Err(EnvError::ActionLength {
@@ -457,7 +445,7 @@ fn bad_actions_and_states_are_refused() {
         Err(EnvError::NonFiniteAction { index: 7, .. })
     ));
     assert_eq!(env.episode_steps(), 0, "a refused action does not step");
-    let (qpos, qvel) = clip_state(&h, &standing_clip(1.0, true), 0.0);
+    let (qpos, qvel) = clip_state(&h, &common::standing_clip(1.0, true), 0.0);
     assert!(env.set_state(&qpos[..10], &qvel, 0.0).is_err());
     let mut bad = qvel.clone();
     bad[3] = f64::INFINITY;
@@ -470,7 +458,7 @@ fn bad_actions_and_states_are_refused() {
         episode_seconds: -1.0,
         ..EnvConfig::default()
     };
-    let message = Env::new(h, standing_clip(1.0, true), config, env_rng(0, 0))
+    let message = Env::new(h, common::standing_clip(1.0, true), config, env_rng(0, 0))
         .unwrap_err()
         .to_string();
     assert!(message.contains("episode_seconds"), "{message}");

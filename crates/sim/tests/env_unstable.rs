@@ -2,24 +2,12 @@
 //! binary: MuJoCo's messages are routed away from its default `MUJOCO_LOG.TXT` (in the working
 //! directory) before any thread uses MuJoCo, which the hook requires.
 
+mod common;
+
 use std::sync::Arc;
 
 use sim::env::{clip_state, env_rng};
-use sim::{ACTION_DIM, Clip, Done, Env, EnvConfig, Humanoid, Joint, JointKind};
-
-fn standing_clip() -> Arc<Clip> {
-    let mut row = vec![1.0, 0.0, 0.8815, 0.0, 1.0, 0.0, 0.0, 0.0];
-    for joint in Joint::ALL {
-        match joint.kind() {
-            JointKind::Spherical => row.extend([1.0, 0.0, 0.0, 0.0]),
-            JointKind::Revolute => row.push(0.0),
-        }
-    }
-    let mut last = row.clone();
-    last[0] = 0.0;
-    let text = format!(r#"{{"Loop": "wrap", "Frames": [{row:?}, {last:?}]}}"#);
-    Arc::new(Clip::from_json_str(&text, "standing").expect("standing clip parses"))
-}
+use sim::{ACTION_DIM, Done, Env, EnvConfig, Humanoid};
 
 #[test]
 fn an_exploding_state_fails_with_finite_observations() {
@@ -27,7 +15,7 @@ fn an_exploding_state_fails_with_finite_observations() {
     // `log` crate, which has no logger here: MuJoCo's warning is dropped, not written to a file.
     unsafe { sim::mujoco_rs::prelude::install_logging_hook() };
     let h = Arc::new(Humanoid::new().unwrap());
-    let clip = standing_clip();
+    let clip = common::standing_clip(1.0, true);
     let mut env = Env::new(h.clone(), clip.clone(), EnvConfig::eval(), env_rng(0, 0)).unwrap();
     let (qpos, _) = clip_state(&h, &clip, 0.0);
     let qvel = vec![1e9; h.nv()];

@@ -36,3 +36,24 @@ pub fn deepmimic_dir() -> Option<PathBuf> {
 pub fn clip_path(name: &str) -> Option<PathBuf> {
     deepmimic_dir().map(|d| d.join("motions").join(format!("humanoid3d_{name}.txt")))
 }
+
+/// A clip that holds the zero pose, standing, for `seconds` (needs no data files).
+pub fn standing_clip(seconds: f64, looping: bool) -> std::sync::Arc<sim::Clip> {
+    use sim::{Joint, JointKind, JointRotation, Pose, math::Quat};
+    let joints = Joint::ALL.map(|joint| match joint.kind() {
+        JointKind::Spherical => JointRotation::Spherical(Quat::IDENTITY),
+        JointKind::Revolute => JointRotation::Revolute(0.0),
+    });
+    let pose = Pose {
+        root_pos: [0.0, 0.0, 0.8815],
+        root_rot: Quat::IDENTITY,
+        joints,
+    };
+    let mode = if looping {
+        sim::LoopMode::Wrap
+    } else {
+        sim::LoopMode::None
+    };
+    let clip = sim::Clip::from_frames("standing", mode, vec![pose, pose], seconds);
+    std::sync::Arc::new(clip.expect("standing clip"))
+}
