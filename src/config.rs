@@ -267,8 +267,7 @@ impl RunConfig {
     /// The defaults with the TOML `text` on top; `source` names it in errors.
     pub fn from_toml(text: &str, source: &str) -> anyhow::Result<RunConfig> {
         // Parsed alone first: toml's errors then point at the line and key in the file.
-        let own: RunConfig =
-            toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+        toml::from_str::<RunConfig>(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
         let table: toml::Table =
             toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
         if let Some(train) = table.get("train").and_then(|t| t.as_table()) {
@@ -280,7 +279,6 @@ impl RunConfig {
                 }
             }
         }
-        drop(own);
         // Then laid over the defaults, section by section: a key replaces the default's whole
         // value (so `budget = { samples = … }` replaces `{ iterations = … }`).
         let mut merged = RunConfig::default().to_table();

@@ -1,30 +1,8 @@
 //! `stride motion info|play` end to end, on DeepMimic's clips.
 
-#[path = "../crates/sim/tests/common/mod.rs"]
-mod common;
+mod support;
 
-use std::process::{Command, Output};
-
-fn stride(args: &[&str]) -> Option<Output> {
-    let motions = common::deepmimic_dir()?.join("motions");
-    Some(
-        Command::new(env!("CARGO_BIN_EXE_stride"))
-            .args(args)
-            .env("STRIDE_MOTION_PATH", motions)
-            // An empty cache that is not filled: only the search path counts here.
-            .env(
-                "STRIDE_CACHE_DIR",
-                std::env::temp_dir().join("stride-test-empty-cache"),
-            )
-            .env("STRIDE_OFFLINE", "1")
-            .output()
-            .unwrap(),
-    )
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use support::{stride, text};
 
 #[test]
 fn info_prints_the_clip_facts_and_where_it_was_found() {

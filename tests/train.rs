@@ -1,10 +1,11 @@
 //! `stride train`, `eval` and `ablate` end to end on the humanoid, with configs/quick.toml.
 
-#[path = "../crates/sim/tests/common/mod.rs"]
-mod common;
+mod support;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+use support::{stride, text};
 
 const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
 
@@ -13,27 +14,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-/// Runs stride with DeepMimic's clips on the search path and nothing downloaded.
-fn stride(args: &[&str]) -> Option<Output> {
-    let motions = common::deepmimic_dir()?.join("motions");
-    Some(
-        Command::new(env!("CARGO_BIN_EXE_stride"))
-            .args(args)
-            .env("STRIDE_MOTION_PATH", motions)
-            .env("STRIDE_OFFLINE", "1")
-            .env(
-                "STRIDE_CACHE_DIR",
-                std::env::temp_dir().join("stride-test-empty-cache"),
-            )
-            .output()
-            .unwrap(),
-    )
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 fn ok(out: &Output) {

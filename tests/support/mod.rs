@@ -1,0 +1,32 @@
+//! Shared by the CLI tests that need DeepMimic's clips: running the built binary with them.
+
+#![allow(dead_code)]
+
+#[path = "../../crates/sim/tests/common/mod.rs"]
+pub mod common;
+
+use std::process::{Command, Output};
+
+/// Runs stride with DeepMimic's clips on `STRIDE_MOTION_PATH` and an empty cache that is never
+/// filled, so nothing is downloaded and only the search path counts. `None` where the clips are
+/// not found (outside CI; see [`common::deepmimic_dir`]).
+pub fn stride(args: &[&str]) -> Option<Output> {
+    let motions = common::deepmimic_dir()?.join("motions");
+    Some(
+        Command::new(env!("CARGO_BIN_EXE_stride"))
+            .args(args)
+            .env("STRIDE_MOTION_PATH", motions)
+            .env("STRIDE_OFFLINE", "1")
+            .env(
+                "STRIDE_CACHE_DIR",
+                std::env::temp_dir().join("stride-test-empty-cache"),
+            )
+            .output()
+            .unwrap(),
+    )
+}
+
+/// Output bytes as text.
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
