@@ -27,7 +27,8 @@
 //!    replay buffer; gradient penalty on reference samples (computed as an explicit forward
 //!    expression, since burn has no second-order autodiff), logit regularisation, weight decay.
 //!
-//! Observations are normalised with running statistics ([`normalizer::Normalizer`]) saved in
+//! Observations are normalised with running statistics ([`normalizer::Normalizer`]; the
+//! discriminator's over reference and policy samples alike) saved in
 //! checkpoints with everything else ([`Trainer::save_checkpoint`], [`Trainer::load_checkpoint`]).
 //! [`Trainer::evaluate`] runs episodes with the mean action.
 //!
@@ -67,6 +68,7 @@
 pub mod checkpoint;
 mod clip;
 pub mod config;
+pub mod cpu_time;
 pub mod denormals;
 pub mod disc;
 pub mod env;

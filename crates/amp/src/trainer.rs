@@ -292,6 +292,11 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
         &self.learners.balancer
     }
 
+    /// The running statistics the discriminator's inputs are normalised with.
+    pub fn amp_normalizer(&self) -> &Normalizer {
+        &self.learners.amp_norm
+    }
+
     /// Changes the budget (e.g. to extend a resumed run).
     ///
     /// # Errors
@@ -694,8 +699,12 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
         let mut reference = vec![0.0f32; updates * m * dim];
         self.env
             .sample_reference(updates * m, &mut self.rng, &mut reference)?;
+        // The normaliser sees policy samples as well as reference ones: a feature the clip
+        // holds constant (a joint that never moves) would otherwise be scaled by ε alone, and
+        // the discriminator would tell the policy apart by that feature's noise.
         if self.amp_normalizer_active() {
             self.learners.amp_norm.update(&reference);
+            self.learners.amp_norm.update(amp_obs);
         }
         let from_replay = if self.learners.replay.is_empty() {
             0

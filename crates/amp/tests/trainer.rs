@@ -85,6 +85,17 @@ fn metrics_have_stable_names_and_carry_the_env_extras() {
 }
 
 #[test]
+fn the_discriminator_normaliser_sees_policy_samples_as_well_as_reference_ones() {
+    // One step of 16 reference samples, and a rollout of 4 envs × 8 steps = 32 policy rows.
+    let mut trainer =
+        Trainer::new(tiny(Budget::Iterations(2)), PointMass::new(4, 20, 1), 1).unwrap();
+    trainer.iteration().unwrap();
+    assert_eq!(trainer.amp_normalizer().count(), 16.0 + 32.0);
+    trainer.iteration().unwrap();
+    assert_eq!(trainer.amp_normalizer().count(), 2.0 * (16.0 + 32.0));
+}
+
+#[test]
 fn a_bad_configuration_names_its_field() {
     let config = TrainConfig {
         clip: -0.2,
