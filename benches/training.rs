@@ -5,8 +5,9 @@
 //! cargo bench --bench training [-- ITERATIONS]
 //! ```
 //!
-//! Prints, per configuration, samples per second and the split of an iteration between
-//! simulation, inference, the PPO update, the discriminator update and the balancer. Needs the
+//! Prints, per configuration, samples per second, the split of an iteration between
+//! simulation, inference, the PPO update, the discriminator update and the balancer, and how
+//! many cores the update phases kept busy (CPU seconds of all threads over wall seconds). Needs the
 //! walk clip: set `STRIDE_MOTION_PATH` to a folder holding `humanoid3d_walk.txt`, or let the
 //! first use fill the cache from PyPI (see the README).
 
@@ -50,12 +51,49 @@ fn env_only(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>, threads: usize
     (steps * NUM_ENVS) as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Multiply-adds of one forward pass through an MLP `input → hidden… → output`.
+fn mlp_multiply_adds(input: usize, hidden: &[usize], output: usize) -> f64 {
+    let widths: Vec<usize> = std::iter::once(input)
+        .chain(hidden.iter().copied())
+        .chain(std::iter::once(output))
+        .collect();
+    widths.windows(2).map(|w| (w[0] * w[1]) as f64).sum()
+}
+
+/// FLOPs per sample of the PPO update: every epoch runs the policy and the value function
+/// forward and backward over each sample, counted as 6 FLOPs per multiply-add (2 forward,
+/// 4 backward). A lower bound: the elementwise work is left out.
+fn ppo_flops_per_sample(config: &TrainConfig) -> f64 {
+    let actor = mlp_multiply_adds(sim::env::OBS_DIM, &config.actor_hidden, ACTION_DIM);
+    let critic = mlp_multiply_adds(sim::env::OBS_DIM, &config.critic_hidden, 1);
+    6.0 * config.epochs as f64 * (actor + critic)
+}
+
+/// GFLOP/s of burn-flex's matrix product `[m, k] × [k, n]`, best of a few repetitions: what
+/// the update's layers could reach at most on this machine.
+fn matmul_gflops(m: usize, k: usize, n: usize) -> f64 {
+    use burn::tensor::{Device, Tensor, TensorData};
+    let device = Device::flex();
+    let values = |len: usize| (0..len).map(|i| (i % 7) as f32 * 0.1).collect::<Vec<f32>>();
+    let a: Tensor<2> = Tensor::from_data(TensorData::new(values(m * k), [m, k]), &device);
+    let b: Tensor<2> = Tensor::from_data(TensorData::new(values(k * n), [k, n]), &device);
+    let mut best = f64::INFINITY;
+    for _ in 0..10 {
+        let start = Instant::now();
+        let product = a.clone().matmul(b.clone()).into_data();
+        best = best.min(start.elapsed().as_secs_f64());
+        std::hint::black_box(product);
+    }
+    2.0 * (m * k * n) as f64 / best / 1e9
+}
+
 fn measure(name: &str, config: TrainConfig, env: HumanoidTask, iterations: u64, ceiling: f64) {
     let config = TrainConfig {
         budget: Budget::Iterations(iterations + 1),
         ..config
     };
     let samples_per_iteration = (config.steps_per_env * NUM_ENVS) as f64;
+    let ppo_flops_per_iteration = ppo_flops_per_sample(&config) * samples_per_iteration;
     let mut trainer = Trainer::new(config, env, 1).expect("trainer");
     // The first iteration warms up allocations and caches; it is not counted.
     trainer.iteration().expect("iteration");
@@ -67,6 +105,10 @@ fn measure(name: &str, config: TrainConfig, env: HumanoidTask, iterations: u64, 
     let total = sum(|m| m.time_total_s);
     let per_s = all.len() as f64 * samples_per_iteration / total;
     let share = |f: fn(&IterationMetrics) -> f64| 100.0 * sum(f) / total;
+    // CPU seconds of all threads over wall seconds: how many cores a phase kept busy.
+    let cores = |cpu: fn(&IterationMetrics) -> f64, wall: fn(&IterationMetrics) -> f64| {
+        sum(cpu) / sum(wall)
+    };
     println!(
         "{name:<34} {per_s:>8.0} samples/s ({:>4.1} % of stepping alone)  sim {:>4.1} %  inference {:>4.1} %  ppo {:>4.1} %  disc {:>4.1} %  balancer {:.4} %",
         100.0 * per_s / ceiling,
@@ -75,6 +117,15 @@ fn measure(name: &str, config: TrainConfig, env: HumanoidTask, iterations: u64, 
         share(|m| m.time_ppo_s),
         share(|m| m.time_disc_s),
         share(|m| m.time_balancer_s),
+    );
+    println!(
+        "{:<34} cores busy: ppo {:.2}  disc {:.2}  whole iteration {:.2} (of {});  ppo update ≈ {:.1} GFLOP/s",
+        "",
+        cores(|m| m.cpu_ppo_s, |m| m.time_ppo_s),
+        cores(|m| m.cpu_disc_s, |m| m.time_disc_s),
+        cores(|m| m.cpu_total_s, |m| m.time_total_s),
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        ppo_flops_per_iteration * all.len() as f64 / sum(|m| m.time_ppo_s) / 1e9,
     );
 }
 
@@ -92,10 +143,28 @@ fn main() {
     let clip = Arc::new(motion.clip);
     let ceiling = env_only(&humanoid, &clip, threads);
     println!("stepping {NUM_ENVS} environments alone on {threads} threads: {ceiling:.0} steps/s");
+    let matmul_1024 = matmul_gflops(1024, 1024, 1024);
+    let matmul_256 = matmul_gflops(256, 1024, 1024);
+    println!(
+        "burn-flex matmul ceiling: [1024, 1024]×[1024, 1024] {matmul_1024:.1} GFLOP/s, [256, 1024]×[1024, 1024] {matmul_256:.1} GFLOP/s"
+    );
     let default = stride_default();
     measure(
-        "default (2×256, minibatch 256)",
+        "default (2×256, 2 epochs of 1024)",
         default.clone(),
+        task(&humanoid, &clip, threads),
+        iterations,
+        ceiling,
+    );
+    let five_epochs = TrainConfig {
+        epochs: 5,
+        minibatch_size: 256,
+        disc_updates_per_iteration: 4,
+        ..default.clone()
+    };
+    measure(
+        "2×256, 5 epochs of 256, 4 disc",
+        five_epochs.clone(),
         task(&humanoid, &clip, threads),
         iterations,
         ceiling,
@@ -104,11 +173,23 @@ fn main() {
         actor_hidden: vec![1024, 1024],
         critic_hidden: vec![1024, 1024],
         disc_hidden: vec![1024, 1024],
-        ..default.clone()
+        ..five_epochs
     };
     measure(
-        "2×1024, 5 epochs, minibatch 256",
+        "2×1024, 5 epochs of 256, 4 disc",
         paper_nets.clone(),
+        task(&humanoid, &clip, threads),
+        iterations.min(3),
+        ceiling,
+    );
+    let paper_nets_whole_batch = TrainConfig {
+        minibatch_size: 1024,
+        disc_updates_per_iteration: 2,
+        ..paper_nets.clone()
+    };
+    measure(
+        "2×1024, 5 epochs of 1024, 2 disc",
+        paper_nets_whole_batch,
         task(&humanoid, &clip, threads),
         iterations.min(3),
         ceiling,
@@ -116,7 +197,7 @@ fn main() {
     let paper = TrainConfig {
         minibatch_size: 32,
         disc_minibatch_size: 32,
-        ..paper_nets
+        ..paper_nets.clone()
     };
     measure(
         "paper (2×1024, minibatch 32)",
@@ -124,6 +205,11 @@ fn main() {
         task(&humanoid, &clip, threads),
         1,
         ceiling,
+    );
+    let needed = 2000.0 * ppo_flops_per_sample(&paper_nets) / 1e9;
+    println!(
+        "2,000 samples/s with 2×1024 and 5 epochs needs ≥ {needed:.0} GFLOP/s in the PPO update alone: {:.1}× this machine's best matmul",
+        needed / matmul_1024.max(matmul_256)
     );
 }
 

@@ -75,6 +75,13 @@ pub struct IterationMetrics {
     pub time_balancer_s: f64,
     /// Wall seconds of the whole iteration.
     pub time_total_s: f64,
+    /// CPU seconds of all the process's threads during the PPO update; over `time_ppo_s`, the
+    /// cores it kept busy (NaN where the platform has no process CPU clock).
+    pub cpu_ppo_s: f64,
+    /// CPU seconds during the discriminator update; over `time_disc_s`, the cores it kept busy.
+    pub cpu_disc_s: f64,
+    /// CPU seconds of the whole iteration; over `time_total_s`, the cores it kept busy.
+    pub cpu_total_s: f64,
     /// Per-step values the environment reports (e.g. `pose_error`), averaged over the batch,
     /// under the environment's names.
     pub extra: Vec<(String, f64)>,
@@ -83,7 +90,7 @@ pub struct IterationMetrics {
 impl IterationMetrics {
     /// The names of the fixed columns, in the order of [`IterationMetrics::values`]. Extra
     /// metrics follow them under their own names.
-    pub const COLUMNS: [&'static str; 35] = [
+    pub const COLUMNS: [&'static str; 38] = [
         "iteration",
         "samples",
         "alpha",
@@ -119,10 +126,13 @@ impl IterationMetrics {
         "time_disc_s",
         "time_balancer_s",
         "time_total_s",
+        "cpu_ppo_s",
+        "cpu_disc_s",
+        "cpu_total_s",
     ];
 
     /// The fixed columns' values, in the order of [`IterationMetrics::COLUMNS`].
-    pub fn values(&self) -> [f64; 35] {
+    pub fn values(&self) -> [f64; 38] {
         [
             self.iteration as f64,
             self.samples as f64,
@@ -159,6 +169,9 @@ impl IterationMetrics {
             self.time_disc_s,
             self.time_balancer_s,
             self.time_total_s,
+            self.cpu_ppo_s,
+            self.cpu_disc_s,
+            self.cpu_total_s,
         ]
     }
 
@@ -180,7 +193,7 @@ impl IterationMetrics {
         self.extra.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
     }
 
-    /// A copy without the wall-clock fields (`samples_per_s`, `time_*`), for comparing runs
+    /// A copy without the clock fields (`samples_per_s`, `time_*`, `cpu_*`), for comparing runs
     /// that must be identical.
     pub fn without_timings(&self) -> Self {
         Self {
@@ -191,6 +204,9 @@ impl IterationMetrics {
             time_disc_s: 0.0,
             time_balancer_s: 0.0,
             time_total_s: 0.0,
+            cpu_ppo_s: 0.0,
+            cpu_disc_s: 0.0,
+            cpu_total_s: 0.0,
             ..self.clone()
         }
     }

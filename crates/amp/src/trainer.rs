@@ -10,6 +10,7 @@ use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Budget, ConfigError, TrainConfig};
+use crate::cpu_time::process_cpu_seconds;
 use crate::disc::{DiscStats, Replay, disc_step, style_reward};
 use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
 use crate::metrics::IterationMetrics;
@@ -425,6 +426,7 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
     /// trainer's state is then partly advanced; restart from a checkpoint.
     pub fn iteration(&mut self) -> Result<IterationMetrics, TrainError> {
         let start = Instant::now();
+        let cpu_start = process_cpu_seconds();
         let Dims {
             num_envs: n,
             obs_dim,
@@ -560,6 +562,7 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
 
         // ---- PPO ----
         let t = Instant::now();
+        let cpu = process_cpu_seconds();
         let (mut advantages, returns) = gae(
             &rewards,
             &values,
@@ -592,14 +595,18 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             learner.update(&batch, &self.config, &mut self.rng, &self.device)
         };
         let time_ppo = t.elapsed().as_secs_f64();
+        let cpu_ppo = process_cpu_seconds() - cpu;
 
         // ---- discriminator ----
         let t = Instant::now();
+        let cpu = process_cpu_seconds();
         let disc_stats = self.update_discriminator(&amp_buf)?;
         let time_disc = t.elapsed().as_secs_f64();
+        let cpu_disc = process_cpu_seconds() - cpu;
 
         self.progress.iteration += 1;
         let time_total = start.elapsed().as_secs_f64();
+        let cpu_total = process_cpu_seconds() - cpu_start;
         let mean = |xs: &[f32]| xs.iter().map(|&x| f64::from(x)).sum::<f64>() / xs.len() as f64;
         let mean64 = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
         let episode_length = if completed_len.is_empty() {
@@ -655,6 +662,9 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             time_disc_s: time_disc,
             time_balancer_s: time_balancer,
             time_total_s: time_total,
+            cpu_ppo_s: cpu_ppo,
+            cpu_disc_s: cpu_disc,
+            cpu_total_s: cpu_total,
             extra: self
                 .dims
                 .extra_metrics
