@@ -6,8 +6,9 @@
 //! ```
 //!
 //! Prints, per configuration, samples per second, the split of an iteration between
-//! simulation, inference, the PPO update, the discriminator update and the balancer, and how
-//! many cores the update phases kept busy (CPU seconds of all threads over wall seconds). Needs the
+//! simulation, inference, the updates (PPO's and the discriminator's, which run side by side)
+//! and the balancer, and how many cores the updates kept busy (CPU seconds of all threads
+//! over wall seconds). Needs the
 //! walk clip: set `STRIDE_MOTION_PATH` to a folder holding `humanoid3d_walk.txt`, or let the
 //! first use fill the cache from PyPI (see the README).
 
@@ -110,19 +111,19 @@ fn measure(name: &str, config: TrainConfig, env: HumanoidTask, iterations: u64, 
         sum(cpu) / sum(wall)
     };
     println!(
-        "{name:<34} {per_s:>8.0} samples/s ({:>4.1} % of stepping alone)  sim {:>4.1} %  inference {:>4.1} %  ppo {:>4.1} %  disc {:>4.1} %  balancer {:.4} %",
+        "{name:<34} {per_s:>8.0} samples/s ({:>4.1} % of stepping alone)  sim {:>4.1} %  inference {:>4.1} %  updates {:>4.1} % (ppo {:>4.1} % beside disc {:>4.1} %)  balancer {:.4} %",
         100.0 * per_s / ceiling,
         share(|m| m.time_simulation_s),
         share(|m| m.time_inference_s),
+        share(|m| m.time_update_s),
         share(|m| m.time_ppo_s),
         share(|m| m.time_disc_s),
         share(|m| m.time_balancer_s),
     );
     println!(
-        "{:<34} cores busy: ppo {:.2}  disc {:.2}  whole iteration {:.2} (of {});  ppo update ≈ {:.1} GFLOP/s",
+        "{:<34} cores busy: updates {:.2}, whole iteration {:.2} (of {});  ppo update ≈ {:.1} GFLOP/s",
         "",
-        cores(|m| m.cpu_ppo_s, |m| m.time_ppo_s),
-        cores(|m| m.cpu_disc_s, |m| m.time_disc_s),
+        cores(|m| m.cpu_update_s, |m| m.time_update_s),
         cores(|m| m.cpu_total_s, |m| m.time_total_s),
         std::thread::available_parallelism().map_or(1, |n| n.get()),
         ppo_flops_per_iteration * all.len() as f64 / sum(|m| m.time_ppo_s) / 1e9,

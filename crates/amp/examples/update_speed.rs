@@ -121,10 +121,10 @@ fn main() {
     let mut rows = Vec::new();
     trainer
         .train(|_, m| {
-            let update = m.time_ppo_s + m.time_disc_s;
+            let update = m.time_update_s;
             let batch = 16.0 * 64.0;
             println!(
-                "it {:2}: {:7.1} samples/s total, update {:7.1} samples/s (ppo {:.3} s, disc {:.3} s, inference {:.3} s, sim {:.3} s)",
+                "it {:2}: {:7.1} samples/s total, update {:7.1} samples/s (ppo {:.3} s beside disc {:.3} s, inference {:.3} s, sim {:.3} s)",
                 m.iteration,
                 m.samples_per_s,
                 batch / update,

@@ -69,17 +69,18 @@ pub struct IterationMetrics {
     pub time_inference_s: f64,
     /// Seconds in GAE and the PPO update.
     pub time_ppo_s: f64,
-    /// Seconds in reference sampling and the discriminator update.
+    /// Seconds in reference sampling and the discriminator update (which runs beside PPO's).
     pub time_disc_s: f64,
     /// Seconds in the balancer update and reward mixing.
     pub time_balancer_s: f64,
     /// Wall seconds of the whole iteration.
     pub time_total_s: f64,
-    /// CPU seconds of all the process's threads during the PPO update; over `time_ppo_s`, the
-    /// cores it kept busy (NaN where the platform has no process CPU clock).
-    pub cpu_ppo_s: f64,
-    /// CPU seconds during the discriminator update; over `time_disc_s`, the cores it kept busy.
-    pub cpu_disc_s: f64,
+    /// Wall seconds of the two updates, which run side by side: less than `time_ppo_s` +
+    /// `time_disc_s` when they overlap.
+    pub time_update_s: f64,
+    /// CPU seconds of all the process's threads during the updates; over `time_update_s`, the
+    /// cores they kept busy (NaN where the platform has no process CPU clock).
+    pub cpu_update_s: f64,
     /// CPU seconds of the whole iteration; over `time_total_s`, the cores it kept busy.
     pub cpu_total_s: f64,
     /// Per-step values the environment reports (e.g. `pose_error`), averaged over the batch,
@@ -126,8 +127,8 @@ impl IterationMetrics {
         "time_disc_s",
         "time_balancer_s",
         "time_total_s",
-        "cpu_ppo_s",
-        "cpu_disc_s",
+        "time_update_s",
+        "cpu_update_s",
         "cpu_total_s",
     ];
 
@@ -169,8 +170,8 @@ impl IterationMetrics {
             self.time_disc_s,
             self.time_balancer_s,
             self.time_total_s,
-            self.cpu_ppo_s,
-            self.cpu_disc_s,
+            self.time_update_s,
+            self.cpu_update_s,
             self.cpu_total_s,
         ]
     }
@@ -204,8 +205,8 @@ impl IterationMetrics {
             time_disc_s: 0.0,
             time_balancer_s: 0.0,
             time_total_s: 0.0,
-            cpu_ppo_s: 0.0,
-            cpu_disc_s: 0.0,
+            time_update_s: 0.0,
+            cpu_update_s: 0.0,
             cpu_total_s: 0.0,
             ..self.clone()
         }

@@ -7,6 +7,7 @@ use balancer::{Balancer, IterationRewards, mix};
 use burn::module::Module;
 use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::Device;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Budget, ConfigError, TrainConfig};
@@ -560,49 +561,76 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
         mix(alpha, &task, &style, &mut rewards);
         let time_balancer = t.elapsed().as_secs_f64();
 
-        // ---- PPO ----
+        // ---- the updates: PPO and the discriminator side by side ----
+        // Each alone keeps 1.4–1.6 of two cores busy (the elementwise work and the small
+        // layers run on one); together they fill both. The discriminator draws from a
+        // generator split off the trainer's, so a seeded run still repeats.
         let t = Instant::now();
         let cpu = process_cpu_seconds();
-        let (mut advantages, returns) = gae(
-            &rewards,
-            &values,
-            &dones,
-            &terminal_values,
-            &last_values,
-            n,
-            self.config.gamma,
-            self.config.lambda,
-        );
-        let explained_variance = explained_variance(&values, &returns);
-        if self.config.normalize_advantages {
-            normalize(&mut advantages);
-        }
-        let ppo_stats = {
-            let l = &mut self.learners;
-            let mut learner = PpoLearner {
-                actor: &mut l.actor,
-                critic: &mut l.critic,
-                actor_optim: &mut l.actor_optim,
-                critic_optim: &mut l.critic_optim,
-            };
-            let batch = PpoBatch {
-                obs: &obs_buf,
-                actions: &actions_buf,
-                log_probs: &log_probs,
-                advantages: &advantages,
-                returns: &returns,
-            };
-            learner.update(&batch, &self.config, &mut self.rng, &self.device)
-        };
-        let time_ppo = t.elapsed().as_secs_f64();
-        let cpu_ppo = process_cpu_seconds() - cpu;
-
-        // ---- discriminator ----
-        let t = Instant::now();
-        let cpu = process_cpu_seconds();
-        let disc_stats = self.update_discriminator(&amp_buf)?;
-        let time_disc = t.elapsed().as_secs_f64();
-        let cpu_disc = process_cpu_seconds() - cpu;
+        let mut disc_rng = seeded(self.rng.next_u64());
+        let reference = self.sample_disc_reference(&amp_buf, &mut disc_rng)?;
+        let time_reference = t.elapsed().as_secs_f64();
+        let Learners {
+            actor,
+            critic,
+            disc,
+            actor_optim,
+            critic_optim,
+            disc_optim,
+            amp_norm,
+            replay,
+            ..
+        } = &mut self.learners;
+        let (config, device, rng) = (&self.config, &self.device, &mut self.rng);
+        let ((ppo_stats, explained_variance, time_ppo), (disc_stats, time_disc_steps)) =
+            rayon::join(
+                || {
+                    let t = Instant::now();
+                    let (mut advantages, returns) = gae(
+                        &rewards,
+                        &values,
+                        &dones,
+                        &terminal_values,
+                        &last_values,
+                        n,
+                        config.gamma,
+                        config.lambda,
+                    );
+                    let explained_variance = explained_variance(&values, &returns);
+                    if config.normalize_advantages {
+                        normalize(&mut advantages);
+                    }
+                    let mut learner = PpoLearner {
+                        actor,
+                        critic,
+                        actor_optim,
+                        critic_optim,
+                    };
+                    let batch = PpoBatch {
+                        obs: &obs_buf,
+                        actions: &actions_buf,
+                        log_probs: &log_probs,
+                        advantages: &advantages,
+                        returns: &returns,
+                    };
+                    let stats = learner.update(&batch, config, rng, device);
+                    (stats, explained_variance, t.elapsed().as_secs_f64())
+                },
+                || {
+                    let t = Instant::now();
+                    let mut learner = DiscLearner {
+                        disc,
+                        optim: disc_optim,
+                        normalizer: amp_norm,
+                        replay,
+                    };
+                    let stats = learner.update(&amp_buf, &reference, config, &mut disc_rng, device);
+                    (stats, t.elapsed().as_secs_f64())
+                },
+            );
+        let time_disc = time_reference + time_disc_steps;
+        let time_update = t.elapsed().as_secs_f64();
+        let cpu_update = process_cpu_seconds() - cpu;
 
         self.progress.iteration += 1;
         let time_total = start.elapsed().as_secs_f64();
@@ -662,8 +690,8 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             time_disc_s: time_disc,
             time_balancer_s: time_balancer,
             time_total_s: time_total,
-            cpu_ppo_s: cpu_ppo,
-            cpu_disc_s: cpu_disc,
+            time_update_s: time_update,
+            cpu_update_s: cpu_update,
             cpu_total_s: cpu_total,
             extra: self
                 .dims
@@ -694,21 +722,20 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
         Ok(())
     }
 
-    /// `disc_updates_per_iteration` steps on reference samples against policy samples from
-    /// this rollout (`amp_obs`, raw) and the replay buffer; then the rollout joins the replay.
-    fn update_discriminator(&mut self, amp_obs: &[f32]) -> Result<DiscStats, TrainError> {
-        let dim = self.dims.amp_obs_dim;
-        let m = self.config.disc_minibatch_size;
-        let updates = self.config.disc_updates_per_iteration;
-        let rows = amp_obs.len() / dim;
-        let mut stats = DiscStats::default();
-        if updates == 0 {
-            self.learners.replay.push(amp_obs);
-            return Ok(stats);
+    /// The reference samples for this iteration's discriminator steps (raw), drawn with
+    /// `rng`; the discriminator's normaliser then learns from them and from the rollout's
+    /// policy samples `amp_obs`.
+    fn sample_disc_reference(
+        &mut self,
+        amp_obs: &[f32],
+        rng: &mut TrainRng,
+    ) -> Result<Vec<f32>, TrainError> {
+        let count = self.config.disc_updates_per_iteration * self.config.disc_minibatch_size;
+        let mut reference = vec![0.0f32; count * self.dims.amp_obs_dim];
+        if count == 0 {
+            return Ok(reference);
         }
-        let mut reference = vec![0.0f32; updates * m * dim];
-        self.env
-            .sample_reference(updates * m, &mut self.rng, &mut reference)?;
+        self.env.sample_reference(count, rng, &mut reference)?;
         // The normaliser sees policy samples as well as reference ones: a feature the clip
         // holds constant (a joint that never moves) would otherwise be scaled by ε alone, and
         // the discriminator would tell the policy apart by that feature's noise.
@@ -716,39 +743,61 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             self.learners.amp_norm.update(&reference);
             self.learners.amp_norm.update(amp_obs);
         }
-        let from_replay = if self.learners.replay.is_empty() {
+        Ok(reference)
+    }
+}
+
+/// The discriminator with what its update touches, borrowed apart from the policy's so the
+/// two updates can run side by side.
+struct DiscLearner<'a> {
+    disc: &'a mut Mlp,
+    optim: &'a mut ModuleOptimizer,
+    normalizer: &'a Normalizer,
+    replay: &'a mut Replay,
+}
+
+impl DiscLearner<'_> {
+    /// `disc_updates_per_iteration` steps on `reference` samples (raw, one minibatch after
+    /// another) against policy samples from this rollout (`amp_obs`, raw) and the replay
+    /// buffer; then the rollout joins the replay.
+    fn update(
+        &mut self,
+        amp_obs: &[f32],
+        reference: &[f32],
+        config: &TrainConfig,
+        rng: &mut TrainRng,
+        device: &Device,
+    ) -> DiscStats {
+        let dim = self.normalizer.mean().len();
+        let m = config.disc_minibatch_size;
+        let rows = amp_obs.len() / dim;
+        let mut stats = DiscStats::default();
+        let from_replay = if self.replay.is_empty() {
             0
         } else {
-            ((m as f32) * self.config.replay_fraction).round() as usize
+            ((m as f32) * config.replay_fraction).round() as usize
         };
-        for k in 0..updates {
+        for reference_k in reference.chunks_exact(m * dim) {
             let mut policy = Vec::with_capacity(m * dim);
             for _ in 0..m - from_replay {
-                let i = index(&mut self.rng, rows);
+                let i = index(rng, rows);
                 policy.extend_from_slice(&amp_obs[i * dim..(i + 1) * dim]);
             }
-            self.learners
-                .replay
-                .sample_into(&mut self.rng, from_replay, &mut policy);
-            self.learners.amp_norm.normalize_in_place(&mut policy);
-            let reference_k = self
-                .learners
-                .amp_norm
-                .normalize(&reference[k * m * dim..(k + 1) * m * dim]);
-            let reference_t = tensor2(reference_k, m, dim, &self.device);
-            let policy_t = tensor2(policy, m, dim, &self.device);
-            let l = &mut self.learners;
+            self.replay.sample_into(rng, from_replay, &mut policy);
+            self.normalizer.normalize_in_place(&mut policy);
+            let reference_t = tensor2(self.normalizer.normalize(reference_k), m, dim, device);
+            let policy_t = tensor2(policy, m, dim, device);
             disc_step(
-                &mut l.disc,
-                &mut l.disc_optim,
+                self.disc,
+                self.optim,
                 reference_t,
                 policy_t,
-                &self.config,
+                config,
                 &mut stats,
             );
         }
-        self.learners.replay.push(amp_obs);
-        Ok(stats.finish())
+        self.replay.push(amp_obs);
+        stats.finish()
     }
 }
 

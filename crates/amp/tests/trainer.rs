@@ -80,13 +80,14 @@ fn metrics_have_stable_names_and_carry_the_env_extras() {
         IterationMetrics::COLUMNS.map(String::from)
     );
     assert_eq!(m.get("iteration"), Some(1.0));
+    assert!(m.time_update_s > 0.0);
     assert!(m.get("distance").unwrap() > 0.0);
     assert!(m.samples_per_s > 0.0);
     if cfg!(unix) {
         // CPU time covers the phases inside it, and is charged for the work done.
         assert!(m.cpu_total_s > 0.0, "{}", m.cpu_total_s);
-        assert!(m.cpu_ppo_s > 0.0 && m.cpu_disc_s > 0.0);
-        assert!(m.cpu_ppo_s + m.cpu_disc_s <= m.cpu_total_s);
+        assert!(m.cpu_update_s > 0.0);
+        assert!(m.cpu_update_s <= m.cpu_total_s);
     }
 }
 
