@@ -189,7 +189,8 @@ fn a_resumed_run_repeats_the_unbroken_one() {
     let mut compared = 0;
     for name in header
         .iter()
-        .filter(|n| !n.starts_with("time_") && *n != "samples_per_s")
+        // Clock readings (wall and CPU seconds, samples/s) differ between any two runs.
+        .filter(|n| !n.starts_with("time_") && !n.starts_with("cpu_") && *n != "samples_per_s")
     {
         assert_eq!(cells(&whole, name), cells(&parts, name), "column {name}");
         compared += 1;
