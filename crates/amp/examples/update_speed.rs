@@ -16,11 +16,11 @@ use amp::{Budget, Done, EnvError, ReferenceMotion, StepBuffers, TrainConfig, Tra
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Sizes of DeepMimic's humanoid3d set-up: observation, action (28 hinge targets) and
-/// two-frame AMP observation.
-const OBS: usize = 197;
-const ACT: usize = 28;
-const AMP: usize = 2 * 105;
+/// The humanoid environment's sizes: observation, action (28 hinge targets) and two-frame
+/// AMP observation.
+const OBS: usize = sim::env::OBS_DIM;
+const ACT: usize = sim::env::ACTION_DIM;
+const AMP: usize = sim::env::AMP_OBS_DIM;
 
 /// Random observations and rewards with fixed-length episodes: free to step.
 struct Synthetic {
