@@ -150,63 +150,54 @@ fn main() {
         "burn-flex matmul ceiling: [1024, 1024]×[1024, 1024] {matmul_1024:.1} GFLOP/s, [256, 1024]×[1024, 1024] {matmul_256:.1} GFLOP/s"
     );
     let default = stride_default();
-    measure(
-        "default (2×256, 2 epochs of 1024)",
-        default.clone(),
-        task(&humanoid, &clip, threads),
-        iterations,
-        ceiling,
-    );
     let five_epochs = TrainConfig {
         epochs: 5,
         minibatch_size: 256,
         disc_updates_per_iteration: 4,
         ..default.clone()
     };
-    measure(
-        "2×256, 5 epochs of 256, 4 disc",
-        five_epochs.clone(),
-        task(&humanoid, &clip, threads),
-        iterations,
-        ceiling,
-    );
     let paper_nets = TrainConfig {
         actor_hidden: vec![1024, 1024],
         critic_hidden: vec![1024, 1024],
         disc_hidden: vec![1024, 1024],
-        ..five_epochs
+        ..five_epochs.clone()
     };
-    measure(
-        "2×1024, 5 epochs of 256, 4 disc",
-        paper_nets.clone(),
-        task(&humanoid, &clip, threads),
-        iterations.min(3),
-        ceiling,
-    );
-    let paper_nets_whole_batch = TrainConfig {
-        minibatch_size: 1024,
-        disc_updates_per_iteration: 2,
-        ..paper_nets.clone()
-    };
-    measure(
-        "2×1024, 5 epochs of 1024, 2 disc",
-        paper_nets_whole_batch,
-        task(&humanoid, &clip, threads),
-        iterations.min(3),
-        ceiling,
-    );
-    let paper = TrainConfig {
-        minibatch_size: 32,
-        disc_minibatch_size: 32,
-        ..paper_nets.clone()
-    };
-    measure(
-        "paper (2×1024, minibatch 32)",
-        paper,
-        task(&humanoid, &clip, threads),
-        1,
-        ceiling,
-    );
+    let runs = [
+        ("default (2×256, 2 epochs of 1024)", default, iterations),
+        ("2×256, 5 epochs of 256, 4 disc", five_epochs, iterations),
+        (
+            "2×1024, 5 epochs of 256, 4 disc",
+            paper_nets.clone(),
+            iterations.min(3),
+        ),
+        (
+            "2×1024, 5 epochs of 1024, 2 disc",
+            TrainConfig {
+                minibatch_size: 1024,
+                disc_updates_per_iteration: 2,
+                ..paper_nets.clone()
+            },
+            iterations.min(3),
+        ),
+        (
+            "paper (2×1024, minibatch 32)",
+            TrainConfig {
+                minibatch_size: 32,
+                disc_minibatch_size: 32,
+                ..paper_nets.clone()
+            },
+            1,
+        ),
+    ];
+    for (name, config, iterations) in runs {
+        measure(
+            name,
+            config,
+            task(&humanoid, &clip, threads),
+            iterations,
+            ceiling,
+        );
+    }
     let needed = 2000.0 * ppo_flops_per_sample(&paper_nets) / 1e9;
     println!(
         "2,000 samples/s with 2×1024 and 5 epochs needs ≥ {needed:.0} GFLOP/s in the PPO update alone: {:.1}× this machine's best matmul",

@@ -3,14 +3,15 @@
 //! of policy samples it trains against.
 
 use burn::optim::{GradientsParams, ModuleOptimizer};
-use burn::tensor::Tensor;
 use burn::tensor::activation::softplus;
+use burn::tensor::{Device, Tensor};
 use rand::Rng;
 
 use crate::clip::{clip_global_grad_norm, global_grad_norm};
 use crate::config::{StyleReward, TrainConfig};
-use crate::nets::Mlp;
-use crate::rng::index;
+use crate::nets::{Mlp, tensor2};
+use crate::normalizer::Normalizer;
+use crate::rng::{TrainRng, index};
 
 /// The style reward of each discriminator logit `d`:
 /// LSGAN `2·max(0, 1 − 0.25·(d − 1)²)` (2 at d = 1, the reference target; 0 at d ≤ −1), or
@@ -175,6 +176,60 @@ pub fn disc_step(
     let module = std::mem::take(disc);
     *disc = optim.step(config.disc_lr, module, disc_grads);
     stats.steps += 1;
+}
+
+/// The discriminator with what its update touches, borrowed apart from the policy's so the
+/// two updates can run side by side.
+pub(crate) struct DiscLearner<'a> {
+    pub disc: &'a mut Mlp,
+    pub optim: &'a mut ModuleOptimizer,
+    pub normalizer: &'a Normalizer,
+    pub replay: &'a mut Replay,
+}
+
+impl DiscLearner<'_> {
+    /// `disc_updates_per_iteration` steps on `reference` samples (raw, one minibatch after
+    /// another) against policy samples from this rollout (`amp_obs`, raw) and the replay
+    /// buffer; then the rollout joins the replay.
+    pub fn update(
+        &mut self,
+        amp_obs: &[f32],
+        reference: &[f32],
+        config: &TrainConfig,
+        rng: &mut TrainRng,
+        device: &Device,
+    ) -> DiscStats {
+        let dim = self.replay.dim();
+        let m = config.disc_minibatch_size;
+        let rows = amp_obs.len() / dim;
+        let mut stats = DiscStats::default();
+        let from_replay = if self.replay.is_empty() {
+            0
+        } else {
+            ((m as f32) * config.replay_fraction).round() as usize
+        };
+        for reference_k in reference.chunks_exact(m * dim) {
+            let mut policy = Vec::with_capacity(m * dim);
+            for _ in 0..m - from_replay {
+                let i = index(rng, rows);
+                policy.extend_from_slice(&amp_obs[i * dim..(i + 1) * dim]);
+            }
+            self.replay.sample_into(rng, from_replay, &mut policy);
+            self.normalizer.normalize_in_place(&mut policy);
+            let reference_t = tensor2(self.normalizer.normalize(reference_k), m, dim, device);
+            let policy_t = tensor2(policy, m, dim, device);
+            disc_step(
+                self.disc,
+                self.optim,
+                reference_t,
+                policy_t,
+                config,
+                &mut stats,
+            );
+        }
+        self.replay.push(amp_obs);
+        stats.finish()
+    }
 }
 
 /// A ring buffer of past policy AMP observations (raw, not normalised), so the discriminator

@@ -12,13 +12,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{Budget, ConfigError, TrainConfig};
 use crate::cpu_time::process_cpu_seconds;
-use crate::disc::{DiscStats, Replay, disc_step, style_reward};
+use crate::disc::{DiscLearner, Replay, style_reward};
 use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
 use crate::metrics::IterationMetrics;
 use crate::nets::{Actor, Mlp, forward_host, tensor2};
 use crate::normalizer::Normalizer;
 use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae, log_prob_of_noise};
-use crate::rng::{TrainRng, fill_standard_normal, index, seeded};
+use crate::rng::{TrainRng, fill_standard_normal, seeded};
 
 /// Why training cannot go on.
 #[derive(Debug, thiserror::Error)]
@@ -744,60 +744,6 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             self.learners.amp_norm.update(amp_obs);
         }
         Ok(reference)
-    }
-}
-
-/// The discriminator with what its update touches, borrowed apart from the policy's so the
-/// two updates can run side by side.
-struct DiscLearner<'a> {
-    disc: &'a mut Mlp,
-    optim: &'a mut ModuleOptimizer,
-    normalizer: &'a Normalizer,
-    replay: &'a mut Replay,
-}
-
-impl DiscLearner<'_> {
-    /// `disc_updates_per_iteration` steps on `reference` samples (raw, one minibatch after
-    /// another) against policy samples from this rollout (`amp_obs`, raw) and the replay
-    /// buffer; then the rollout joins the replay.
-    fn update(
-        &mut self,
-        amp_obs: &[f32],
-        reference: &[f32],
-        config: &TrainConfig,
-        rng: &mut TrainRng,
-        device: &Device,
-    ) -> DiscStats {
-        let dim = self.normalizer.mean().len();
-        let m = config.disc_minibatch_size;
-        let rows = amp_obs.len() / dim;
-        let mut stats = DiscStats::default();
-        let from_replay = if self.replay.is_empty() {
-            0
-        } else {
-            ((m as f32) * config.replay_fraction).round() as usize
-        };
-        for reference_k in reference.chunks_exact(m * dim) {
-            let mut policy = Vec::with_capacity(m * dim);
-            for _ in 0..m - from_replay {
-                let i = index(rng, rows);
-                policy.extend_from_slice(&amp_obs[i * dim..(i + 1) * dim]);
-            }
-            self.replay.sample_into(rng, from_replay, &mut policy);
-            self.normalizer.normalize_in_place(&mut policy);
-            let reference_t = tensor2(self.normalizer.normalize(reference_k), m, dim, device);
-            let policy_t = tensor2(policy, m, dim, device);
-            disc_step(
-                self.disc,
-                self.optim,
-                reference_t,
-                policy_t,
-                config,
-                &mut stats,
-            );
-        }
-        self.replay.push(amp_obs);
-        stats.finish()
     }
 }
 
