@@ -16,8 +16,8 @@ pub fn run(command: &MotionCommand) -> anyhow::Result<()> {
     }
 }
 
-/// Resolves a `--motion` argument as every command does, telling the user of downloads and
-/// synthesised clips on stderr.
+/// Resolves a `--motion` argument as every command does, telling the user of downloads on
+/// stderr.
 pub fn resolve(name_or_path: &str) -> anyhow::Result<Motion> {
     Resolver::from_env()
         .resolve(name_or_path, &mut |notice| eprintln!("stride: {notice}"))

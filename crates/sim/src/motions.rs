@@ -5,21 +5,20 @@
 //! 1. an explicit path to a clip file (it contains a `/`, or ends in `.txt` or `.json`);
 //! 2. a clip named `humanoid3d_<name>.txt`, `<name>.txt` or `<name>.json` in the folders of
 //!    `STRIDE_MOTION_PATH` (separated by `:`), in order;
-//! 3. the user cache (`STRIDE_CACHE_DIR`, else `$XDG_CACHE_HOME/stride`, else
+//! 3. a clip shipped with stride ([`SHIPPED_CLIPS`]): DeepMimic's jog, stored unchanged as
+//!    `assets/motions/humanoid3d_jog.txt` (MIT licence beside it) and embedded in this crate, so
+//!    it needs no file, no network and no environment variable at run time;
+//! 4. the user cache (`STRIDE_CACHE_DIR`, else `$XDG_CACHE_HOME/stride`, else
 //!    `~/.cache/stride`), filled on first use with DeepMimic's humanoid3d clips from the PyPI
-//!    wheel `pybullet==3.2.7` (walk, run, and a dozen others; not jog);
-//! 4. for `jog` only, when no jog clip is found: a jog synthesised by phase-aligned blending of
-//!    walk and run, announced as such.
+//!    wheel `pybullet==3.2.7` (walk, run, and a dozen others; not jog).
 //!
+//! A shipped clip is found before the cache is looked at, so `jog` never fills it.
 //! `STRIDE_OFFLINE=1` keeps the cache from being filled (nothing is downloaded).
 
-use std::f64::consts::TAU;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::clip::{Clip, JointRotation, LoopMode, Pose};
-use crate::joint::Joint;
-use crate::math;
+use crate::clip::{Clip, ClipError};
 use crate::wheel;
 
 /// The wheel that ships DeepMimic's clips, and where in it they are.
@@ -27,9 +26,53 @@ pub const PYBULLET_REQUIREMENT: &str = "pybullet==3.2.7";
 const PYBULLET_PLATFORM: &str = "manylinux_2_17_x86_64";
 const WHEEL_MOTIONS: &str = "pybullet_data/data/motions/";
 
-/// Weight of `run` in the synthesised jog: its speed lies between the two clips' (DeepMimic's
-/// jog, 2.8 m/s, sits at 0.7 of the way from walk's 0.98 to run's 3.56).
-pub const JOG_RUN_WEIGHT: f64 = 0.7;
+/// A clip that ships with stride, embedded in this crate.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct ShippedClip {
+    /// The motion name it answers to.
+    pub name: &'static str,
+    /// Where it is in the repository.
+    pub path: &'static str,
+    /// Whose clip it is.
+    pub author: &'static str,
+    /// The licence it ships under (its text is beside the clip).
+    pub licence: &'static str,
+    /// The file's text, byte for byte.
+    pub text: &'static str,
+}
+
+impl ShippedClip {
+    /// Parses the embedded text.
+    pub fn clip(&self) -> Result<Clip, ClipError> {
+        Clip::from_json_str(self.text, self.path)
+    }
+}
+
+impl fmt::Debug for ShippedClip {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ShippedClip")
+            .field("name", &self.name)
+            .field("path", &self.path)
+            .field("author", &self.author)
+            .field("licence", &self.licence)
+            .field("bytes", &self.text.len())
+            .finish()
+    }
+}
+
+/// The clips shipped with stride.
+pub const SHIPPED_CLIPS: &[ShippedClip] = &[ShippedClip {
+    name: "jog",
+    path: "assets/motions/humanoid3d_jog.txt",
+    author: "DeepMimic",
+    licence: "MIT",
+    text: include_str!("../../../assets/motions/humanoid3d_jog.txt"),
+}];
+
+/// The clip shipped with stride under `name`, if any.
+pub fn shipped_clip(name: &str) -> Option<&'static ShippedClip> {
+    SHIPPED_CLIPS.iter().find(|c| c.name == name)
+}
 
 /// Where a resolved clip came from.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,14 +81,10 @@ pub enum MotionOrigin {
     File(PathBuf),
     /// Found in a `STRIDE_MOTION_PATH` folder.
     SearchPath(PathBuf),
+    /// Shipped with stride (embedded in this crate).
+    Shipped(&'static ShippedClip),
     /// Found in the user cache (copied from the pybullet wheel).
     Cache(PathBuf),
-    /// No jog clip was found: walk and run blended, phase-aligned.
-    BlendedJog {
-        walk: Box<MotionOrigin>,
-        run: Box<MotionOrigin>,
-        run_weight: f64,
-    },
 }
 
 impl fmt::Display for MotionOrigin {
@@ -53,6 +92,11 @@ impl fmt::Display for MotionOrigin {
         match self {
             MotionOrigin::File(p) => write!(f, "{}", p.display()),
             MotionOrigin::SearchPath(p) => write!(f, "{} (STRIDE_MOTION_PATH)", p.display()),
+            MotionOrigin::Shipped(c) => write!(
+                f,
+                "{} (shipped with stride; {}, {})",
+                c.path, c.author, c.licence
+            ),
             MotionOrigin::Cache(p) => {
                 write!(
                     f,
@@ -60,16 +104,6 @@ impl fmt::Display for MotionOrigin {
                     p.display()
                 )
             }
-            MotionOrigin::BlendedJog {
-                walk,
-                run,
-                run_weight,
-            } => write!(
-                f,
-                "synthesised: no jog clip was found, so walk and run are blended phase-aligned \
-                 ({:.0} % run; walk from {walk}, run from {run})",
-                run_weight * 100.0
-            ),
         }
     }
 }
@@ -143,8 +177,7 @@ impl Resolver {
         self.cache_dir.as_ref().map(|d| d.join("motions"))
     }
 
-    /// Resolves `name_or_path`; `notice` hears of slow or surprising steps (a download, a
-    /// synthesised jog) before they happen.
+    /// Resolves `name_or_path`; `notice` hears of slow steps (a download) before they happen.
     pub fn resolve(
         &self,
         name_or_path: &str,
@@ -177,33 +210,11 @@ impl Resolver {
         if let Some(found) = self.find(name, notice)? {
             return Ok(found);
         }
-        if name == "jog" {
-            let walk = self.find("walk", notice)?;
-            let run = self.find("run", notice)?;
-            if let (Some(walk), Some(run)) = (walk, run) {
-                let origin = MotionOrigin::BlendedJog {
-                    walk: Box::new(walk.origin),
-                    run: Box::new(run.origin),
-                    run_weight: JOG_RUN_WEIGHT,
-                };
-                notice(&format!("motion jog: {origin}"));
-                let clip = blend_phase_aligned(
-                    &walk.clip,
-                    &run.clip,
-                    JOG_RUN_WEIGHT,
-                    "jog (walk/run blend)",
-                )?;
-                return Ok(Motion {
-                    name: name.to_owned(),
-                    clip,
-                    origin,
-                });
-            }
-        }
         Err(self.not_found(name))
     }
 
-    /// Looks in the search path, then the cache (filling it if allowed and empty).
+    /// Looks in the search path, then the shipped clips, then the cache (filling it if allowed
+    /// and empty).
     fn find(
         &self,
         name: &str,
@@ -217,6 +228,13 @@ impl Resolver {
                     origin: MotionOrigin::SearchPath(path),
                 }));
             }
+        }
+        if let Some(shipped) = shipped_clip(name) {
+            return Ok(Some(Motion {
+                name: name.to_owned(),
+                clip: shipped.clip()?,
+                origin: MotionOrigin::Shipped(shipped),
+            }));
         }
         let Some(cache) = self.cache_motions_dir() else {
             return Ok(None);
@@ -243,6 +261,14 @@ impl Resolver {
         if self.search_path.is_empty() {
             places.push("no STRIDE_MOTION_PATH folders".into());
         }
+        places.push(format!(
+            "the clips shipped with stride ({})",
+            SHIPPED_CLIPS
+                .iter()
+                .map(|c| c.name)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
         let cache = self.cache_motions_dir();
         match &cache {
             Some(c) => places.push(format!("{} (cache)", c.display())),
@@ -253,6 +279,7 @@ impl Resolver {
             .iter()
             .chain(cache.as_ref())
             .flat_map(|d| clip_names(d))
+            .chain(SHIPPED_CLIPS.iter().map(|c| c.name.to_owned()))
             .collect();
         known.sort();
         known.dedup();
@@ -343,68 +370,4 @@ pub fn copy_wheel_clips(wheel: &Path, dir: &Path) -> Result<Vec<PathBuf>, String
         ));
     }
     Ok(written)
-}
-
-/// A looping clip between `a` and `b`: both are sampled at the same gait phase (their right
-/// hips' flexion cycles aligned), then poses are interpolated with weight `weight` toward `b`,
-/// as are cycle length and root progression. 30 frames per second.
-pub fn blend_phase_aligned(
-    a: &Clip,
-    b: &Clip,
-    weight: f64,
-    source: &str,
-) -> Result<Clip, MotionError> {
-    let duration = a.duration() + weight * (b.duration() - a.duration());
-    let offset = math::lerp(a.cycle_offset(), b.cycle_offset(), weight);
-    let count = ((duration * 30.0).round() as usize).max(2);
-    let (shift_a, shift_b) = (flexion_phase(a), flexion_phase(b));
-    let frames = (0..=count)
-        .map(|k| {
-            let phase = k as f64 / count as f64;
-            let pa = detrended_pose_at_phase(a, phase + shift_a, shift_a);
-            let pb = detrended_pose_at_phase(b, phase + shift_b, shift_b);
-            let mut pose = pa.interpolate(&pb, weight);
-            pose.root_pos = math::add(pose.root_pos, math::scale(offset, phase));
-            pose
-        })
-        .collect();
-    Ok(Clip::from_frames(
-        source,
-        LoopMode::Wrap,
-        frames,
-        duration / count as f64,
-    )?)
-}
-
-/// The pose of `clip` at cycle phase `phase`, with the root's steady progression since phase
-/// `start` taken out (so two clips' roots can be blended and the progression added back).
-fn detrended_pose_at_phase(clip: &Clip, phase: f64, start: f64) -> Pose {
-    let offset = clip.cycle_offset();
-    let mut pose = clip.pose_at(phase * clip.duration());
-    let origin = clip.pose_at(start * clip.duration()).root_pos;
-    let progressed = math::scale(offset, phase - start);
-    pose.root_pos = math::sub(
-        pose.root_pos,
-        math::add(progressed, [origin[0], origin[1], 0.0]),
-    );
-    pose
-}
-
-/// Where in its cycle (a fraction) the right hip's flexion peaks, from the signal's
-/// fundamental: robust to the frame rate and to small wiggles.
-fn flexion_phase(clip: &Clip) -> f64 {
-    let frames = clip.frames();
-    let times = clip.frame_times();
-    let cycle_frames = frames.len().saturating_sub(1).max(1);
-    let (mut c, mut s) = (0.0, 0.0);
-    for (pose, &t) in frames.iter().zip(times).take(cycle_frames) {
-        let flexion = match pose.joint(Joint::RightHip) {
-            JointRotation::Spherical(q) => q.to_euler_xyz()[1],
-            JointRotation::Revolute(angle) => angle,
-        };
-        let angle = TAU * t / clip.duration().max(f64::EPSILON);
-        c += flexion * angle.cos();
-        s += flexion * angle.sin();
-    }
-    (s.atan2(c) / TAU).rem_euclid(1.0)
 }

@@ -1,12 +1,12 @@
-//! Resolving `--motion` names: paths, STRIDE_MOTION_PATH folders, the cache filled from the
-//! pybullet wheel, and the synthesised jog.
+//! Resolving `--motion` names: paths, STRIDE_MOTION_PATH folders, the clips shipped with stride
+//! (DeepMimic's jog) and the cache filled from the pybullet wheel.
 
 mod common;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use sim::motions::{JOG_RUN_WEIGHT, copy_wheel_clips};
+use sim::motions::{SHIPPED_CLIPS, copy_wheel_clips, shipped_clip};
 use sim::{MotionError, MotionOrigin, Resolver};
 
 /// A fresh folder under the system temp dir.
@@ -73,62 +73,58 @@ fn search_path_folders_come_before_the_cache_in_order() {
 }
 
 #[test]
-fn a_missing_jog_is_blended_from_walk_and_run_and_announced() {
-    let Some(dir) = folder_with(&["walk", "run"], "blend") else {
+fn jog_is_shipped_with_stride_and_needs_no_file_nor_network() {
+    let shipped = shipped_clip("jog").expect("jog ships with stride");
+    // With nothing to search and no cache, jog still resolves, to the embedded clip.
+    let jog = offline(Vec::new(), None)
+        .resolve("jog", &mut ignore)
+        .unwrap();
+    assert_eq!(jog.name, "jog");
+    assert_eq!(jog.origin, MotionOrigin::Shipped(shipped));
+    assert_eq!(
+        jog.origin.to_string(),
+        "assets/motions/humanoid3d_jog.txt (shipped with stride; DeepMimic, MIT)"
+    );
+    assert_eq!(jog.clip.frames().len(), 26);
+    assert!(
+        (jog.clip.duration() - 0.833).abs() < 0.01,
+        "{}",
+        jog.clip.duration()
+    );
+    assert_eq!(jog.clip.loop_mode(), sim::LoopMode::Wrap);
+    // Found before the cache: an empty cache that may be filled is left alone (no download).
+    let cache = scratch("shipped-cache");
+    let mut notices = Vec::new();
+    let jog = Resolver {
+        search_path: Vec::new(),
+        cache_dir: Some(cache.clone()),
+        allow_fetch: true,
+    }
+    .resolve("jog", &mut |n| notices.push(n.to_owned()))
+    .unwrap();
+    assert_eq!(jog.origin, MotionOrigin::Shipped(shipped));
+    assert!(notices.is_empty(), "{notices:?}");
+    assert!(!cache.join("motions").exists());
+    std::fs::remove_dir_all(cache).unwrap();
+}
+
+#[test]
+fn the_shipped_jog_is_deepmimics_file_unchanged() {
+    let shipped = shipped_clip("jog").unwrap();
+    assert_eq!(shipped.text.len(), 24_210);
+    let in_repo = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(shipped.path);
+    assert_eq!(std::fs::read(in_repo).unwrap(), shipped.text.as_bytes());
+    assert!(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/motions/LICENSE")
+            .is_file()
+    );
+    let Some(reference) = common::clip_path("jog") else {
         return;
     };
-    let resolver = offline(vec![dir], None);
-    let mut notices = Vec::new();
-    let jog = resolver
-        .resolve("jog", &mut |n| notices.push(n.to_owned()))
-        .unwrap();
-    assert!(
-        matches!(jog.origin, MotionOrigin::BlendedJog { run_weight, .. } if run_weight == JOG_RUN_WEIGHT)
-    );
-    assert!(
-        notices.iter().any(|n| n.contains("synthesised")),
-        "{notices:?}"
-    );
-    let walk = resolver.resolve("walk", &mut ignore).unwrap().clip;
-    let run = resolver.resolve("run", &mut ignore).unwrap().clip;
-    let clip = &jog.clip;
-    // Between the two clips in length and speed, and it loops without a seam.
-    assert!(clip.duration() < walk.duration() && clip.duration() > run.duration());
-    assert!(
-        clip.speed() > walk.speed() + 1.0 && clip.speed() < run.speed(),
-        "{}",
-        clip.speed()
-    );
-    assert!((clip.fps() - 30.0).abs() < 1.0, "{}", clip.fps());
-    let d = clip.duration();
-    let (before, after) = (clip.pose_at(d - 1e-6), clip.pose_at(d + 1e-6));
-    for (a, b) in before.joints.iter().zip(&after.joints) {
-        assert!(a.quat().angle_to(b.quat()) < 1e-3);
-    }
-    assert!((before.root_pos[0] - after.root_pos[0]).abs() < 1e-3);
-    // Phase-aligned: the blend's right-hip flexion swings as far as the clips' do, where
-    // blending out of phase would cancel it.
-    let swing = |c: &sim::Clip| {
-        let flexion: Vec<f64> = (0..60)
-            .map(|i| {
-                match c
-                    .pose_at(c.duration() * i as f64 / 60.0)
-                    .joint(sim::Joint::RightHip)
-                {
-                    sim::JointRotation::Spherical(q) => q.to_euler_xyz()[1],
-                    sim::JointRotation::Revolute(a) => a,
-                }
-            })
-            .collect();
-        flexion.iter().cloned().fold(f64::MIN, f64::max)
-            - flexion.iter().cloned().fold(f64::MAX, f64::min)
-    };
-    let expected = (1.0 - JOG_RUN_WEIGHT) * swing(&walk) + JOG_RUN_WEIGHT * swing(&run);
-    assert!(
-        swing(clip) > 0.85 * expected,
-        "swing {} vs {expected}",
-        swing(clip)
-    );
+    assert_eq!(std::fs::read(reference).unwrap(), shipped.text.as_bytes());
 }
 
 #[test]
@@ -156,7 +152,8 @@ fn unknown_names_list_what_is_known_and_bad_names_are_refused() {
     let message = err.to_string();
     assert!(
         message.contains("motion `backflip` not found")
-            && message.contains("known motions: run, walk"),
+            && message.contains("the clips shipped with stride (jog)")
+            && message.contains("known motions: jog, run, walk"),
         "{message}"
     );
     let err = resolver.resolve("walk fast", &mut ignore).unwrap_err();
@@ -167,6 +164,35 @@ fn unknown_names_list_what_is_known_and_bad_names_are_refused() {
     assert!(
         err.to_string().contains("/no/such/clip.txt: cannot read"),
         "{err}"
+    );
+}
+
+#[test]
+fn a_jog_in_a_search_path_folder_comes_before_the_shipped_one() {
+    // Needs no DeepMimic data: the folder's jog is a copy of the shipped text, only its origin
+    // tells them apart.
+    let dir = scratch("ownjog");
+    let file = dir.join("jog.txt");
+    std::fs::write(&file, shipped_clip("jog").unwrap().text).unwrap();
+    let jog = offline(vec![dir.clone()], None)
+        .resolve("jog", &mut ignore)
+        .unwrap();
+    assert_eq!(jog.origin, MotionOrigin::SearchPath(file));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn with_nothing_else_found_the_known_motions_are_the_shipped_ones() {
+    let err = offline(Vec::new(), None)
+        .resolve("walk", &mut ignore)
+        .unwrap_err();
+    let shipped: Vec<&str> = SHIPPED_CLIPS.iter().map(|c| c.name).collect();
+    let message = err.to_string();
+    assert!(
+        message.contains("no STRIDE_MOTION_PATH folders")
+            && message.contains("no cache")
+            && message.ends_with(&format!("known motions: {}", shipped.join(", "))),
+        "{message}"
     );
 }
 
@@ -251,8 +277,11 @@ fn an_empty_cache_is_filled_from_pypi() {
         .resolve("run", &mut |n| notices.push(n.to_owned()))
         .unwrap();
     assert!(matches!(run.origin, MotionOrigin::Cache(_)) && notices.is_empty());
-    // And jog, which the wheel lacks, is blended from the cached clips.
+    // And jog, which the wheel lacks, is the clip shipped with stride even with a cache.
     let jog = resolver.resolve("jog", &mut ignore).unwrap();
-    assert!(matches!(jog.origin, MotionOrigin::BlendedJog { .. }));
+    assert_eq!(
+        jog.origin,
+        MotionOrigin::Shipped(shipped_clip("jog").unwrap())
+    );
     std::fs::remove_dir_all(cache).unwrap();
 }
