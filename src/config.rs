@@ -55,6 +55,36 @@ pub struct EnvSection {
     pub episode_seconds: f64,
     /// End an episode when a body other than the feet touches the ground.
     pub early_termination: bool,
+    /// End an episode as a fall when the root strays farther than this (metres, horizontal)
+    /// from the reference root; unset never does.
+    pub max_root_distance: Option<f64>,
+    /// What the policy's actions are added to: `none` (the actions are the PD targets) or
+    /// `reference` (the clip's pose at the end of the step).
+    pub action_offset: ActionOffset,
+}
+
+/// [`sim::ActionOffset`] as the config spells it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionOffset {
+    /// The actions are the PD targets.
+    #[default]
+    None,
+    /// The actions are added to the reference pose.
+    Reference,
+    /// The actions are added to the reference pose, led by `kd/kp` times its velocity.
+    #[serde(rename = "reference_velocity")]
+    ReferenceVelocity,
+}
+
+impl From<ActionOffset> for sim::ActionOffset {
+    fn from(offset: ActionOffset) -> Self {
+        match offset {
+            ActionOffset::None => sim::ActionOffset::None,
+            ActionOffset::Reference => sim::ActionOffset::Reference,
+            ActionOffset::ReferenceVelocity => sim::ActionOffset::ReferenceVelocity,
+        }
+    }
 }
 
 impl Default for EnvSection {
@@ -63,6 +93,8 @@ impl Default for EnvSection {
         EnvSection {
             episode_seconds: env.episode_seconds,
             early_termination: env.early_termination,
+            max_root_distance: env.max_root_distance,
+            action_offset: ActionOffset::None,
         }
     }
 }
@@ -79,6 +111,8 @@ impl EnvSection {
         sim::EnvConfig {
             episode_seconds: self.episode_seconds,
             early_termination: self.early_termination,
+            max_root_distance: self.max_root_distance,
+            action_offset: self.action_offset.into(),
             ..base
         }
     }

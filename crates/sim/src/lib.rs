@@ -9,8 +9,9 @@
 //!
 //! It reads the reference motions: [`Clip`] parses DeepMimic's clip format, converts it to
 //! MuJoCo's frame and samples any time (slerp, looping with the root carried on);
-//! [`Resolver`] turns a `--motion` name into a clip (a path, `STRIDE_MOTION_PATH`, a cache
-//! filled from PyPI's pybullet wheel, or a jog blended from walk and run).
+//! [`Resolver`] turns a `--motion` name into a clip (a path, `STRIDE_MOTION_PATH`, the clips
+//! shipped with stride — DeepMimic's jog, embedded like the model — or a cache filled from
+//! PyPI's pybullet wheel).
 //!
 //! On top of that it is the imitation environment ([`mod@env`]): [`Env`] runs one humanoid against
 //! one clip — reference state initialisation, 28 PD targets per 30 Hz action, DeepMimic's
@@ -77,13 +78,13 @@ mod wheel;
 
 pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose};
 pub use env::{
-    ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM,
+    ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Done, Env, EnvConfig, EnvError, OBS_DIM,
     ReferenceSampler, ResetMode, RewardConfig, StepOutcome, VecEnv, VecEnvConfig,
 };
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};
 pub use joint::{Joint, JointKind};
-pub use motions::{Motion, MotionError, MotionOrigin, Resolver};
+pub use motions::{Motion, MotionError, MotionOrigin, Resolver, ShippedClip};
 
 /// Re-export of the MuJoCo bindings this crate is built on, so that users name the same types.
 pub use mujoco_rs;

@@ -9,8 +9,8 @@ use sim::env::{ReferenceSampler, clip_state, env_rng, reference_amp_obs};
 use sim::math::Quat;
 use sim::mujoco_rs::prelude::*;
 use sim::{
-    ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, Clip, Done, Env, EnvConfig, EnvError, Humanoid, Joint,
-    OBS_DIM, ResetMode, VecEnv, VecEnvConfig,
+    ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Clip, Done, Env, EnvConfig, EnvError,
+    Humanoid, Joint, OBS_DIM, ResetMode, VecEnv, VecEnvConfig,
 };
 
 fn humanoid() -> Arc<Humanoid> {
@@ -522,4 +522,79 @@ fn body_velocities_in_the_observation_are_mujocos_object_velocities() {
     // The root's entries are its free-joint velocity.
     let root_linear = to_heading.rotate([qvel[0], qvel[1], qvel[2]]);
     assert!((0..3).all(|k| (linear[k] as f64 - root_linear[k]).abs() < 1e-4));
+}
+
+#[test]
+fn reference_offset_actions_are_corrections_to_the_clip() {
+    let h = humanoid();
+    let Some(run) = load("run") else { return };
+    let offset = EnvConfig {
+        action_offset: ActionOffset::Reference,
+        ..EnvConfig::eval()
+    };
+    let mut absolute = eval_env(&h, &run);
+    let mut relative = Env::new(h.clone(), run.clone(), offset, env_rng(0, 0)).unwrap();
+    absolute.reset_at(0.3);
+    relative.reset_at(0.3);
+    // A zero correction is the clip's pose at the end of the step, which an absolute action
+    // has to spell out: both characters move alike.
+    let mut targets = [0.0f32; ACTION_DIM];
+    for _ in 0..6 {
+        absolute.reference_targets(absolute.motion_time() + absolute.policy_dt(), &mut targets);
+        let a = absolute.step(&targets).unwrap();
+        let r = relative.step(&[0.0; ACTION_DIM]).unwrap();
+        assert_eq!(a.done, r.done);
+        for (x, y) in absolute.data().qpos().iter().zip(relative.data().qpos()) {
+            assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+        }
+    }
+    // And a zero absolute action is not a zero correction.
+    relative.reset_at(0.3);
+    absolute.reset_at(0.3);
+    relative.step(&[0.0; ACTION_DIM]).unwrap();
+    absolute.step(&[0.0; ACTION_DIM]).unwrap();
+    let apart: f64 = absolute
+        .data()
+        .qpos()
+        .iter()
+        .zip(relative.data().qpos())
+        .map(|(x, y)| (x - y).abs())
+        .sum();
+    assert!(apart > 1e-2, "{apart}");
+}
+
+#[test]
+fn straying_from_the_reference_root_ends_the_episode_as_a_failure() {
+    let h = humanoid();
+    let clip = common::standing_clip(1.0, true);
+    let config = EnvConfig {
+        max_root_distance: Some(0.5),
+        ..EnvConfig::eval()
+    };
+    let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+    let (mut qpos, qvel) = clip_state(&h, &clip, 0.0);
+    let mut hold = [0.0f32; ACTION_DIM];
+    env.reference_targets(0.0, &mut hold);
+    // 0.4 m away: within the limit, the episode goes on.
+    qpos[1] += 0.4;
+    env.set_state(&qpos, &qvel, 0.0).unwrap();
+    assert_eq!(env.step(&hold).unwrap().done, Done::No);
+    // 0.6 m away (sideways and forward): a failure, not a time-out.
+    qpos[0] += 0.45;
+    env.set_state(&qpos, &qvel, 0.0).unwrap();
+    assert_eq!(env.step(&hold).unwrap().done, Done::Failure);
+    // Without the limit the same state goes on.
+    let mut free = eval_env(&h, &clip);
+    free.set_state(&qpos, &qvel, 0.0).unwrap();
+    assert_eq!(free.step(&hold).unwrap().done, Done::No);
+    for bad in [0.0, -1.0, f64::NAN] {
+        let config = EnvConfig {
+            max_root_distance: Some(bad),
+            ..EnvConfig::default()
+        };
+        let message = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0))
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("max_root_distance"), "{message}");
+    }
 }

@@ -197,8 +197,29 @@ pub struct EnvConfig {
     /// End episodes when a non-foot body touches the floor (true). Off, only non-finite or
     /// unstable states fail.
     pub early_termination: bool,
+    /// End an episode as a failure when the root is farther than this (metres, horizontal)
+    /// from the reference root; `None` never does.
+    pub max_root_distance: Option<f64>,
+    /// What an action's PD targets are relative to.
+    pub action_offset: ActionOffset,
     /// The imitation reward.
     pub reward: RewardConfig,
+}
+
+/// What the policy's action is added to before it becomes the PD targets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ActionOffset {
+    /// The action is the PD targets (DeepMimic, AMP).
+    #[default]
+    None,
+    /// The action is added to the reference pose's hinge angles at the end of the step: the
+    /// policy learns corrections to the clip rather than the clip itself.
+    Reference,
+    /// As [`ActionOffset::Reference`], plus `kd/kp` times the reference's hinge rates: the
+    /// position actuator's torque `kp·(target − q) − kd·q̇` then becomes
+    /// `kp·(q̂ − q) + kd·(q̂̇ − q̇)`, a PD controller that tracks the clip's velocity as well as
+    /// its pose, instead of lagging it by `kd/kp` (0.1 s with DeepMimic's gains).
+    ReferenceVelocity,
 }
 
 impl Default for EnvConfig {
@@ -208,6 +229,8 @@ impl Default for EnvConfig {
             episode_seconds: 10.0,
             substeps: 4,
             early_termination: true,
+            max_root_distance: None,
+            action_offset: ActionOffset::None,
             reward: RewardConfig::default(),
         }
     }
@@ -234,6 +257,14 @@ impl EnvConfig {
             return Err(EnvError::Config {
                 field: "substeps",
                 message: format!("is {}, expected 1 to 1000", self.substeps),
+            });
+        }
+        if let Some(d) = self.max_root_distance
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(EnvError::Config {
+                field: "max_root_distance",
+                message: format!("is {d}, expected a positive number of metres"),
             });
         }
         if let Some(field) = self.reward.invalid_field() {
@@ -277,6 +308,10 @@ pub struct Env {
     scratch: ClipScratch,
     joint_weights: [f64; 13],
     ctrl_range: Vec<[f64; 2]>,
+    /// `kd/kp` of each actuator: how far a PD target must lead a moving reference.
+    pd_lead: Vec<f64>,
+    /// The reference `qvel` for [`ActionOffset::ReferenceVelocity`].
+    ref_qvel: Vec<f64>,
     /// Motion time at the last reset.
     start_time: f64,
     /// Physics steps since the last reset.
@@ -351,12 +386,19 @@ impl Env {
         let policy_dt = config.substeps as f64 * humanoid.timestep();
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
         let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
+        let pd_lead = humanoid
+            .actuators()
+            .iter()
+            .map(|a| if a.kp > 0.0 { a.kd / a.kp } else { 0.0 })
+            .collect();
         let mut env = Env {
             sim: humanoid.new_data(),
             reference: humanoid.new_data(),
             scratch: ClipScratch::new(&humanoid),
             joint_weights: reward::joint_weights(config.reward.joint_weighting),
             ctrl_range,
+            pd_lead,
+            ref_qvel: vec![0.0; humanoid.nv()],
             humanoid,
             clip,
             config,
@@ -622,10 +664,34 @@ impl Env {
 
     /// [`Env::step`] for an action already checked by [`check_action`].
     fn step_checked(&mut self, action: &[f32]) -> StepOutcome {
+        let mut offset = [0.0f64; ACTION_DIM];
+        let target_time = self.motion_time() + self.policy_dt();
+        if self.config.action_offset != ActionOffset::None {
+            self.reference_hinges(target_time, &mut offset);
+        }
+        if self.config.action_offset == ActionOffset::ReferenceVelocity {
+            features::write_clip_qvel(
+                &self.humanoid,
+                &self.clip,
+                target_time,
+                CLIP_VELOCITY_WINDOW,
+                &mut self.scratch,
+                &mut self.ref_qvel,
+            );
+            let hinges = &self.ref_qvel[self.ref_qvel.len() - ACTION_DIM..];
+            for ((o, rate), lead) in offset.iter_mut().zip(hinges).zip(&self.pd_lead) {
+                *o += lead * rate;
+            }
+        }
         {
             let ctrl = self.sim.ctrl_mut();
-            for ((c, &a), range) in ctrl.iter_mut().zip(action).zip(&self.ctrl_range) {
-                *c = (a as f64).clamp(range[0], range[1]);
+            for (((c, &a), range), o) in ctrl
+                .iter_mut()
+                .zip(action)
+                .zip(&self.ctrl_range)
+                .zip(offset)
+            {
+                *c = (a as f64 + o).clamp(range[0], range[1]);
             }
         }
         self.amp_prev = self.amp_frame;
@@ -665,7 +731,11 @@ impl Env {
         let pose_error = reward::pose_error(&self.sim_snapshot, &self.ref_snapshot);
         let clip_ended =
             self.clip.loop_mode() == LoopMode::None && self.motion_time() >= self.clip.duration();
-        let done = if failed {
+        let strayed = self.config.max_root_distance.is_some_and(|max| {
+            let (s, r) = (self.sim_snapshot.root_pos, self.ref_snapshot.root_pos);
+            (s[0] - r[0]).hypot(s[1] - r[1]) > max
+        });
+        let done = if failed || strayed {
             Done::Failure
         } else if self.policy_steps >= self.max_policy_steps || clip_ended {
             Done::TimeLimit
@@ -782,15 +852,22 @@ impl Env {
     /// Writes the clip's hinge angles at motion time `time` into `targets` (28, actuator
     /// order): the PD targets that would track the reference exactly.
     pub fn reference_targets(&self, time: f64, targets: &mut [f32]) {
+        let mut hinges = [0.0f64; ACTION_DIM];
+        self.reference_hinges(time, &mut hinges);
+        for (t, q) in targets.iter_mut().zip(hinges) {
+            *t = q as f32;
+        }
+    }
+
+    /// The clip's hinge angles at motion time `time`, in actuator order. Allocation-free.
+    fn reference_hinges(&self, time: f64, out: &mut [f64; ACTION_DIM]) {
         let pose = self.clip.pose_at(time);
-        // On the stack, to stay allocation-free: `check_layout` fixed nq at 7 + ACTION_DIM.
+        // On the stack: `check_layout` fixed nq at 7 + ACTION_DIM.
         let mut qpos = [0.0f64; 7 + ACTION_DIM];
         let nq = self.humanoid.nq();
         pose.write_qpos(&self.humanoid, &mut qpos[..nq]);
         let hinges = self.humanoid.root_qpos().end;
-        for (t, q) in targets.iter_mut().zip(&qpos[hinges..nq]) {
-            *t = *q as f32;
-        }
+        out.copy_from_slice(&qpos[hinges..nq]);
     }
 
     /// The simulated MuJoCo state.
