@@ -25,11 +25,13 @@ pub enum Command {
     /// Ctrl-C stops after the current iteration and writes a checkpoint; --resume continues.
     Train(TrainArgs),
 
-    /// Evaluate a trained policy: episodes from the clip's start with the mean action.
+    /// Evaluate a trained policy with the mean action, from the clip's start or (--phase
+    /// random) from random clip times, one episode per environment.
     ///
-    /// Prints and writes (eval.json in the run directory) the discriminator reward, task
-    /// reward, pose error, episode length and falls, and the first episode's trajectory.csv
-    /// (time, qpos, reference qpos).
+    /// Prints and writes (eval.json, or eval-random.json, in the run directory) falls, pose
+    /// error, distance against the clip's, speed against the clip's, sideways drift, the
+    /// rewards and the episode length, and the first episode's trajectory.csv
+    /// (trajectory-random.csv): time, qpos, reference qpos.
     Eval(EvalArgs),
 
     /// Run the paper's grid: every motion × scheme × seed, each a `stride train` in
@@ -66,8 +68,8 @@ pub enum MotionCommand {
     /// Print a clip's frames, frame rate, duration, loop mode, speed and where it was found.
     ///
     /// MOTION is a name (walk, jog, run, or any humanoid3d clip: looked up in the folders of
-    /// STRIDE_MOTION_PATH, then in the user cache filled from PyPI's pybullet on first use; a
-    /// missing jog is blended from walk and run) or a path to a clip file.
+    /// STRIDE_MOTION_PATH, then among the clips shipped with stride (DeepMimic's jog), then in
+    /// the user cache filled from PyPI's pybullet on first use) or a path to a clip file.
     Info {
         /// A motion name or a clip file's path.
         #[arg(value_name = "NAME|PATH")]
@@ -220,6 +222,17 @@ pub struct EvalArgs {
     /// Steps each environment may take at most (default: the episode time limit).
     #[arg(long, value_name = "N")]
     pub max_steps: Option<usize>,
+
+    /// Where episodes start: `start` (the clip's start, written to eval.json and
+    /// trajectory.csv) or `random` (random clip times seeded by --seed, written to
+    /// eval-random.json and trajectory-random.csv).
+    #[arg(long, value_enum, default_value_t = crate::eval::Phase::Start, value_name = "PHASE")]
+    pub phase: crate::eval::Phase,
+
+    /// Seed of the random start times of `--phase random` (environment i draws from its own
+    /// stream of this seed, so an evaluation repeats exactly).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub seed: u64,
 }
 
 #[derive(Debug, Args)]

@@ -1,10 +1,12 @@
 //! `stride eval`: a trained policy's episodes with the mean action, scored with the metrics of
-//! training; writes `eval.json` and the first episode's `trajectory.csv`.
+//! training and by the figures motion imitation is judged by (falls, pose error, distance
+//! against the clip's, sideways drift); writes `eval.json` and the first episode's
+//! `trajectory.csv` (`eval-random.json` and `trajectory-random.csv` for random starts).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use amp::Trainer;
+use amp::{HumanoidTask, Trainer};
 use serde::Serialize;
 
 use crate::cli::EvalArgs;
@@ -15,21 +17,77 @@ use crate::output::write_atomically;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE};
 use crate::train::Setup;
 
-/// `eval.json`.
+/// Where evaluation episodes start (`--phase`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase {
+    /// At the clip's start, every episode the same way.
+    Start,
+    /// At uniformly random clip times (reference state initialisation, as in training): how
+    /// the policy does from the states it learnt from, not only from the first frame.
+    Random,
+}
+
+impl Phase {
+    /// Ends the output files' stems, so that a random-start evaluation does not overwrite
+    /// the clip-start one.
+    fn suffix(self) -> &'static str {
+        match self {
+            Phase::Start => "",
+            Phase::Random => "-random",
+        }
+    }
+
+    /// How episodes start, for messages.
+    fn describe(self, seed: u64) -> String {
+        match self {
+            Phase::Start => "from the clip's start".into(),
+            Phase::Random => format!("from random clip times (seed {seed})"),
+        }
+    }
+}
+
+/// Root speed within this fraction of the clip's is the target (printed with the ratio).
+const SPEED_TOLERANCE: f64 = 0.1;
+/// Sideways drift per 10 m travelled below this (metres) is the target.
+const DRIFT_TARGET_PER_10M: f64 = 1.0;
+
+/// `eval.json` (`eval-random.json` for `--phase random`).
 #[derive(Debug, Serialize)]
 struct EvalFile {
     checkpoint: String,
     iterations: u64,
+    /// Where episodes started.
+    phase: Phase,
+    /// The seed of the random start times; `null` for `start`, which draws none.
+    seed: Option<u64>,
     episodes: usize,
     disc_reward: f64,
     task_reward: f64,
     pose_error: Option<f64>,
     episode_length: f64,
     episode_seconds: f64,
+    /// Episodes that ended in failure, out of `episodes`.
     falls: usize,
     /// Whether the step limit ended evaluation before all episodes finished.
     truncated: bool,
+    /// Mean horizontal displacement of the character's root per episode (metres).
+    distance_m: Option<f64>,
+    /// Mean horizontal displacement of the reference root over the same episode times.
+    clip_distance_m: Option<f64>,
+    /// `distance_m / clip_distance_m`: the character's speed against the clip's.
+    speed_ratio: Option<f64>,
+    /// Mean absolute offset of the character's final root position from the reference's
+    /// path, perpendicular to the reference's direction of travel (metres).
+    sideways_drift_m: Option<f64>,
+    /// `sideways_drift_m / distance_m × 10`: drift per 10 m travelled.
+    drift_per_10m: Option<f64>,
 }
+
+/// `stride eval`: scores the checkpoint, prints the figures and writes them to the run
+/// directory.
+/// Environments stepped together at most; more episodes than this run in rounds.
+const MAX_EVAL_ENVS: usize = 256;
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if args.episodes == 0 {
@@ -44,17 +102,22 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         setup.task_of(false, setup.config.run.num_envs)?,
     )
     .map_err(|e| bad_input(e.to_string()))?;
-    let mut env = setup.task_of(true, args.episodes.min(setup.config.run.num_envs))?;
+    // One episode per environment where it can be (each environment owes the evaluation an
+    // equal share of the episodes).
+    let num_envs = args.episodes.min(MAX_EVAL_ENVS);
+    let mut env = eval_task(&setup, num_envs, args.phase, args.seed)?;
     let policy_hz = 30.0;
+    let rounds = args.episodes.div_ceil(num_envs);
     let max_steps = args
         .max_steps
-        .unwrap_or((setup.config.env.episode_seconds * policy_hz).ceil() as usize + 1);
+        .unwrap_or(rounds * ((setup.config.env.episode_seconds * policy_hz).ceil() as usize + 1));
     eprintln!(
-        "stride: evaluating {} (iteration {}) on {} for {} episodes from the clip's start",
+        "stride: evaluating {} (iteration {}) on {} for {} episodes {}",
         checkpoint.display(),
         trainer.iterations_done(),
         motion.name,
-        args.episodes
+        args.episodes,
+        args.phase.describe(args.seed)
     );
     let report = trainer
         .evaluate(&mut env, args.episodes, max_steps)
@@ -64,9 +127,12 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         .iter()
         .find(|(n, _)| n == "pose_error")
         .map(|(_, v)| *v);
+    let paths = report.path_figures();
     let result = EvalFile {
         checkpoint: checkpoint.display().to_string(),
         iterations: trainer.iterations_done(),
+        phase: args.phase,
+        seed: (args.phase == Phase::Random).then_some(args.seed),
         episodes: report.episodes,
         disc_reward: report.disc_reward,
         task_reward: report.task_reward,
@@ -75,8 +141,27 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         episode_seconds: report.episode_length / policy_hz,
         falls: report.falls,
         truncated: report.truncated,
+        distance_m: paths.map(|p| p.distance),
+        clip_distance_m: paths.map(|p| p.clip_distance),
+        speed_ratio: paths.and_then(|p| p.speed_ratio()),
+        sideways_drift_m: paths.and_then(|p| p.sideways_drift),
+        drift_per_10m: paths.and_then(|p| p.drift_per_10m()),
     };
-    println!("episodes        {}", result.episodes);
+    // Short of the episodes asked for, say so: the means cover fewer episodes than expected.
+    let shortfall = if result.truncated {
+        format!(
+            " (of {} asked: the step limit came first, see --max-steps)",
+            args.episodes
+        )
+    } else {
+        String::new()
+    };
+    println!(
+        "episodes        {} {}{shortfall}",
+        result.episodes,
+        args.phase.describe(args.seed)
+    );
+    println!("falls           {} of {}", result.falls, result.episodes);
     println!("disc reward     {:.4}", result.disc_reward);
     println!("task reward     {:.4}", result.task_reward);
     println!(
@@ -87,19 +172,63 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         "episode length  {:.1} steps ({:.2} s)",
         result.episode_length, result.episode_seconds
     );
-    println!("falls           {}", result.falls);
+    println!(
+        "distance        {} per episode (clip {})",
+        show(result.distance_m, |d| format!("{d:.2} m")),
+        show(result.clip_distance_m, |d| format!("{d:.2} m"))
+    );
+    println!(
+        "speed vs clip   {} (target {:.2}–{:.2})",
+        show(result.speed_ratio, |r| format!("{r:.3}")),
+        1.0 - SPEED_TOLERANCE,
+        1.0 + SPEED_TOLERANCE
+    );
+    println!(
+        "sideways drift  {} ({} per 10 m; target under {DRIFT_TARGET_PER_10M} m)",
+        show(result.sideways_drift_m, |d| format!("{d:.2} m")),
+        show(result.drift_per_10m, |d| format!("{d:.2} m"))
+    );
     let json = serde_json::to_string_pretty(&result)?;
-    write_atomically(&dir.join("eval.json"), format!("{json}\n").as_bytes())?;
+    let suffix = args.phase.suffix();
+    let (eval_path, trajectory_path) = (
+        dir.join(format!("eval{suffix}.json")),
+        dir.join(format!("trajectory{suffix}.csv")),
+    );
+    write_atomically(&eval_path, format!("{json}\n").as_bytes())?;
     write_atomically(
-        &dir.join("trajectory.csv"),
+        &trajectory_path,
         trajectory_csv(&setup, &report.trajectory).as_bytes(),
     )?;
     eprintln!(
         "stride: wrote {} and {}",
-        dir.join("eval.json").display(),
-        dir.join("trajectory.csv").display()
+        eval_path.display(),
+        trajectory_path.display()
     );
     Ok(())
+}
+
+/// A figure as `format` writes it, or a dash where there is none.
+fn show(value: Option<f64>, format: impl Fn(f64) -> String) -> String {
+    value.map_or("–".into(), format)
+}
+
+/// The evaluation environments: [`Setup::task_of`]'s evaluation task (the run's environment
+/// settings, episodes from the clip's start), switched to random starts for
+/// [`Phase::Random`]. Going through `task_of` keeps one way of building the run's
+/// environments, so evaluation cannot drift from what training configured; only the reset
+/// mode and its seed differ.
+fn eval_task(
+    setup: &Setup,
+    num_envs: usize,
+    phase: Phase,
+    seed: u64,
+) -> anyhow::Result<HumanoidTask> {
+    let mut task = setup.task_of(true, num_envs)?;
+    if phase == Phase::Random {
+        task.set_reset_mode(sim::ResetMode::ReferenceStateInit, seed)
+            .map_err(|e| anyhow::anyhow!("env: {e}"))?;
+    }
+    Ok(task)
 }
 
 /// The run directory and checkpoint that `path` names (a run directory or a checkpoint file).

@@ -119,10 +119,65 @@ fn train_resume_and_eval_make_a_complete_run() {
         "{}",
         text(&out.stdout)
     );
-    let eval: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("eval.json")).unwrap()).unwrap();
+    let stdout = text(&out.stdout);
+    for line in ["falls           ", "speed vs clip", "sideways drift"] {
+        assert!(stdout.contains(line), "{line}: {stdout}");
+    }
+    let read_eval = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(run.join(name)).unwrap()).unwrap()
+    };
+    let eval = read_eval("eval.json");
     assert_eq!(eval["episodes"].as_u64(), Some(2));
     assert!(eval["pose_error"].as_f64().unwrap() >= 0.0);
+    assert_eq!(eval["phase"].as_str(), Some("start"));
+    // The imitation figures: a quick run falls within the 2 s episodes, but the clip always
+    // moves, so every figure exists.
+    let figures = [
+        "distance_m",
+        "clip_distance_m",
+        "speed_ratio",
+        "sideways_drift_m",
+        "drift_per_10m",
+    ];
+    for name in figures {
+        let v = eval[name].as_f64();
+        assert!(
+            v.is_some_and(|v| v.is_finite() && v >= 0.0),
+            "{name}: {eval}"
+        );
+    }
+    assert!(eval["falls"].as_u64().unwrap() <= 2);
+    assert!(eval["clip_distance_m"].as_f64().unwrap() > 0.0);
+
+    // Random starts go to their own files and leave the clip-start ones alone.
+    let start_eval = std::fs::read(run.join("eval.json")).unwrap();
+    let out = stride(&[
+        "eval",
+        run_s,
+        "--episodes",
+        "2",
+        "--phase",
+        "random",
+        "--seed",
+        "5",
+    ])
+    .unwrap();
+    ok(&out);
+    assert_eq!(std::fs::read(run.join("eval.json")).unwrap(), start_eval);
+    assert!(run.join("trajectory-random.csv").is_file());
+    let random = read_eval("eval-random.json");
+    assert_eq!(
+        (random["phase"].as_str(), random["seed"].as_u64()),
+        (Some("random"), Some(5))
+    );
+    for name in figures {
+        assert!(
+            random[name].as_f64().is_some_and(f64::is_finite),
+            "{name}: {random}"
+        );
+    }
+    let out = stride(&["eval", run_s, "--phase", "sideways"]).unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     let trajectory = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
     let header: Vec<&str> = trajectory.lines().next().unwrap().split(',').collect();
     assert_eq!(header.len(), 1 + 35 + 35);

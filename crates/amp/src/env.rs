@@ -66,6 +66,22 @@ impl StepBuffers {
     }
 }
 
+/// Where one environment's two characters stand on the floor (horizontal root positions, x
+/// and y in metres), for evaluation's distance and drift figures.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RootPositions {
+    /// The simulated character's root now (after the last step and any reset it caused).
+    pub root: [f64; 2],
+    /// The reference character's root now.
+    pub reference: [f64; 2],
+    /// The simulated root at the end of the last step, before the automatic reset: where an
+    /// episode that ended at that step got to (like [`StepBuffers::terminal_obs`]); equal to
+    /// `root` where no episode ended.
+    pub terminal_root: [f64; 2],
+    /// The reference root at the same moment as `terminal_root`.
+    pub terminal_reference: [f64; 2],
+}
+
 /// A failure reported by an environment.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
@@ -145,6 +161,15 @@ pub trait VecEnv {
     /// records nothing. Evaluation calls it after the reset and after each step of the first
     /// episode of environment 0.
     fn trajectory_frame(&self, env: usize) -> Option<Vec<f32>> {
+        let _ = env;
+        None
+    }
+
+    /// Environment `env`'s root positions ([`RootPositions`]), or `None` (the default) when
+    /// the environment has no characters on a floor. Evaluation reads them after the reset
+    /// and after each step that ends an episode, to measure how far each episode travelled
+    /// and how far it strayed from the reference's path.
+    fn root_positions(&self, env: usize) -> Option<RootPositions> {
         let _ = env;
         None
     }

@@ -1,11 +1,13 @@
 //! Evaluation: episodes with the mean action (no exploration noise), scored with the same
-//! style reward and environment metrics as training.
+//! style reward and environment metrics as training, and, for environments that report root
+//! positions ([`VecEnv::root_positions`]), by how far each episode travelled and how far it
+//! strayed sideways from the reference's path ([`RootPath`], [`PathFigures`]).
 
 use burn::module::Module;
 use burn::tensor::Device;
 
 use crate::disc::style_reward;
-use crate::env::{Done, ReferenceMotion, StepBuffers, VecEnv};
+use crate::env::{Done, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
 use crate::nets::forward_host;
 use crate::trainer::{Dims, TrainError, Trainer};
 
@@ -13,7 +15,8 @@ use crate::trainer::{Dims, TrainError, Trainer};
 /// episodes.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct EvalReport {
-    /// Episodes counted (the first ones to finish, across all environments).
+    /// Episodes counted: an equal share from each environment (its first ones), so that
+    /// short episodes are not favoured.
     pub episodes: usize,
     /// Mean style (discriminator) reward per step.
     pub disc_reward: f64,
@@ -31,6 +34,134 @@ pub struct EvalReport {
     pub trajectory: Vec<Vec<f32>>,
     /// Whether the step limit stopped evaluation before `episodes` episodes finished.
     pub truncated: bool,
+    /// The counted episodes' root paths, in the order they finished; empty when the
+    /// environment reports no root positions. [`EvalReport::path_figures`] sums them up.
+    pub paths: Vec<RootPath>,
+}
+
+impl EvalReport {
+    /// Distance, speed and drift over [`EvalReport::paths`]; `None` without paths.
+    pub fn path_figures(&self) -> Option<PathFigures> {
+        PathFigures::of(&self.paths)
+    }
+}
+
+/// Below this (metres) a displacement counts as none: a reference that did not move gives
+/// "sideways" no direction, and ratios over it would only magnify rounding.
+const MIN_TRAVEL: f64 = 1e-6;
+
+/// One episode's way across the floor: where the simulated and the reference root were
+/// (horizontal x, y in metres) at its start and at its end.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RootPath {
+    /// The simulated root after the reset.
+    pub start: [f64; 2],
+    /// The reference root after the reset (where the simulated one starts too, for the
+    /// humanoid).
+    pub reference_start: [f64; 2],
+    /// The simulated root after the episode's last step.
+    pub end: [f64; 2],
+    /// The reference root at the same motion time as `end`.
+    pub reference_end: [f64; 2],
+}
+
+impl RootPath {
+    /// How far the simulated root got: its horizontal displacement over the episode. A
+    /// straight line from start to end, so swaying from side to side is not progress, and
+    /// it compares directly with [`RootPath::clip_distance`].
+    pub fn distance(&self) -> f64 {
+        length(sub(self.end, self.start))
+    }
+
+    /// How far the clip's root got over the same episode time (horizontal displacement).
+    pub fn clip_distance(&self) -> f64 {
+        length(sub(self.reference_end, self.reference_start))
+    }
+
+    /// The end's signed distance (metres) from the reference's path, perpendicular to the
+    /// reference's direction of travel over the episode — the line from `reference_start`
+    /// through `reference_end` — positive to the left of that direction. Being ahead or
+    /// behind along the path is not drift. `None` when the reference did not move, so there
+    /// is no direction to be sideways of.
+    pub fn sideways_offset(&self) -> Option<f64> {
+        let travel = sub(self.reference_end, self.reference_start);
+        let len = length(travel);
+        if len.is_nan() || len <= MIN_TRAVEL {
+            return None;
+        }
+        let offset = sub(self.end, self.reference_start);
+        // The z component of travel × offset, over |travel|: the perpendicular distance.
+        Some((travel[0] * offset[1] - travel[1] * offset[0]) / len)
+    }
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+fn length(v: [f64; 2]) -> f64 {
+    v[0].hypot(v[1])
+}
+
+/// The mean of `values`; `None` for none.
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, count) = values.fold((0.0, 0usize), |(s, c), v| (s + v, c + 1));
+    (count > 0).then(|| sum / count as f64)
+}
+
+/// Means over episodes' [`RootPath`]s: the figures motion imitation is judged by besides
+/// falls and pose error.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PathFigures {
+    /// Mean [`RootPath::distance`] per episode (m).
+    pub distance: f64,
+    /// Mean [`RootPath::clip_distance`] per episode (m).
+    pub clip_distance: f64,
+    /// Mean of the absolute [`RootPath::sideways_offset`]s (m), over the episodes where the
+    /// reference moved; `None` where it moved in none.
+    pub sideways_drift: Option<f64>,
+}
+
+impl PathFigures {
+    /// The figures of `paths`; `None` for no paths. Paths with a non-finite position (a
+    /// simulation that diverged, which ends its episode as a failure) are left out: they
+    /// went nowhere measurable, and one would turn every mean into NaN.
+    pub fn of(paths: &[RootPath]) -> Option<PathFigures> {
+        let finite = || {
+            paths.iter().filter(|p| {
+                [p.start, p.reference_start, p.end, p.reference_end]
+                    .iter()
+                    .flatten()
+                    .all(|v| v.is_finite())
+            })
+        };
+        Some(PathFigures {
+            distance: mean(finite().map(RootPath::distance))?,
+            clip_distance: mean(finite().map(RootPath::clip_distance))?,
+            sideways_drift: mean(finite().filter_map(RootPath::sideways_offset).map(f64::abs)),
+        })
+    }
+
+    /// The character's speed against the clip's: distance over clip distance (both cover the
+    /// same episode times, so it is a ratio of mean speeds). `None` when the clip did not
+    /// move.
+    pub fn speed_ratio(&self) -> Option<f64> {
+        (self.clip_distance > MIN_TRAVEL).then(|| self.distance / self.clip_distance)
+    }
+
+    /// Sideways drift per 10 m travelled: `sideways_drift / distance × 10`. `None` without a
+    /// drift or when the character did not move.
+    pub fn drift_per_10m(&self) -> Option<f64> {
+        let drift = self.sideways_drift?;
+        (self.distance > MIN_TRAVEL).then(|| drift / self.distance * 10.0)
+    }
+}
+
+/// Where an episode started: the simulated and the reference root after a reset.
+type Start = ([f64; 2], [f64; 2]);
+
+fn start_of(positions: RootPositions) -> Start {
+    (positions.root, positions.reference)
 }
 
 #[derive(Clone, Default)]
@@ -44,7 +175,8 @@ struct Running {
 impl<E: VecEnv + ReferenceMotion> Trainer<E> {
     /// Runs `env` (which may be the training environment's twin with other settings, e.g. no
     /// random starts) with the mean action until `episodes` episodes have finished or each
-    /// environment has taken `max_steps` steps. Learning state is not touched: the
+    /// environment has taken `max_steps` steps. Environment `e` contributes its first
+    /// `episodes / n` episodes (one more for the first `episodes % n`), whatever their length. Learning state is not touched: the
     /// normalisers are read, not updated.
     ///
     /// # Errors
@@ -94,11 +226,21 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
                 .collect(),
             ..EvalReport::default()
         };
+        // Each environment's current episode start; the end comes from the terminal
+        // positions, since the environment has already reset when `done` is read.
+        let mut starts: Vec<Option<Start>> = (0..n)
+            .map(|e| env.root_positions(e).map(start_of))
+            .collect();
         let mut recording = true;
         if let Some(frame) = env.trajectory_frame(0) {
             report.trajectory.push(frame);
         }
         let (mut steps_counted, mut length_sum) = (0u64, 0u64);
+        // Each environment owes a fixed share of the episodes. Counting whichever episodes
+        // finish first instead would favour short ones: falls end before time-outs do.
+        let mut owed: Vec<usize> = (0..n)
+            .map(|e| episodes / n + usize::from(e < episodes % n))
+            .collect();
         let mut step = 0;
         while report.episodes < episodes && step < max_steps {
             step += 1;
@@ -127,7 +269,8 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
                     }
                 }
                 if done.is_done() {
-                    if report.episodes < episodes {
+                    if owed[e] > 0 {
+                        owed[e] -= 1;
                         report.episodes += 1;
                         report.falls += usize::from(done == Done::Failure);
                         steps_counted += r.steps;
@@ -137,7 +280,18 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
                         for (k, s) in r.extra.iter().enumerate() {
                             report.extra[k].1 += s;
                         }
+                        if let (Some((start, reference_start)), Some(now)) =
+                            (starts[e], env.root_positions(e))
+                        {
+                            report.paths.push(RootPath {
+                                start,
+                                reference_start,
+                                end: now.terminal_root,
+                                reference_end: now.terminal_reference,
+                            });
+                        }
                     }
+                    starts[e] = env.root_positions(e).map(start_of);
                     *r = Running {
                         extra: vec![0.0; n_extra],
                         ..Running::default()
@@ -157,5 +311,79 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             report.episode_length = length_sum as f64 / report.episodes as f64;
         }
         Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A path whose reference goes from `reference_start` to `reference_end`, the character
+    /// starting where the reference does and ending at `end`.
+    fn path(reference_start: [f64; 2], reference_end: [f64; 2], end: [f64; 2]) -> RootPath {
+        RootPath {
+            start: reference_start,
+            reference_start,
+            end,
+            reference_end,
+        }
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-12
+    }
+
+    #[test]
+    fn a_straight_path_along_the_reference_has_no_drift() {
+        // Behind the reference on its line: slower, not sideways.
+        let p = path([1.0, 2.0], [4.0, 6.0], [2.5, 4.0]);
+        assert!(close(p.distance(), 2.5));
+        assert!(close(p.clip_distance(), 5.0));
+        assert!(close(p.sideways_offset().unwrap(), 0.0));
+        let f = PathFigures::of(&[p]).unwrap();
+        assert!(close(f.speed_ratio().unwrap(), 0.5));
+        assert!(close(f.sideways_drift.unwrap(), 0.0));
+        assert!(close(f.drift_per_10m().unwrap(), 0.0));
+    }
+
+    #[test]
+    fn a_lateral_offset_is_the_drift_with_its_side() {
+        // The reference walks 10 m along +x; the character ends 0.3 m to its left, 1 m short.
+        let left = path([0.0, 0.0], [10.0, 0.0], [9.0, 0.3]);
+        assert!(close(left.sideways_offset().unwrap(), 0.3));
+        // Along −y from (2, 1): facing −y, left is +x, so ending at x = 1.5 is 0.5 m right.
+        let right = path([2.0, 1.0], [2.0, -7.0], [1.5, -7.0]);
+        assert!(close(right.sideways_offset().unwrap(), -0.5));
+        // A diagonal: 45° travel, ending (−1, 1)/√2 off the line is 1 m to the left.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let diagonal = path([0.0, 0.0], [3.0, 3.0], [3.0 - h, 3.0 + h]);
+        assert!(close(diagonal.sideways_offset().unwrap(), 1.0));
+
+        let f = PathFigures::of(&[left, right]).unwrap();
+        assert!(close(f.sideways_drift.unwrap(), 0.4), "mean of |offsets|");
+        let distance = ((81.0f64 + 0.09).sqrt() + 0.5f64.hypot(8.0)) / 2.0;
+        assert!(close(f.distance, distance));
+        assert!(close(f.clip_distance, 9.0));
+        assert!(close(f.drift_per_10m().unwrap(), 0.4 / distance * 10.0));
+    }
+
+    #[test]
+    fn a_diverged_episode_is_left_out() {
+        let good = path([0.0, 0.0], [2.0, 0.0], [1.0, -0.2]);
+        let diverged = path([0.0, 0.0], [2.0, 0.0], [f64::NAN, 0.0]);
+        let f = PathFigures::of(&[good, diverged]).unwrap();
+        assert_eq!(f, PathFigures::of(&[good]).unwrap());
+        assert!(close(f.sideways_drift.unwrap(), 0.2));
+        assert_eq!(PathFigures::of(&[diverged]), None);
+    }
+
+    #[test]
+    fn a_reference_that_stays_put_gives_no_direction() {
+        let still = path([1.0, 1.0], [1.0, 1.0], [1.2, 1.0]);
+        assert_eq!(still.sideways_offset(), None);
+        let f = PathFigures::of(&[still]).unwrap();
+        assert_eq!((f.sideways_drift, f.speed_ratio()), (None, None));
+        assert!(close(f.distance, 0.2));
+        assert_eq!(PathFigures::of(&[]), None);
     }
 }

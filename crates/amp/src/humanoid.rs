@@ -4,9 +4,9 @@
 use std::sync::Arc;
 
 use sim::env::{ACTION_DIM, AMP_OBS_DIM, OBS_DIM, ReferenceSampler, VecEnvConfig};
-use sim::{Clip, Humanoid};
+use sim::{Clip, Humanoid, ResetMode};
 
-use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
+use crate::env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
 
 /// Names of the per-step values the humanoid reports besides rewards.
 pub const EXTRA_METRICS: [&str; 1] = ["pose_error"];
@@ -39,6 +39,24 @@ impl HumanoidTask {
     pub fn envs(&self) -> &sim::VecEnv {
         &self.envs
     }
+
+    /// Makes every environment start its episodes by `mode` from now on, drawing random start
+    /// times from streams seeded by `seed` ([`sim::VecEnv::set_reset_mode`]), and resets them.
+    /// Evaluation uses it for random starts on a task built like training's.
+    ///
+    /// # Errors
+    ///
+    /// A configuration `sim` refuses (none for one that built this task).
+    pub fn set_reset_mode(&mut self, mode: ResetMode, seed: u64) -> Result<(), EnvError> {
+        self.envs
+            .set_reset_mode(mode, seed)
+            .map_err(EnvError::other)
+    }
+}
+
+/// The horizontal part (x, y) of row `env` of a `[num_envs, 3]` buffer of positions.
+fn horizontal(positions: &[f64], env: usize) -> [f64; 2] {
+    [positions[3 * env], positions[3 * env + 1]]
 }
 
 impl VecEnv for HumanoidTask {
@@ -102,6 +120,19 @@ impl VecEnv for HumanoidTask {
         frame.extend(env.data().qpos().iter().map(|&q| q as f32));
         frame.extend(env.reference_data().qpos().iter().map(|&q| q as f32));
         Some(frame)
+    }
+
+    /// From `qpos[0..2]` of the simulated and the reference character, now and before the
+    /// last step's reset.
+    fn root_positions(&self, env: usize) -> Option<RootPositions> {
+        let one = self.envs.envs().get(env)?;
+        let (root, reference) = (one.data().qpos(), one.reference_data().qpos());
+        Some(RootPositions {
+            root: [root[0], root[1]],
+            reference: [reference[0], reference[1]],
+            terminal_root: horizontal(self.envs.terminal_root_positions(), env),
+            terminal_reference: horizontal(self.envs.terminal_reference_root_positions(), env),
+        })
     }
 }
 

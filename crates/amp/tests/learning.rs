@@ -116,6 +116,78 @@ fn evaluation_reports_episodes_and_the_first_trajectory() {
     );
     assert!(report.task_reward > 0.7, "{}", report.task_reward);
     assert!(report.disc_reward.is_finite());
+    // The toy task has no characters on a floor: no root paths, no distance figures.
+    assert!(report.paths.is_empty());
+    assert_eq!(report.path_figures(), None);
     // Evaluation does not touch the learning state.
     assert_eq!(trainer.iterations_done(), 40);
+}
+
+/// Environments whose episodes are 2 steps long (ending in a fall) in environment 0 and
+/// `long` steps (a time-out) in the others, with the point mass's sizes.
+struct Uneven {
+    n: usize,
+    long: u32,
+    t: Vec<u32>,
+}
+
+impl amp::VecEnv for Uneven {
+    fn num_envs(&self) -> usize {
+        self.n
+    }
+    fn obs_dim(&self) -> usize {
+        4
+    }
+    fn action_dim(&self) -> usize {
+        2
+    }
+    fn amp_obs_dim(&self) -> usize {
+        8
+    }
+    fn reset(&mut self, obs: &mut [f32]) -> Result<(), amp::EnvError> {
+        obs.fill(0.0);
+        self.t.fill(0);
+        Ok(())
+    }
+    fn step(&mut self, _: &[f32], out: &mut amp::StepBuffers) -> Result<(), amp::EnvError> {
+        for e in 0..self.n {
+            self.t[e] += 1;
+            out.done[e] = match (e, self.t[e]) {
+                (0, 2) => amp::Done::Failure,
+                (e, t) if e > 0 && t == self.long => amp::Done::TimeOut,
+                _ => amp::Done::Running,
+            };
+            if out.done[e].is_done() {
+                self.t[e] = 0;
+            }
+        }
+        out.obs.fill(0.0);
+        out.amp_obs.fill(0.0);
+        out.task_reward.fill(1.0);
+        Ok(())
+    }
+}
+
+/// Each environment counts its own first episodes: the short ones of environment 0 must not
+/// crowd out the long ones still running elsewhere (that would report 4 falls of 4).
+#[test]
+fn evaluation_counts_an_equal_share_of_episodes_from_each_environment() {
+    let config = amp::TrainConfig {
+        budget: Budget::Iterations(1),
+        balancer: Some(task_only()),
+        ..toy_config()
+    };
+    let trainer = Trainer::new(config, PointMass::new(4, 50, 3), 3).unwrap();
+    let mut uneven = Uneven {
+        n: 4,
+        long: 20,
+        t: vec![0; 4],
+    };
+    let report = trainer.evaluate(&mut uneven, 4, 1000).unwrap();
+    assert_eq!((report.episodes, report.falls), (4, 1));
+    assert_eq!(report.episode_length, (2.0 + 3.0 * 20.0) / 4.0);
+    // Eight episodes from four environments: two each.
+    let report = trainer.evaluate(&mut uneven, 8, 1000).unwrap();
+    assert_eq!((report.episodes, report.falls), (8, 2));
+    assert_eq!(report.episode_length, (2.0 * 2.0 + 6.0 * 20.0) / 8.0);
 }

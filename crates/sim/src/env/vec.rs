@@ -8,8 +8,12 @@ use crate::clip::Clip;
 use crate::humanoid::Humanoid;
 
 use super::{
-    ACTION_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM, check_action, env_rng,
+    ACTION_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM, ResetMode, check_action,
+    env_rng,
 };
+
+/// Components of a root position in [`VecEnv::terminal_root_positions`] (x, y, z).
+const ROOT_POS_DIM: usize = 3;
 
 /// Configuration of a [`VecEnv`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,7 +57,12 @@ const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
 ///   [`episode_lengths`](VecEnv::episode_lengths) `[N]` (policy steps of the episode that
 ///   ended, 0 where none did);
 /// * [`amp_observations`](VecEnv::amp_observations) `[N, AMP_OBS_DIM]`: each environment's
-///   transition of this step (into the terminal state where the episode ended).
+///   transition of this step (into the terminal state where the episode ended);
+/// * [`terminal_root_positions`](VecEnv::terminal_root_positions) and
+///   [`terminal_reference_root_positions`](VecEnv::terminal_reference_root_positions)
+///   `[N, 3]`: the simulated and the reference root (`qpos[0..3]`) at the end of the
+///   step, before the automatic reset — where an episode travelled to, which the reset
+///   would otherwise erase.
 ///
 /// Each environment owns its random stream, so a run depends on the seed only, not on the
 /// number of threads or on scheduling.
@@ -69,6 +78,8 @@ pub struct VecEnv {
     truncated: Vec<f32>,
     pose_errors: Vec<f32>,
     episode_lengths: Vec<u32>,
+    terminal_root_pos: Vec<f64>,
+    terminal_ref_root_pos: Vec<f64>,
 }
 
 impl std::fmt::Debug for VecEnv {
@@ -91,6 +102,8 @@ struct Rows<'a> {
     truncated: &'a mut f32,
     pose_error: &'a mut f32,
     episode_length: &'a mut u32,
+    terminal_root_pos: &'a mut [f64],
+    terminal_ref_root_pos: &'a mut [f64],
 }
 
 impl VecEnv {
@@ -134,6 +147,8 @@ impl VecEnv {
             truncated: vec![0.0; n],
             pose_errors: vec![0.0; n],
             episode_lengths: vec![0; n],
+            terminal_root_pos: vec![0.0; n * ROOT_POS_DIM],
+            terminal_ref_root_pos: vec![0.0; n * ROOT_POS_DIM],
         };
         vec_env.copy_observations();
         Ok(vec_env)
@@ -145,7 +160,46 @@ impl VecEnv {
             self.obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
             self.terminal_obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
             env.write_amp_observation(&mut self.amp_obs[i * AMP_OBS_DIM..(i + 1) * AMP_OBS_DIM]);
+            let rows = i * ROOT_POS_DIM..(i + 1) * ROOT_POS_DIM;
+            write_root_positions(
+                env,
+                &mut self.terminal_root_pos[rows.clone()],
+                &mut self.terminal_ref_root_pos[rows],
+            );
         }
+    }
+
+    /// Rebuilds every environment to start its episodes by `mode`, environment `i` drawing
+    /// its random reset times from [`env_rng`]`(seed, i)`, and resets them all. Everything
+    /// else (configuration, clip, threads) stays: this is how an evaluation turns the vector
+    /// it was given into one with random starts without rebuilding the rest.
+    ///
+    /// # Errors
+    ///
+    /// Those of [`Env::new`] (none for a configuration that built this vector).
+    pub fn set_reset_mode(&mut self, mode: ResetMode, seed: u64) -> Result<(), EnvError> {
+        // Fresh environments rather than edited ones: a new random stream is exactly what
+        // `VecEnv::new` with this seed would give, and nothing of the old episodes survives.
+        let envs = self
+            .envs
+            .iter()
+            .enumerate()
+            .map(|(i, env)| {
+                let config = EnvConfig {
+                    reset_mode: mode,
+                    ..*env.config()
+                };
+                Env::new(
+                    Arc::clone(env.humanoid()),
+                    Arc::clone(env.clip()),
+                    config,
+                    env_rng(seed, i as u64),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        self.envs = envs;
+        self.reset();
+        Ok(())
     }
 
     /// Every environment's complete state ([`Env::write_snapshot`]), for a checkpoint from
@@ -245,6 +299,12 @@ impl VecEnv {
             self.truncated.par_iter_mut(),
             self.pose_errors.par_iter_mut(),
             self.episode_lengths.par_iter_mut(),
+            // Nested: rayon zips at most 12 iterators in one tuple.
+            (
+                self.terminal_root_pos.par_chunks_exact_mut(ROOT_POS_DIM),
+                self.terminal_ref_root_pos
+                    .par_chunks_exact_mut(ROOT_POS_DIM),
+            ),
         );
         self.pool.install(|| {
             parts.into_par_iter().for_each(
@@ -260,6 +320,7 @@ impl VecEnv {
                     truncated,
                     pose_error,
                     episode_length,
+                    (terminal_root_pos, terminal_ref_root_pos),
                 )| {
                     let rows = Rows {
                         obs,
@@ -271,6 +332,8 @@ impl VecEnv {
                         truncated,
                         pose_error,
                         episode_length,
+                        terminal_root_pos,
+                        terminal_ref_root_pos,
                     };
                     step_one(env, action, rows);
                 },
@@ -346,6 +409,26 @@ impl VecEnv {
     pub fn episode_lengths(&self) -> &[u32] {
         &self.episode_lengths
     }
+
+    /// `[num_envs, 3]`: the simulated root position (`qpos[0..3]`, metres) at the
+    /// end of the last step, before the automatic reset: for an environment whose episode
+    /// ended, where that episode's character got to. After [`VecEnv::new`] and
+    /// [`VecEnv::reset`], the current positions.
+    pub fn terminal_root_positions(&self) -> &[f64] {
+        &self.terminal_root_pos
+    }
+
+    /// `[num_envs, 3]`: the reference character's root position at the same
+    /// moment as [`VecEnv::terminal_root_positions`] (the clip's root at that motion time).
+    pub fn terminal_reference_root_positions(&self) -> &[f64] {
+        &self.terminal_ref_root_pos
+    }
+}
+
+/// Copies the simulated and the reference root position (`qpos[0..3]`) of `env`.
+fn write_root_positions(env: &Env, root: &mut [f64], reference: &mut [f64]) {
+    root.copy_from_slice(&env.data().qpos()[..ROOT_POS_DIM]);
+    reference.copy_from_slice(&env.reference_data().qpos()[..ROOT_POS_DIM]);
 }
 
 /// Steps one environment and fills its rows, resetting it if its episode ended.
@@ -358,6 +441,7 @@ fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
     *rows.truncated = f32::from(u8::from(outcome.done == Done::TimeLimit));
     env.write_amp_observation(rows.amp_obs);
     rows.terminal_obs.copy_from_slice(env.observation());
+    write_root_positions(env, rows.terminal_root_pos, rows.terminal_ref_root_pos);
     if outcome.done.is_done() {
         *rows.episode_length = u32::try_from(env.episode_steps()).unwrap_or(u32::MAX);
         env.reset();
@@ -365,4 +449,96 @@ fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
         *rows.episode_length = 0;
     }
     rows.obs.copy_from_slice(env.observation());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clip::{JointRotation, LoopMode, Pose};
+    use crate::joint::{Joint, JointKind};
+    use crate::math::Quat;
+
+    /// The zero pose, its root gliding 1 m along x in 1 s (needs no data files).
+    fn gliding_clip() -> Arc<Clip> {
+        let joints = Joint::ALL.map(|joint| match joint.kind() {
+            JointKind::Spherical => JointRotation::Spherical(Quat::IDENTITY),
+            JointKind::Revolute => JointRotation::Revolute(0.0),
+        });
+        let pose = |x| Pose {
+            root_pos: [x, 0.0, 0.8815],
+            root_rot: Quat::IDENTITY,
+            joints,
+        };
+        let frames = vec![pose(0.0), pose(1.0)];
+        Arc::new(Clip::from_frames("gliding", LoopMode::None, frames, 1.0).unwrap())
+    }
+
+    fn vec_env(num_envs: usize) -> VecEnv {
+        let config = VecEnvConfig {
+            env: EnvConfig {
+                reset_mode: ResetMode::ClipStart,
+                episode_seconds: 0.5,
+                early_termination: false,
+                ..EnvConfig::default()
+            },
+            num_envs,
+            seed: 0,
+            threads: 1,
+        };
+        VecEnv::new(Arc::new(Humanoid::new().unwrap()), gliding_clip(), config).unwrap()
+    }
+
+    #[test]
+    fn terminal_root_positions_are_kept_from_before_the_reset() {
+        let mut envs = vec_env(2);
+        let actions = [0.0f32; 2 * ACTION_DIM];
+        // 0.5 s at 30 Hz: the 15th step ends the episodes.
+        for _ in 0..14 {
+            envs.step(&actions).unwrap();
+            assert_eq!(envs.dones(), [Done::No; 2]);
+            // Rows of running episodes hold the current positions.
+            let env = &envs.envs()[1];
+            assert_eq!(
+                &envs.terminal_root_positions()[3..6],
+                &env.data().qpos()[..3]
+            );
+            assert_eq!(
+                &envs.terminal_reference_root_positions()[3..6],
+                &env.reference_data().qpos()[..3]
+            );
+        }
+        envs.step(&actions).unwrap();
+        assert_eq!(envs.dones(), [Done::TimeLimit; 2]);
+        // The reference got half way along the clip; after the reset both start at x = 0.
+        let reference_end = &envs.terminal_reference_root_positions()[..3];
+        assert!((reference_end[0] - 0.5).abs() < 1e-9, "{reference_end:?}");
+        let env = &envs.envs()[0];
+        assert!(env.reference_data().qpos()[0].abs() < 1e-9);
+        assert!(env.data().qpos()[0].abs() < 1e-9);
+        // The character moved too (it starts with the clip's velocity), and that is kept.
+        let end = &envs.terminal_root_positions()[..3];
+        assert!(end[0] > 0.05, "{end:?}");
+        assert_ne!(end, &env.data().qpos()[..3]);
+    }
+
+    #[test]
+    fn set_reset_mode_gives_seeded_random_starts() {
+        let start_times = |seed| {
+            let mut envs = vec_env(3);
+            envs.set_reset_mode(ResetMode::ReferenceStateInit, seed)
+                .unwrap();
+            let times: Vec<f64> = envs.envs().iter().map(Env::motion_time).collect();
+            assert!(
+                envs.envs()
+                    .iter()
+                    .all(|e| e.config().reset_mode == ResetMode::ReferenceStateInit)
+            );
+            times
+        };
+        let times = start_times(7);
+        assert!(times.iter().all(|&t| t > 0.0 && t < 1.0), "{times:?}");
+        assert_ne!(times[0], times[1]);
+        assert_eq!(times, start_times(7));
+        assert_ne!(times, start_times(8));
+    }
 }
