@@ -72,9 +72,6 @@ pub enum ActionOffset {
     None,
     /// The actions are added to the reference pose.
     Reference,
-    /// The actions are added to the reference pose, led by `kd/kp` times its velocity.
-    #[serde(rename = "reference_velocity")]
-    ReferenceVelocity,
 }
 
 impl From<ActionOffset> for sim::ActionOffset {
@@ -82,7 +79,6 @@ impl From<ActionOffset> for sim::ActionOffset {
         match offset {
             ActionOffset::None => sim::ActionOffset::None,
             ActionOffset::Reference => sim::ActionOffset::Reference,
-            ActionOffset::ReferenceVelocity => sim::ActionOffset::ReferenceVelocity,
         }
     }
 }

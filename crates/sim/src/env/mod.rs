@@ -215,11 +215,6 @@ pub enum ActionOffset {
     /// The action is added to the reference pose's hinge angles at the end of the step: the
     /// policy learns corrections to the clip rather than the clip itself.
     Reference,
-    /// As [`ActionOffset::Reference`], plus `kd/kp` times the reference's hinge rates: the
-    /// position actuator's torque `kp·(target − q) − kd·q̇` then becomes
-    /// `kp·(q̂ − q) + kd·(q̂̇ − q̇)`, a PD controller that tracks the clip's velocity as well as
-    /// its pose, instead of lagging it by `kd/kp` (0.1 s with DeepMimic's gains).
-    ReferenceVelocity,
 }
 
 impl Default for EnvConfig {
@@ -308,10 +303,6 @@ pub struct Env {
     scratch: ClipScratch,
     joint_weights: [f64; 13],
     ctrl_range: Vec<[f64; 2]>,
-    /// `kd/kp` of each actuator: how far a PD target must lead a moving reference.
-    pd_lead: Vec<f64>,
-    /// The reference `qvel` for [`ActionOffset::ReferenceVelocity`].
-    ref_qvel: Vec<f64>,
     /// Motion time at the last reset.
     start_time: f64,
     /// Physics steps since the last reset.
@@ -386,19 +377,12 @@ impl Env {
         let policy_dt = config.substeps as f64 * humanoid.timestep();
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
         let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
-        let pd_lead = humanoid
-            .actuators()
-            .iter()
-            .map(|a| if a.kp > 0.0 { a.kd / a.kp } else { 0.0 })
-            .collect();
         let mut env = Env {
             sim: humanoid.new_data(),
             reference: humanoid.new_data(),
             scratch: ClipScratch::new(&humanoid),
             joint_weights: reward::joint_weights(config.reward.joint_weighting),
             ctrl_range,
-            pd_lead,
-            ref_qvel: vec![0.0; humanoid.nv()],
             humanoid,
             clip,
             config,
@@ -665,23 +649,8 @@ impl Env {
     /// [`Env::step`] for an action already checked by [`check_action`].
     fn step_checked(&mut self, action: &[f32]) -> StepOutcome {
         let mut offset = [0.0f64; ACTION_DIM];
-        let target_time = self.motion_time() + self.policy_dt();
-        if self.config.action_offset != ActionOffset::None {
-            self.reference_hinges(target_time, &mut offset);
-        }
-        if self.config.action_offset == ActionOffset::ReferenceVelocity {
-            features::write_clip_qvel(
-                &self.humanoid,
-                &self.clip,
-                target_time,
-                CLIP_VELOCITY_WINDOW,
-                &mut self.scratch,
-                &mut self.ref_qvel,
-            );
-            let hinges = &self.ref_qvel[self.ref_qvel.len() - ACTION_DIM..];
-            for ((o, rate), lead) in offset.iter_mut().zip(hinges).zip(&self.pd_lead) {
-                *o += lead * rate;
-            }
+        if self.config.action_offset == ActionOffset::Reference {
+            self.reference_hinges(self.motion_time() + self.policy_dt(), &mut offset);
         }
         {
             let ctrl = self.sim.ctrl_mut();
