@@ -64,11 +64,10 @@ pub struct EnvSection {
 }
 
 /// [`sim::ActionOffset`] as the config spells it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ActionOffset {
     /// The actions are the PD targets.
-    #[default]
     None,
     /// The actions are added to the reference pose.
     Reference,
@@ -90,14 +89,14 @@ impl Default for EnvSection {
             episode_seconds: env.episode_seconds,
             early_termination: env.early_termination,
             max_root_distance: env.max_root_distance,
-            action_offset: ActionOffset::None,
+            action_offset: ActionOffset::Reference,
         }
     }
 }
 
 impl EnvSection {
     /// The simulator's configuration for training (random reference starts) or evaluation
-    /// (episodes from the clip's start).
+    /// (episodes from the clip's start, never cut short for straying from the reference).
     pub fn env_config(&self, evaluation: bool) -> sim::EnvConfig {
         let base = if evaluation {
             sim::EnvConfig::eval()
@@ -107,7 +106,8 @@ impl EnvSection {
         sim::EnvConfig {
             episode_seconds: self.episode_seconds,
             early_termination: self.early_termination,
-            max_root_distance: self.max_root_distance,
+            // Evaluation measures how far the character strays; it does not cut it short.
+            max_root_distance: self.max_root_distance.filter(|_| !evaluation),
             action_offset: self.action_offset.into(),
             ..base
         }
@@ -295,6 +295,22 @@ impl RunConfig {
         RunConfig::from_toml(&text, &path.display().to_string())
     }
 
+    /// A run directory's `config.toml`. Every key of the run's own version is in it; a key
+    /// added since takes the value that reproduces what that version did, not today's
+    /// default: runs written before `env.action_offset` existed trained on absolute targets.
+    pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
+        let source = path.display().to_string();
+        let mut table: toml::Table =
+            toml::from_str(&text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+        if let Some(toml::Value::Table(env)) = table.get_mut("env") {
+            env.entry("action_offset")
+                .or_insert_with(|| toml::Value::String("none".into()));
+        }
+        RunConfig::from_toml(&toml::to_string(&table)?, &source)
+    }
+
     /// The defaults with the TOML `text` on top; `source` names it in errors.
     pub fn from_toml(text: &str, source: &str) -> anyhow::Result<RunConfig> {
         // Parsed alone first: toml's errors then point at the line and key in the file.
@@ -400,6 +416,30 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_run_written_before_action_offsets_keeps_absolute_targets() {
+        let dir = std::env::temp_dir().join(format!("stride-config-legacy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("config.toml");
+        let mut legacy = RunConfig::default().to_table();
+        legacy["env"]
+            .as_table_mut()
+            .unwrap()
+            .remove("action_offset");
+        std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
+        assert_eq!(
+            RunConfig::from_run_file(&path).unwrap().env.action_offset,
+            ActionOffset::None
+        );
+        // A run that states its offset keeps it.
+        std::fs::write(&path, RunConfig::default().to_toml()).unwrap();
+        assert_eq!(
+            RunConfig::from_run_file(&path).unwrap().env.action_offset,
+            ActionOffset::Reference
+        );
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]

@@ -94,7 +94,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         return Err(bad_input("--episodes must be at least 1"));
     }
     let (dir, checkpoint) = locate(&args.run)?;
-    let config = RunConfig::from_file(&dir.join(CONFIG_FILE))?;
+    let config = RunConfig::from_run_file(&dir.join(CONFIG_FILE))?;
     let motion = resolve(&config.run.motion)?;
     let setup = Setup::new(config, motion.name.clone(), motion.clip, true)?;
     let trainer = Trainer::load_checkpoint(

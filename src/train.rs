@@ -115,7 +115,7 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
             dir.display()
         )));
     }
-    let mut config = RunConfig::from_file(&config_path)?;
+    let mut config = RunConfig::from_run_file(&config_path)?;
     if let Some(threads) = args.threads {
         config.run.threads = threads;
     }

@@ -441,3 +441,61 @@ fn bad_input_is_refused_with_exit_2_and_leaves_runs_alone() {
     );
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// Learning on the humanoid, with the default configuration: one thread and a fixed seed,
+/// 300 iterations (307K samples, about a minute). Measured (seed 0): the mean episode grew
+/// from 31.6 to 57.8 policy steps between iterations 1–20 and 281–300, falls per iteration
+/// went from 31.6 to 17.9 and the task reward from 0.68 to 0.76, with the pose error at
+/// 0.15 rad throughout (the actions are corrections to the clip). With learning broken
+/// (e.g. a policy that does not change), episodes stay near 32 steps.
+#[test]
+fn the_default_configuration_learns_to_walk() {
+    let root = scratch("learn");
+    let run = root.join("walk");
+    let Some(out) = stride(&[
+        "train",
+        "--motion",
+        "walk",
+        "--threads",
+        "1",
+        "--seed",
+        "0",
+        "--iterations",
+        "300",
+        "--quiet",
+        "--out",
+        run.to_str().unwrap(),
+    ]) else {
+        return;
+    };
+    ok(&out);
+    let mean = |name: &str, range: std::ops::Range<usize>| {
+        let values = column(&run, name);
+        values[range.clone()].iter().sum::<f64>() / range.len() as f64
+    };
+    let (len_first, len_last) = (
+        mean("episode_length", 0..20),
+        mean("episode_length", 280..300),
+    );
+    let (falls_first, falls_last) = (mean("falls", 0..20), mean("falls", 280..300));
+    let (task_first, task_last) = (mean("task_reward", 0..20), mean("task_reward", 280..300));
+    let pose_last = mean("pose_error", 280..300);
+    eprintln!(
+        "episode length {len_first:.1} → {len_last:.1}, falls {falls_first:.1} → {falls_last:.1}, \
+         task reward {task_first:.3} → {task_last:.3}, pose error {pose_last:.3} rad"
+    );
+    assert!(
+        len_last > 1.4 * len_first,
+        "episodes did not lengthen: {len_first:.1} → {len_last:.1} steps"
+    );
+    assert!(
+        falls_last < 0.75 * falls_first,
+        "falls did not drop: {falls_first:.1} → {falls_last:.1} per iteration"
+    );
+    assert!(
+        task_last > task_first + 0.03,
+        "task reward did not rise: {task_first:.3} → {task_last:.3}"
+    );
+    assert!(pose_last < 0.2, "pose error {pose_last:.3} rad");
+    let _ = std::fs::remove_dir_all(root);
+}
