@@ -256,6 +256,10 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
+/// Samples a run trains for when no budget is given: about 50 minutes on two cores at the
+/// default configuration's 5,000 samples per second.
+pub const DEFAULT_SAMPLES: u64 = 15_000_000;
+
 impl Default for RunConfig {
     /// What learns best on a 2-core CPU (see `configs/default.toml`, which lists the same
     /// values with their documentation).
@@ -265,14 +269,14 @@ impl Default for RunConfig {
             env: EnvSection::default(),
             balancer: BalancerOverrides::default(),
             train: TrainConfig {
-                budget: amp::Budget::Iterations(500),
+                budget: amp::Budget::Samples(DEFAULT_SAMPLES),
                 steps_per_env: 32,
                 actor_hidden: vec![256, 256],
                 critic_hidden: vec![256, 256],
                 disc_hidden: vec![256, 256],
                 minibatch_size: 1024,
                 epochs: 2,
-                disc_lr: 1e-4,
+                disc_lr: 1e-5,
                 disc_minibatch_size: 256,
                 disc_updates_per_iteration: 2,
                 replay_capacity: 100_000,
