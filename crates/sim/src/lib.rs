@@ -14,9 +14,9 @@
 //! PyPI's pybullet wheel).
 //!
 //! On top of that it is the imitation environment ([`mod@env`]): [`Env`] runs one humanoid against
-//! one clip — reference state initialisation, 28 PD targets per 30 Hz action, DeepMimic's
-//! imitation reward, early termination on non-foot ground contact, time-outs reported apart
-//! from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame
+//! one clip — reference state initialisation, 28 PD targets (or corrections to the clip's
+//! pose) per 30 Hz action, DeepMimic's imitation reward, early termination on non-foot ground
+//! contact, time-outs reported apart from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame
 //! ([`AMP_FRAME_DIM`], [`AMP_OBS_DIM`]); [`ReferenceSampler`] draws reference AMP samples from
 //! a clip through the same feature code; [`VecEnv`] steps many environments on a thread pool,
 //! seeded per environment so that a run does not depend on the thread count.

@@ -4,11 +4,14 @@
 //!
 //! The physics runs at the model's step (1/120 s). An action holds for
 //! [`EnvConfig::substeps`] physics steps (4, so the policy acts at 30 Hz). An action is
-//! [`ACTION_DIM`] = 28 **PD targets in radians**, one per position actuator in actuator order
-//! (actuator `i` drives `qpos[7 + i]`, see the crate docs): the policy outputs targets
-//! directly, not offsets from the reference pose and not normalised values. Each target is
-//! clamped into its hinge's range before it is written to `ctrl` (a target past a limit would
-//! only push into the limit); the PD torque is limited by the model's `forcerange`.
+//! [`ACTION_DIM`] = 28 numbers in radians, one per position actuator in actuator order
+//! (actuator `i` drives `qpos[7 + i]`, see the crate docs), not normalised. By
+//! [`EnvConfig::action_offset`] they are the **PD targets** themselves
+//! ([`ActionOffset::None`], DeepMimic's and AMP's form, the default here) or **corrections**
+//! added to the clip's hinge angles at the end of the step ([`ActionOffset::Reference`]). Each
+//! target is clamped into its hinge's range before it is written to `ctrl` (a target past a
+//! limit would only push into the limit); the PD torque is limited by the model's
+//! `forcerange`.
 //!
 //! # Episodes
 //!
@@ -23,8 +26,9 @@
 //! by [`Clip::cycle_offset`] per cycle).
 //!
 //! An episode ends with [`Done::Failure`] when a body other than the feet touches the floor
-//! (checked after every physics step), when the state becomes non-finite, or when MuJoCo
-//! reports a bad state; it ends with [`Done::TimeLimit`] after [`EnvConfig::episode_seconds`]
+//! (checked after every physics step), when the state becomes non-finite, when MuJoCo
+//! reports a bad state, or (with [`EnvConfig::max_root_distance`]) when the root is farther
+//! than that from the reference root, horizontally; it ends with [`Done::TimeLimit`] after [`EnvConfig::episode_seconds`]
 //! (default 10 s, half of DeepMimic's 20 s: ten seconds hold eight walk cycles, and shorter
 //! episodes give more random starts per sample on two cores), and at the end of a clip that
 //! does not loop. A failure on the last step is reported as a failure. Trainers bootstrap the
