@@ -7,7 +7,7 @@
 //! [`ACTION_DIM`] = 28 numbers in radians, one per position actuator in actuator order
 //! (actuator `i` drives `qpos[7 + i]`, see the crate docs), not normalised. By
 //! [`EnvConfig::action_offset`] they are the **PD targets** themselves
-//! ([`ActionOffset::None`], DeepMimic's and AMP's form, the default here) or **corrections**
+//! ([`ActionOffset::None`], DeepMimic's and AMP's form, this crate's default) or **corrections**
 //! added to the clip's hinge angles at the end of the step ([`ActionOffset::Reference`]). Each
 //! target is clamped into its hinge's range before it is written to `ctrl` (a target past a
 //! limit would only push into the limit); the PD torque is limited by the model's
