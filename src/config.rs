@@ -329,8 +329,8 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// Samples a run trains for when no budget is given: about 50 minutes on two cores at the
-/// default configuration's 5,000 samples per second.
+/// Samples a run trains for when no budget is given: about 35 minutes on two cores at the
+/// default configuration's 7,000–8,000 samples per second.
 pub const DEFAULT_SAMPLES: u64 = 15_000_000;
 
 impl Default for RunConfig {
