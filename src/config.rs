@@ -60,97 +60,9 @@ pub struct EnvSection {
     pub max_root_distance: Option<f64>,
     /// What the policy's actions are added to: `none` (the actions are the PD targets) or
     /// `reference` (the clip's pose at the end of the step).
-    pub action_offset: ActionOffset,
-    /// The imitation (task) reward's weights and scales.
-    pub reward: RewardSection,
-}
-
-/// The weights and scales of the imitation reward `Σ w·exp(−k·E)` over its pose, velocity,
-/// end-effector and centre-of-mass terms (DeepMimic's by default; see `sim::RewardConfig`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardSection {
-    pub pose_weight: f64,
-    pub velocity_weight: f64,
-    pub end_effector_weight: f64,
-    pub com_weight: f64,
-    pub pose_scale: f64,
-    pub velocity_scale: f64,
-    pub end_effector_scale: f64,
-    pub com_scale: f64,
-    /// What the centre-of-mass term compares: `velocity` (DeepMimic's code) or `position`
-    /// (DeepMimic's paper; in the world frame, so it also pulls a drifting heading back).
-    pub com_term: ComTerm,
-}
-
-/// [`sim::env::ComTerm`] as the config spells it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ComTerm {
-    /// Centre-of-mass velocity.
-    Velocity,
-    /// Centre-of-mass position.
-    Position,
-}
-
-impl Default for RewardSection {
-    fn default() -> Self {
-        let r = sim::RewardConfig::default();
-        RewardSection {
-            pose_weight: r.pose_weight,
-            velocity_weight: r.velocity_weight,
-            end_effector_weight: r.end_effector_weight,
-            com_weight: r.com_weight,
-            pose_scale: r.pose_scale,
-            velocity_scale: r.velocity_scale,
-            end_effector_scale: r.end_effector_scale,
-            com_scale: r.com_scale,
-            com_term: match r.com_term {
-                sim::env::ComTerm::Velocity => ComTerm::Velocity,
-                sim::env::ComTerm::Position => ComTerm::Position,
-            },
-        }
-    }
-}
-
-impl RewardSection {
-    /// `base` with these weights and scales.
-    fn apply(&self, base: sim::RewardConfig) -> sim::RewardConfig {
-        sim::RewardConfig {
-            pose_weight: self.pose_weight,
-            velocity_weight: self.velocity_weight,
-            end_effector_weight: self.end_effector_weight,
-            com_weight: self.com_weight,
-            pose_scale: self.pose_scale,
-            velocity_scale: self.velocity_scale,
-            end_effector_scale: self.end_effector_scale,
-            com_scale: self.com_scale,
-            com_term: match self.com_term {
-                ComTerm::Velocity => sim::env::ComTerm::Velocity,
-                ComTerm::Position => sim::env::ComTerm::Position,
-            },
-            ..base
-        }
-    }
-}
-
-/// [`sim::ActionOffset`] as the config spells it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ActionOffset {
-    /// The actions are the PD targets.
-    None,
-    /// The actions are added to the reference pose.
-    Reference,
-}
-
-impl From<ActionOffset> for sim::ActionOffset {
-    fn from(offset: ActionOffset) -> Self {
-        match offset {
-            ActionOffset::None => sim::ActionOffset::None,
-            ActionOffset::Reference => sim::ActionOffset::Reference,
-        }
-    }
+    pub action_offset: sim::ActionOffset,
+    /// The imitation (task) reward's weights, scales and centre-of-mass term.
+    pub reward: sim::RewardConfig,
 }
 
 impl Default for EnvSection {
@@ -160,8 +72,8 @@ impl Default for EnvSection {
             episode_seconds: env.episode_seconds,
             early_termination: env.early_termination,
             max_root_distance: env.max_root_distance,
-            action_offset: ActionOffset::Reference,
-            reward: RewardSection::default(),
+            action_offset: sim::ActionOffset::Reference,
+            reward: env.reward,
         }
     }
 }
@@ -180,8 +92,8 @@ impl EnvSection {
             early_termination: self.early_termination,
             // Evaluation measures how far the character strays; it does not cut it short.
             max_root_distance: self.max_root_distance.filter(|_| !evaluation),
-            action_offset: self.action_offset.into(),
-            reward: self.reward.apply(base.reward),
+            action_offset: self.action_offset,
+            reward: self.reward,
             ..base
         }
     }
@@ -508,13 +420,13 @@ mod tests {
         std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
         assert_eq!(
             RunConfig::from_run_file(&path).unwrap().env.action_offset,
-            ActionOffset::None
+            sim::ActionOffset::None
         );
         // A run that states its offset keeps it.
         std::fs::write(&path, RunConfig::default().to_toml()).unwrap();
         assert_eq!(
             RunConfig::from_run_file(&path).unwrap().env.action_offset,
-            ActionOffset::Reference
+            sim::ActionOffset::Reference
         );
         let _ = std::fs::remove_dir_all(dir);
     }

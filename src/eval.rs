@@ -84,11 +84,11 @@ struct EvalFile {
     drift_per_10m: Option<f64>,
 }
 
-/// `stride eval`: scores the checkpoint, prints the figures and writes them to the run
-/// directory.
 /// Environments stepped together at most; more episodes than this run in rounds.
 const MAX_EVAL_ENVS: usize = 256;
 
+/// `stride eval`: scores the checkpoint, prints the figures and writes them to the run
+/// directory.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if args.episodes == 0 {
         return Err(bad_input("--episodes must be at least 1"));

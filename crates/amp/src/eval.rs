@@ -176,8 +176,8 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
     /// Runs `env` (which may be the training environment's twin with other settings, e.g. no
     /// random starts) with the mean action until `episodes` episodes have finished or each
     /// environment has taken `max_steps` steps. Environment `e` contributes its first
-    /// `episodes / n` episodes (one more for the first `episodes % n`), whatever their length. Learning state is not touched: the
-    /// normalisers are read, not updated.
+    /// `episodes / n` episodes (one more for the first `episodes % n`), whatever their
+    /// length. Learning state is not touched: the normalisers are read, not updated.
     ///
     /// # Errors
     ///

@@ -212,6 +212,8 @@ pub struct EnvConfig {
 
 /// What the policy's action is added to before it becomes the PD targets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum ActionOffset {
     /// The action is the PD targets (DeepMimic, AMP).
     #[default]

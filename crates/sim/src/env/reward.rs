@@ -32,6 +32,8 @@ use super::features::{Data, Snapshot};
 
 /// Which centre-of-mass quantity the fourth reward term compares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum ComTerm {
     /// World COM velocity (DeepMimic's code).
     Velocity,
@@ -41,6 +43,8 @@ pub enum ComTerm {
 
 /// How the pose and velocity errors weight the joints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum JointWeighting {
     /// DeepMimic's `DiffWeight`s, normalised to sum to 1.
     DeepMimic,
@@ -50,6 +54,8 @@ pub enum JointWeighting {
 
 /// Weights and scales of the imitation reward.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct RewardConfig {
     /// Weight of the joint-rotation term (0.65).
     pub pose_weight: f64,
