@@ -32,8 +32,11 @@
 
   Control. `position` actuators (PD targets in radians) with kp = DeepMimic Kp; the derivative
   term is joint damping = DeepMimic Kd (integrated implicitly by the Euler integrator);
-  forcerange = DeepMimic TorqueLim. No `stiffness` (it would be a passive spring to zero).
-  Controls are unbounded: the trainer decides how targets are limited.
+  forcerange = DeepMimic TorqueLim, with forcelimited="false": stride's environment bounds the
+  whole PD torque kp(target - q) - kd qdot by it, as DeepMimic does, by moving the target each
+  physics step (MuJoCo's own clamp would bound the proportional part alone and leave the
+  damping unbounded). No `stiffness` (it would be a passive spring to zero). Controls are
+  unbounded: the trainer decides how targets are limited.
 
   Contacts. Only body-versus-floor contacts are generated: body geoms have contype 1 and
   conaffinity 0, the floor has both 1.
@@ -51,7 +54,7 @@
     <joint type="hinge" armature="0.01"/>
     <geom contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001"
           rgba="0.4706 0.549 0.6863 1"/>
-    <position forcelimited="true"/>
+    <position forcelimited="false"/>
     <!-- PD gains and torque limits per DeepMimic joint (Kp, Kd, TorqueLim). -->
     <default class="chest">
       <joint damping="100"/>

@@ -61,6 +61,9 @@ pub struct EnvSection {
     /// What the policy's actions are added to: `none` (the actions are the PD targets) or
     /// `reference` (the clip's pose at the end of the step).
     pub action_offset: sim::ActionOffset,
+    /// What the joints' torque limits bound: `total` (the whole PD torque, DeepMimic's) or
+    /// `proportional` (the proportional part; the damping is unbounded).
+    pub torque_limit: sim::TorqueLimit,
     /// The imitation (task) reward's weights, scales and centre-of-mass term.
     pub reward: sim::RewardConfig,
 }
@@ -73,6 +76,7 @@ impl Default for EnvSection {
             early_termination: env.early_termination,
             max_root_distance: env.max_root_distance,
             action_offset: sim::ActionOffset::Reference,
+            torque_limit: env.torque_limit,
             reward: env.reward,
         }
     }
@@ -93,6 +97,7 @@ impl EnvSection {
             // Evaluation measures how far the character strays; it does not cut it short.
             max_root_distance: self.max_root_distance.filter(|_| !evaluation),
             action_offset: self.action_offset,
+            torque_limit: self.torque_limit,
             reward: self.reward,
             ..base
         }
@@ -178,10 +183,12 @@ impl BalancerOverrides {
             }
         };
         let mut config = match (self.bounds, motion) {
-            (Some(bounds), _) => BalancerConfig {
-                bounds,
-                ..BalancerConfig::preset(scheme, bounds)
-            },
+            (Some(bounds), _) => {
+                // Explicit bounds win over the preset's own (`smoothing` has [0.3, 0.7]).
+                let mut config = BalancerConfig::preset(scheme, bounds);
+                config.bounds = bounds;
+                config
+            }
             (None, Some(motion)) => BalancerConfig::for_motion(scheme, motion).map_err(|e| {
                 bad_input(format!(
                     "{e} ({} MIN,MAX)",
@@ -286,7 +293,8 @@ impl RunConfig {
 
     /// A run directory's `config.toml`. Every key of the run's own version is in it; a key
     /// added since takes the value that reproduces what that version did, not today's
-    /// default: runs written before `env.action_offset` existed trained on absolute targets.
+    /// default: runs written before `env.action_offset` existed trained on absolute targets,
+    /// and runs written before `env.torque_limit` existed with the proportional limit.
     pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
@@ -296,6 +304,8 @@ impl RunConfig {
         if let Some(toml::Value::Table(env)) = table.get_mut("env") {
             env.entry("action_offset")
                 .or_insert_with(|| toml::Value::String("none".into()));
+            env.entry("torque_limit")
+                .or_insert_with(|| toml::Value::String("proportional".into()));
         }
         RunConfig::from_toml(&toml::to_string(&table)?, &source)
     }
@@ -413,21 +423,18 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("config.toml");
         let mut legacy = RunConfig::default().to_table();
-        legacy["env"]
-            .as_table_mut()
-            .unwrap()
-            .remove("action_offset");
+        let env = legacy["env"].as_table_mut().unwrap();
+        env.remove("action_offset");
+        env.remove("torque_limit");
         std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
-        assert_eq!(
-            RunConfig::from_run_file(&path).unwrap().env.action_offset,
-            sim::ActionOffset::None
-        );
-        // A run that states its offset keeps it.
+        let old = RunConfig::from_run_file(&path).unwrap().env;
+        assert_eq!(old.action_offset, sim::ActionOffset::None);
+        assert_eq!(old.torque_limit, sim::TorqueLimit::Proportional);
+        // A run that states its offset and limit keeps them.
         std::fs::write(&path, RunConfig::default().to_toml()).unwrap();
-        assert_eq!(
-            RunConfig::from_run_file(&path).unwrap().env.action_offset,
-            sim::ActionOffset::Reference
-        );
+        let new = RunConfig::from_run_file(&path).unwrap().env;
+        assert_eq!(new.action_offset, sim::ActionOffset::Reference);
+        assert_eq!(new.torque_limit, sim::TorqueLimit::Total);
         let _ = std::fs::remove_dir_all(dir);
     }
 

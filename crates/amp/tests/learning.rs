@@ -4,7 +4,7 @@
 mod common;
 
 use amp::{Budget, IterationMetrics, Trainer};
-use common::{PointMass, task_only, toy_config};
+use common::{PointMass, fixed_weight, task_only, toy_config};
 
 fn mean_task_reward(metrics: &[IterationMetrics]) -> f64 {
     metrics.iter().map(|m| m.task_reward).sum::<f64>() / metrics.len() as f64
@@ -69,10 +69,7 @@ fn ppo_learns_the_point_mass_task() {
 fn style_reward_alone_imitates_the_reference() {
     let config = amp::TrainConfig {
         budget: Budget::Iterations(100),
-        balancer: Some(balancer::BalancerConfig {
-            fixed_alpha: Some(0.0),
-            ..task_only()
-        }),
+        balancer: Some(fixed_weight(0.0)),
         ..toy_config()
     };
     let history = train(config, 7);

@@ -181,11 +181,18 @@ impl Humanoid {
                         "actuator `{act_name}` is not a position actuator (kp > 0, bias -kp·q)"
                     )));
                 }
-                let torque_limit = if model.actuator_forcelimited()[act] {
-                    let [lo, hi] = model.actuator_forcerange()[act];
-                    hi.min(-lo)
-                } else {
-                    f64::INFINITY
+                // The environment applies the limit to the whole PD torque itself
+                // (`TorqueLimit`); MuJoCo clamping the proportional part too would bound it
+                // twice.
+                if model.actuator_forcelimited()[act] {
+                    return Err(layout(format!(
+                        "actuator `{act_name}` is force-limited; give its torque limit as \
+                         `forcerange` with forcelimited=\"false\" (stride applies it)"
+                    )));
+                }
+                let torque_limit = match model.actuator_forcerange()[act] {
+                    [0.0, 0.0] => f64::INFINITY,
+                    [lo, hi] => hi.min(-lo),
                 };
                 let range = if model.jnt_limited()[id] {
                     model.jnt_range()[id]

@@ -79,7 +79,7 @@ mod wheel;
 pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose};
 pub use env::{
     ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Done, Env, EnvConfig, EnvError, OBS_DIM,
-    ReferenceSampler, ResetMode, RewardConfig, StepOutcome, VecEnv, VecEnvConfig,
+    ReferenceSampler, ResetMode, RewardConfig, StepOutcome, TorqueLimit, VecEnv, VecEnvConfig,
 };
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};

@@ -10,7 +10,7 @@ use sim::math::Quat;
 use sim::mujoco_rs::prelude::*;
 use sim::{
     ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Clip, Done, Env, EnvConfig, EnvError,
-    Humanoid, Joint, OBS_DIM, ResetMode, VecEnv, VecEnvConfig,
+    Humanoid, Joint, OBS_DIM, ResetMode, TorqueLimit, VecEnv, VecEnvConfig,
 };
 
 fn humanoid() -> Arc<Humanoid> {
@@ -596,5 +596,72 @@ fn straying_from_the_reference_root_ends_the_episode_as_a_failure() {
             .unwrap_err()
             .to_string();
         assert!(message.contains("max_root_distance"), "{message}");
+    }
+}
+
+/// The PD torque `kp·(ctrl − q) − kd·q̇` of actuator `act` in the state the last physics step
+/// started from (`qvel_before`), with MuJoCo's actuator force as the proportional part.
+fn pd_torque(env: &Env, act: usize, qvel_before: f64) -> (f64, f64) {
+    let info = &env.humanoid().actuators()[act];
+    let proportional = env.data().actuator_force()[act];
+    (proportional, proportional - info.kd * qvel_before)
+}
+
+#[test]
+fn the_torque_limit_bounds_the_whole_pd_torque_or_its_proportional_part() {
+    let h = humanoid();
+    let clip = common::standing_clip(1.0, true);
+    let shoulder = h.joint(Joint::RightShoulder).actuators.start;
+    let info = h.actuators()[shoulder].clone();
+    // The shoulder swings down at 6 rad/s toward a target 2 rad ahead (inside its range):
+    // the damping alone (kd·|q̇| = 240 N·m) is beyond the 100 N·m limit.
+    let (qpos, mut qvel) = clip_state(&h, &clip, 0.0);
+    qvel[info.qvel] = -6.0;
+    let mut ahead = [0.0f32; ACTION_DIM];
+    let mut env_of = |limit| {
+        let config = EnvConfig {
+            substeps: 1,
+            torque_limit: limit,
+            ..EnvConfig::eval()
+        };
+        let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+        env.set_state(&qpos, &qvel, 0.0).unwrap();
+        env.reference_targets(0.0, &mut ahead);
+        ahead[shoulder] = (env.data().qpos()[info.qpos] - 2.0) as f32;
+        env.step(&ahead).unwrap();
+        pd_torque(&env, shoulder, -6.0)
+    };
+    // DeepMimic's limit: the whole torque is at the limit, pushing the swing on; the
+    // proportional part alone is far beyond it, cancelling the damping.
+    let (proportional, total) = env_of(TorqueLimit::Total);
+    assert!((total + info.torque_limit).abs() < 1e-6, "total {total}");
+    assert!(proportional < -info.torque_limit - 200.0, "{proportional}");
+    // MuJoCo's actuator limit: the proportional part stops at the limit and the damping
+    // brakes the swing with 140 N·m net.
+    let (proportional, total) = env_of(TorqueLimit::Proportional);
+    assert!(
+        (proportional + info.torque_limit).abs() < 1e-6,
+        "{proportional}"
+    );
+    assert!(total > 100.0, "total {total}");
+    // Within the limit both leave the target alone: a target 1 mrad ahead at rest.
+    qvel[info.qvel] = 0.0;
+    for limit in [TorqueLimit::Total, TorqueLimit::Proportional] {
+        let config = EnvConfig {
+            substeps: 1,
+            torque_limit: limit,
+            ..EnvConfig::eval()
+        };
+        let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+        env.set_state(&qpos, &qvel, 0.0).unwrap();
+        env.reference_targets(0.0, &mut ahead);
+        let q = env.data().qpos()[info.qpos];
+        ahead[shoulder] = (q + 1e-3) as f32;
+        env.step(&ahead).unwrap();
+        let (proportional, _) = pd_torque(&env, shoulder, 0.0);
+        assert!(
+            (proportional - info.kp * (f64::from(ahead[shoulder]) - q)).abs() < 1e-6,
+            "{limit:?}: {proportional}"
+        );
     }
 }

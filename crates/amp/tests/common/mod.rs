@@ -213,8 +213,13 @@ pub fn toy_config() -> TrainConfig {
 
 /// Task reward only (α = 1): PPO alone.
 pub fn task_only() -> balancer::BalancerConfig {
-    balancer::BalancerConfig {
-        fixed_alpha: Some(1.0),
-        ..balancer::BalancerConfig::preset(balancer::Scheme::Fixed, balancer::Bounds::UNBOUNDED)
-    }
+    fixed_weight(1.0)
+}
+
+/// A fixed task weight α throughout.
+pub fn fixed_weight(alpha: f32) -> balancer::BalancerConfig {
+    let mut config =
+        balancer::BalancerConfig::preset(balancer::Scheme::Fixed, balancer::Bounds::UNBOUNDED);
+    config.fixed_alpha = Some(alpha);
+    config
 }

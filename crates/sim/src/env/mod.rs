@@ -206,8 +206,26 @@ pub struct EnvConfig {
     pub max_root_distance: Option<f64>,
     /// What an action's PD targets are relative to.
     pub action_offset: ActionOffset,
+    /// Which part of the PD torque the actuators' torque limits bound.
+    pub torque_limit: TorqueLimit,
     /// The imitation reward.
     pub reward: RewardConfig,
+}
+
+/// Which part of a joint's PD torque `kp·(target − q) − kd·q̇` its torque limit bounds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum TorqueLimit {
+    /// The whole torque, as DeepMimic clips it: a fast joint's damping uses up the limit only
+    /// as far as the target does not lead it. The target is held, each physics step, where
+    /// the torque is at the limit.
+    #[default]
+    Total,
+    /// The proportional part alone, as a MuJoCo `position` actuator's `forcerange` bounds it;
+    /// the damping (joint damping) is unbounded on top. A joint then cannot move faster than
+    /// `limit / kd` (2.5 rad/s for a shoulder), whatever its target.
+    Proportional,
 }
 
 /// What the policy's action is added to before it becomes the PD targets.
@@ -232,6 +250,7 @@ impl Default for EnvConfig {
             early_termination: true,
             max_root_distance: None,
             action_offset: ActionOffset::None,
+            torque_limit: TorqueLimit::Total,
             reward: RewardConfig::default(),
         }
     }
@@ -309,6 +328,8 @@ pub struct Env {
     scratch: ClipScratch,
     joint_weights: [f64; 13],
     ctrl_range: Vec<[f64; 2]>,
+    /// This step's PD targets, before the torque limit (one per actuator).
+    targets: [f64; ACTION_DIM],
     /// Motion time at the last reset.
     start_time: f64,
     /// Physics steps since the last reset.
@@ -389,6 +410,7 @@ impl Env {
             scratch: ClipScratch::new(&humanoid),
             joint_weights: reward::joint_weights(config.reward.joint_weighting),
             ctrl_range,
+            targets: [0.0; ACTION_DIM],
             humanoid,
             clip,
             config,
@@ -659,14 +681,14 @@ impl Env {
             self.reference_hinges(self.motion_time() + self.policy_dt(), &mut offset);
         }
         {
-            let ctrl = self.sim.ctrl_mut();
-            for (((c, &a), range), o) in ctrl
+            for (((t, &a), range), o) in self
+                .targets
                 .iter_mut()
                 .zip(action)
                 .zip(&self.ctrl_range)
                 .zip(offset)
             {
-                *c = (a as f64 + o).clamp(range[0], range[1]);
+                *t = (a as f64 + o).clamp(range[0], range[1]);
             }
         }
         self.amp_prev = self.amp_frame;
@@ -674,6 +696,7 @@ impl Env {
         let mut failed = false;
         let mut broken = false;
         for _ in 0..self.config.substeps {
+            self.set_limited_controls();
             self.sim.step();
             self.physics_steps += 1;
             if features::instability_warnings(&self.sim) != warnings_before
@@ -723,6 +746,28 @@ impl Env {
             pose_error: pose_error as f32,
             terms,
         }
+    }
+
+    /// Writes this step's targets into the controls, each moved as far toward the joint's
+    /// angle as keeps its PD torque within the torque limit ([`TorqueLimit`]). The model's
+    /// actuators are not force-limited themselves, so this is the only limit.
+    fn set_limited_controls(&mut self) {
+        let total = self.config.torque_limit == TorqueLimit::Total;
+        let (qpos, qvel) = (self.sim.qpos(), self.sim.qvel());
+        let mut limited = [0.0f64; ACTION_DIM];
+        for ((out, &target), act) in limited
+            .iter_mut()
+            .zip(&self.targets)
+            .zip(self.humanoid.actuators())
+        {
+            let q = qpos[act.qpos];
+            // kp·(c − q) − [total] kd·q̇ ∈ [−limit, limit], solved for the control c.
+            let damping = if total { act.kd * qvel[act.qvel] } else { 0.0 };
+            let reach = act.torque_limit / act.kp;
+            let lead = damping / act.kp;
+            *out = target.clamp(q + lead - reach, q + lead + reach);
+        }
+        self.sim.ctrl_mut().copy_from_slice(&limited);
     }
 
     /// Reads the snapshot, observation and AMP frame of the simulated state (after the
