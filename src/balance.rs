@@ -132,12 +132,12 @@ fn parse_trace(text: &str, source: &str) -> anyhow::Result<(csv::StringRecord, V
             })
         };
         let progress = progress_column.map(number).transpose()?;
-        let rewards = IterationRewards {
-            task_abs: number(required[0])?,
-            style_abs: number(required[1])?,
-            style_mean: number(required[2])?,
-            progress: progress.unwrap_or(f32::NAN),
-        };
+        let rewards = IterationRewards::new(
+            number(required[0])?,
+            number(required[1])?,
+            number(required[2])?,
+            progress.unwrap_or(f32::NAN),
+        );
         parsed.push(Row {
             line,
             fields,

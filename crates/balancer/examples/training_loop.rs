@@ -1,7 +1,7 @@
 //! How a trainer uses the balancer: once per iteration, hand it the batch means of the task and
 //! style rewards, then mix the whole batch with the α it returns.
 //!
-//! Run with `cargo run -p balancer --example training_loop`.
+//! Run with `cargo run -p stride-balancer --example training_loop`.
 
 use balancer::{Balancer, BalancerConfig, IterationRewards, Scheme, mix};
 

@@ -7,7 +7,9 @@ use std::str::FromStr;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Bounds {
+    /// The lowest α allowed.
     pub min: f32,
+    /// The highest α allowed.
     pub max: f32,
 }
 
@@ -15,6 +17,7 @@ impl Bounds {
     /// No clipping: [0, 1].
     pub const UNBOUNDED: Bounds = Bounds { min: 0.0, max: 1.0 };
 
+    /// `[min, max]` (checked by [`BalancerConfig::validate`], not here).
     pub const fn new(min: f32, max: f32) -> Self {
         Self { min, max }
     }
@@ -52,6 +55,7 @@ impl fmt::Display for Bounds {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+#[non_exhaustive]
 pub enum Scheme {
     /// Baseline AMP: α = 0.5 throughout.
     Fixed,
@@ -68,8 +72,8 @@ pub enum Scheme {
 }
 
 impl Scheme {
-    /// Every scheme, in the order reports list them.
-    pub const ALL: [Scheme; 6] = [
+    /// Every scheme, in the order reports list them (a slice: schemes may be added).
+    pub const ALL: &'static [Scheme] = &[
         Scheme::Fixed,
         Scheme::Basic,
         Scheme::Bounded,
@@ -125,15 +129,28 @@ impl FromStr for Scheme {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Scheme::ALL
-            .into_iter()
+            .iter()
+            .copied()
             .find(|scheme| scheme.name() == s)
             .ok_or_else(|| UnknownScheme(s.to_owned()))
     }
 }
 
-/// Every number of the update. Presets fill it in; any field may then be changed.
+/// Every number of the update. Presets fill it in; any field may then be changed:
+///
+/// ```
+/// use balancer::{BalancerConfig, Bounds, Scheme};
+///
+/// let mut config = BalancerConfig::preset(Scheme::Full, Bounds::new(0.25, 0.65));
+/// config.temperature = 3.0;
+/// assert!(config.validate().is_ok());
+/// ```
+///
+/// New schemes may add fields, so a configuration is made from a preset, not written as a
+/// literal, outside this crate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[non_exhaustive]
 pub struct BalancerConfig {
     /// When set, α is this weight at every update (the `fixed` baseline).
     pub fixed_alpha: Option<f32>,
@@ -282,17 +299,26 @@ impl BalancerConfig {
 
 /// A configuration the balancer cannot run.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum ConfigError {
     /// A field holds a value outside its range.
     Field {
+        /// The field's name (`bounds.min` for a field of a field).
         field: &'static str,
+        /// Its value.
         value: f32,
+        /// What it may be, in words.
         expected: &'static str,
     },
     /// `bounds.min` > `bounds.max`.
     BoundsOrder(Bounds),
     /// The scheme clips to motion bounds, and the motion has none built in.
-    NoMotionBounds { scheme: Scheme, motion: String },
+    NoMotionBounds {
+        /// The scheme asked for.
+        scheme: Scheme,
+        /// The motion's name.
+        motion: String,
+    },
 }
 
 impl ConfigError {

@@ -51,14 +51,31 @@
 //! * `serde`: `Serialize`/`Deserialize` for the configuration and the balancer state (for
 //!   configs and checkpoints).
 
+#![deny(missing_docs)]
+
+// The README's example runs as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
+#[cfg(feature = "ndarray")]
+mod arrays;
 mod config;
 mod mixing;
 
+#[cfg(feature = "ndarray")]
+pub use arrays::mix_arrays;
 pub use config::{BalancerConfig, Bounds, ConfigError, Scheme, UnknownScheme};
 pub use mixing::mix;
 
 /// What the balancer needs from one training iteration: batch means and the training progress.
+///
+/// Build it with [`IterationRewards::from_batch`] from the per-step rewards (or
+/// `from_arrays` with the `ndarray` feature), or with [`IterationRewards::new`] from means a
+/// trainer already has. The struct may gain fields (e.g. variances for schemes to come), so it
+/// cannot be written as a literal outside this crate.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct IterationRewards {
     /// Mean of `|r_t|` over the iteration's steps.
     pub task_abs: f32,
@@ -70,22 +87,55 @@ pub struct IterationRewards {
     pub progress: f32,
 }
 
-impl IterationRewards {
-    /// Batch means of per-step task and style rewards (empty batches give zeros).
-    pub fn from_batch(task: &[f32], style: &[f32], progress: f32) -> Self {
-        let mean = |xs: &[f32], f: fn(f32) -> f32| {
-            if xs.is_empty() {
-                0.0
-            } else {
-                (xs.iter().map(|&x| f64::from(f(x))).sum::<f64>() / xs.len() as f64) as f32
-            }
-        };
+/// The means of one reward over a batch, accumulated in f64 in one pass.
+pub(crate) struct RewardStats {
+    abs_mean: f32,
+    mean: f32,
+}
+
+impl RewardStats {
+    pub(crate) fn of(rewards: impl Iterator<Item = f32>) -> Self {
+        let (mut count, mut abs_sum, mut sum) = (0usize, 0.0f64, 0.0f64);
+        for r in rewards {
+            count += 1;
+            abs_sum += f64::from(r.abs());
+            sum += f64::from(r);
+        }
+        if count == 0 {
+            return Self {
+                abs_mean: 0.0,
+                mean: 0.0,
+            };
+        }
         Self {
-            task_abs: mean(task, f32::abs),
-            style_abs: mean(style, f32::abs),
-            style_mean: mean(style, |x| x),
+            abs_mean: (abs_sum / count as f64) as f32,
+            mean: (sum / count as f64) as f32,
+        }
+    }
+}
+
+impl IterationRewards {
+    /// The four statistics as they are (checked when the balancer folds them in).
+    pub fn new(task_abs: f32, style_abs: f32, style_mean: f32, progress: f32) -> Self {
+        Self {
+            task_abs,
+            style_abs,
+            style_mean,
             progress,
         }
+    }
+
+    /// Batch means of per-step task and style rewards (empty batches give zeros).
+    pub fn from_batch(task: &[f32], style: &[f32], progress: f32) -> Self {
+        Self::from_stats(
+            RewardStats::of(task.iter().copied()),
+            RewardStats::of(style.iter().copied()),
+            progress,
+        )
+    }
+
+    pub(crate) fn from_stats(task: RewardStats, style: RewardStats, progress: f32) -> Self {
+        Self::new(task.abs_mean, style.abs_mean, style.mean, progress)
     }
 
     fn check(&self) -> Result<(), InputError> {
@@ -130,11 +180,22 @@ impl IterationRewards {
 /// Why an update was refused. The balancer's state is unchanged (only [`Balancer::skipped`]
 /// counts the refusal), so α keeps its last value.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum InputError {
     /// A reward statistic or the progress is NaN or infinite.
-    NonFinite { field: &'static str, value: f32 },
+    NonFinite {
+        /// The field of [`IterationRewards`] that holds it.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
     /// A magnitude (`task_abs` or `style_abs`) is negative.
-    NegativeMagnitude { field: &'static str, value: f32 },
+    NegativeMagnitude {
+        /// The field of [`IterationRewards`] that holds it.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
     /// The progress lies outside [0, 1].
     ProgressOutOfRange(f32),
 }
@@ -159,6 +220,7 @@ impl std::error::Error for InputError {}
 
 /// The result of one update.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Update {
     /// The task weight to mix this iteration's rewards with.
     pub alpha: f32,

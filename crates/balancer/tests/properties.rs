@@ -5,11 +5,8 @@ use proptest::prelude::*;
 
 fn rewards() -> impl Strategy<Value = IterationRewards> {
     (0.0f32..10.0, 0.0f32..10.0, -5.0f32..5.0, 0.0f32..=1.0).prop_map(
-        |(task_abs, style_abs, style_mean, progress)| IterationRewards {
-            task_abs,
-            style_abs,
-            style_mean,
-            progress,
+        |(task_abs, style_abs, style_mean, progress)| {
+            IterationRewards::new(task_abs, style_abs, style_mean, progress)
         },
     )
 }
@@ -68,7 +65,7 @@ proptest! {
             Balancer::new(config).unwrap(),
             Balancer::new(config).unwrap(),
         );
-        let at = |task_abs, style_abs| IterationRewards { task_abs, style_abs, style_mean: 0.0, progress: 0.0 };
+        let at = |task_abs, style_abs| IterationRewards::new(task_abs, style_abs, 0.0, 0.0);
         for (x, y) in trace {
             let forward = ab.update(at(x, y)).unwrap().alpha_raw;
             let swapped = ba.update(at(y, x)).unwrap().alpha_raw;
@@ -83,7 +80,7 @@ proptest! {
         task in 0.01f32..10.0, style in 0.01f32..10.0, scale in 0.1f32..100.0,
     ) {
         let config = BalancerConfig::for_motion(Scheme::Bounded, "walk").unwrap();
-        let at = |task_abs, style_abs| IterationRewards { task_abs, style_abs, style_mean: 0.0, progress: 0.0 };
+        let at = |task_abs, style_abs| IterationRewards::new(task_abs, style_abs, 0.0, 0.0);
         let a = Balancer::new(config).unwrap().update(at(task, style)).unwrap().alpha_raw;
         let b = Balancer::new(config).unwrap().update(at(task * scale, style * scale)).unwrap().alpha_raw;
         prop_assert!((a - b).abs() < 1e-5);

@@ -31,12 +31,12 @@ fn replay(config: BalancerConfig) -> Vec<(f32, f32)> {
         .enumerate()
         .map(|(k, &(task_abs, style_abs, style_mean))| {
             let u = balancer
-                .update(IterationRewards {
+                .update(IterationRewards::new(
                     task_abs,
                     style_abs,
                     style_mean,
-                    progress: k as f32 / TRACE.len() as f32,
-                })
+                    k as f32 / TRACE.len() as f32,
+                ))
                 .unwrap();
             (u.alpha_raw, u.alpha)
         })
@@ -175,12 +175,7 @@ fn other_motions_need_bounds_for_motion_bound_schemes() {
     let custom = BalancerConfig::preset(Scheme::Full, Bounds::new(0.25, 0.35));
     let mut balancer = Balancer::new(custom).unwrap();
     let u = balancer
-        .update(IterationRewards {
-            task_abs: 0.01,
-            style_abs: 1.0,
-            style_mean: 1.0,
-            progress: 0.0,
-        })
+        .update(IterationRewards::new(0.01, 1.0, 1.0, 0.0))
         .unwrap();
     assert_eq!(u.alpha, 0.35);
 }
@@ -188,7 +183,7 @@ fn other_motions_need_bounds_for_motion_bound_schemes() {
 #[test]
 fn scheme_names_round_trip_and_unknown_names_list_the_valid_ones() {
     for scheme in Scheme::ALL {
-        assert_eq!(scheme.name().parse::<Scheme>().unwrap(), scheme);
+        assert_eq!(scheme.name().parse::<Scheme>().unwrap(), *scheme);
     }
     let err = "adaptive".parse::<Scheme>().unwrap_err().to_string();
     assert!(
@@ -199,35 +194,15 @@ fn scheme_names_round_trip_and_unknown_names_list_the_valid_ones() {
 #[test]
 fn non_finite_input_is_refused_and_alpha_is_kept() {
     let mut balancer = Balancer::new(preset(Scheme::Full, "jog")).unwrap();
-    let good = IterationRewards {
-        task_abs: 0.5,
-        style_abs: 0.5,
-        style_mean: 0.5,
-        progress: 0.5,
-    };
+    let good = IterationRewards::new(0.5, 0.5, 0.5, 0.5);
     balancer.update(good).unwrap();
     let before = balancer;
     for bad in [
-        IterationRewards {
-            task_abs: f32::NAN,
-            ..good
-        },
-        IterationRewards {
-            style_abs: f32::INFINITY,
-            ..good
-        },
-        IterationRewards {
-            style_mean: f32::NEG_INFINITY,
-            ..good
-        },
-        IterationRewards {
-            task_abs: -0.1,
-            ..good
-        },
-        IterationRewards {
-            progress: 1.5,
-            ..good
-        },
+        with(good, |x| x.task_abs = f32::NAN),
+        with(good, |x| x.style_abs = f32::INFINITY),
+        with(good, |x| x.style_mean = f32::NEG_INFINITY),
+        with(good, |x| x.task_abs = -0.1),
+        with(good, |x| x.progress = 1.5),
     ] {
         let err = balancer.update(bad).unwrap_err();
         assert!(!err.to_string().is_empty());
@@ -246,92 +221,26 @@ fn non_finite_input_is_refused_and_alpha_is_kept() {
 fn every_bad_field_is_named() {
     let base = preset(Scheme::Full, "walk");
     let cases: Vec<(&str, BalancerConfig)> = vec![
-        (
-            "temperature",
-            BalancerConfig {
-                temperature: 0.0,
-                ..base
-            },
-        ),
-        (
-            "temperature",
-            BalancerConfig {
-                temperature: f32::NAN,
-                ..base
-            },
-        ),
-        ("beta", BalancerConfig { beta: 1.0, ..base }),
-        ("beta", BalancerConfig { beta: -0.1, ..base }),
-        (
-            "epsilon",
-            BalancerConfig {
-                epsilon: -1.0,
-                ..base
-            },
-        ),
+        ("temperature", with(base, |x| x.temperature = 0.0)),
+        ("temperature", with(base, |x| x.temperature = f32::NAN)),
+        ("beta", with(base, |x| x.beta = 1.0)),
+        ("beta", with(base, |x| x.beta = -0.1)),
+        ("epsilon", with(base, |x| x.epsilon = -1.0)),
         (
             "bounds.min",
-            BalancerConfig {
-                bounds: Bounds::new(-0.1, 0.5),
-                ..base
-            },
+            with(base, |x| x.bounds = Bounds::new(-0.1, 0.5)),
         ),
         (
             "bounds.max",
-            BalancerConfig {
-                bounds: Bounds::new(0.1, 1.5),
-                ..base
-            },
+            with(base, |x| x.bounds = Bounds::new(0.1, 1.5)),
         ),
-        (
-            "bounds",
-            BalancerConfig {
-                bounds: Bounds::new(0.7, 0.3),
-                ..base
-            },
-        ),
-        (
-            "gamma_min",
-            BalancerConfig {
-                gamma_min: 0.6,
-                ..base
-            },
-        ),
-        (
-            "gamma_max",
-            BalancerConfig {
-                gamma_max: f32::INFINITY,
-                ..base
-            },
-        ),
-        (
-            "alpha0",
-            BalancerConfig {
-                alpha0: 2.0,
-                ..base
-            },
-        ),
-        (
-            "fixed_alpha",
-            BalancerConfig {
-                fixed_alpha: Some(-0.5),
-                ..base
-            },
-        ),
-        (
-            "warmup_fraction",
-            BalancerConfig {
-                warmup_fraction: 1.1,
-                ..base
-            },
-        ),
-        (
-            "warmup_alpha",
-            BalancerConfig {
-                warmup_alpha: f32::NAN,
-                ..base
-            },
-        ),
+        ("bounds", with(base, |x| x.bounds = Bounds::new(0.7, 0.3))),
+        ("gamma_min", with(base, |x| x.gamma_min = 0.6)),
+        ("gamma_max", with(base, |x| x.gamma_max = f32::INFINITY)),
+        ("alpha0", with(base, |x| x.alpha0 = 2.0)),
+        ("fixed_alpha", with(base, |x| x.fixed_alpha = Some(-0.5))),
+        ("warmup_fraction", with(base, |x| x.warmup_fraction = 1.1)),
+        ("warmup_alpha", with(base, |x| x.warmup_alpha = f32::NAN)),
     ];
     for (field, config) in cases {
         let err = Balancer::new(config).unwrap_err();
@@ -344,14 +253,15 @@ fn every_bad_field_is_named() {
 fn smoothing_never_rounds_alpha_out_of_the_bounds() {
     // Found by the bounds property: the blend of 0.4 and 0.4 computed as 0.39999998.
     let mut balancer = Balancer::new(preset(Scheme::Full, "walk")).unwrap();
-    let at = |task_abs| IterationRewards {
-        task_abs,
-        style_abs: 0.0,
-        style_mean: 0.0,
-        progress: 0.0,
-    };
+    let at = |task_abs| IterationRewards::new(task_abs, 0.0, 0.0, 0.0);
     for task_abs in [8.545553, 0.0, 0.0] {
         let alpha = balancer.update(at(task_abs)).unwrap().alpha;
         assert!((0.4..=0.8).contains(&alpha), "α = {alpha}");
     }
+}
+
+/// `value` with one change: configs and rewards cannot be written as literals outside the crate.
+fn with<T: Copy>(mut value: T, change: impl FnOnce(&mut T)) -> T {
+    change(&mut value);
+    value
 }
