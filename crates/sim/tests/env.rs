@@ -613,54 +613,47 @@ fn the_torque_limit_bounds_the_whole_pd_torque_or_its_proportional_part() {
     let clip = common::standing_clip(1.0, true);
     let shoulder = h.joint(Joint::RightShoulder).actuators.start;
     let info = h.actuators()[shoulder].clone();
-    // The shoulder swings down at 6 rad/s toward a target 2 rad ahead (inside its range):
-    // the damping alone (kd·|q̇| = 240 N·m) is beyond the 100 N·m limit.
-    let (qpos, mut qvel) = clip_state(&h, &clip, 0.0);
-    qvel[info.qvel] = -6.0;
-    let mut ahead = [0.0f32; ACTION_DIM];
-    let mut env_of = |limit| {
+    let (qpos, qvel) = clip_state(&h, &clip, 0.0);
+    let q = qpos[info.qpos];
+    // One physics step from the standing pose with the shoulder moving at `velocity` and its
+    // target `lead` radians from its angle: (proportional, total) torque of that step.
+    let step = |limit, velocity: f64, lead: f64| {
         let config = EnvConfig {
             substeps: 1,
             torque_limit: limit,
             ..EnvConfig::eval()
         };
         let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+        let mut qvel = qvel.clone();
+        qvel[info.qvel] = velocity;
         env.set_state(&qpos, &qvel, 0.0).unwrap();
-        env.reference_targets(0.0, &mut ahead);
-        ahead[shoulder] = (env.data().qpos()[info.qpos] - 2.0) as f32;
-        env.step(&ahead).unwrap();
-        pd_torque(&env, shoulder, -6.0)
+        let mut targets = [0.0f32; ACTION_DIM];
+        env.reference_targets(0.0, &mut targets);
+        targets[shoulder] = (q + lead) as f32;
+        env.step(&targets).unwrap();
+        pd_torque(&env, shoulder, velocity)
     };
+    // The shoulder swings down at 6 rad/s toward a target 2 rad ahead (inside its range):
+    // the damping alone (kd·|q̇| = 240 N·m) is beyond the 100 N·m limit.
     // DeepMimic's limit: the whole torque is at the limit, pushing the swing on; the
     // proportional part alone is far beyond it, cancelling the damping.
-    let (proportional, total) = env_of(TorqueLimit::Total);
+    let (proportional, total) = step(TorqueLimit::Total, -6.0, -2.0);
     assert!((total + info.torque_limit).abs() < 1e-6, "total {total}");
     assert!(proportional < -info.torque_limit - 200.0, "{proportional}");
     // MuJoCo's actuator limit: the proportional part stops at the limit and the damping
     // brakes the swing with 140 N·m net.
-    let (proportional, total) = env_of(TorqueLimit::Proportional);
+    let (proportional, total) = step(TorqueLimit::Proportional, -6.0, -2.0);
     assert!(
         (proportional + info.torque_limit).abs() < 1e-6,
         "{proportional}"
     );
     assert!(total > 100.0, "total {total}");
     // Within the limit both leave the target alone: a target 1 mrad ahead at rest.
-    qvel[info.qvel] = 0.0;
     for limit in [TorqueLimit::Total, TorqueLimit::Proportional] {
-        let config = EnvConfig {
-            substeps: 1,
-            torque_limit: limit,
-            ..EnvConfig::eval()
-        };
-        let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
-        env.set_state(&qpos, &qvel, 0.0).unwrap();
-        env.reference_targets(0.0, &mut ahead);
-        let q = env.data().qpos()[info.qpos];
-        ahead[shoulder] = (q + 1e-3) as f32;
-        env.step(&ahead).unwrap();
-        let (proportional, _) = pd_torque(&env, shoulder, 0.0);
+        let (proportional, _) = step(limit, 0.0, 1e-3);
+        let expected = info.kp * (f64::from((q + 1e-3) as f32) - q);
         assert!(
-            (proportional - info.kp * (f64::from(ahead[shoulder]) - q)).abs() < 1e-6,
+            (proportional - expected).abs() < 1e-6,
             "{limit:?}: {proportional}"
         );
     }
