@@ -248,9 +248,10 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// Samples a run trains for when no budget is given: about 35 minutes on two cores at the
-/// default configuration's 7,000–8,000 samples per second.
-pub const DEFAULT_SAMPLES: u64 = 15_000_000;
+/// Samples a run trains for when no budget is given: where jog and run met their imitation
+/// targets, about 13 minutes on two cores at the default configuration's 7,000–8,000 samples
+/// per second.
+pub const DEFAULT_SAMPLES: u64 = 6_000_000;
 
 impl Default for RunConfig {
     /// What learns best on a 2-core CPU (see `configs/default.toml`, which lists the same
