@@ -37,6 +37,20 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
     writeln!(out, "duration  {:.3} s", clip.duration())?;
     writeln!(out, "loop      {}", clip.loop_mode().name())?;
     writeln!(out, "speed     {:.2} m/s", clip.speed())?;
+    let repair = clip.quaternion_repair();
+    if repair.normalized == 0 {
+        writeln!(
+            out,
+            "rotations {} quaternions, all of unit length",
+            repair.total
+        )?;
+    } else {
+        writeln!(
+            out,
+            "rotations {} of {} quaternions normalised (largest deviation from unit length {:.4})",
+            repair.normalized, repair.total, repair.largest_deviation
+        )?;
+    }
     writeln!(out, "source    {}", motion.origin)?;
     Ok(())
 }

@@ -18,9 +18,25 @@ use crate::math::{self, Quat, Vec3};
 /// Numbers in one frame row.
 pub const FRAME_WIDTH: usize = 44;
 
-/// How far a clip quaternion's norm may be from 1 before the file is refused (it is
-/// normalised within this).
-pub const QUATERNION_TOLERANCE: f64 = 1e-2;
+/// How far a clip quaternion's norm may be from 1 before the file is refused; within it the
+/// quaternion is normalised, as DeepMimic does when it loads a clip. DeepMimic's own
+/// humanoid3d clips hold norms from 0.58 (kick) to 1.12 (backflip); a norm outside 0.5–1.5 is
+/// taken for a wrong column or damaged data rather than a loosely written rotation.
+pub const QUATERNION_TOLERANCE: f64 = 0.5;
+
+/// Norm deviations below this are rounding in the file, not worth reporting as normalised.
+const UNIT_NORM_ROUNDING: f64 = 1e-6;
+
+/// How far a clip's quaternions were from unit length when it was read.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct QuaternionRepair {
+    /// Quaternions normalised (norm off 1 by more than rounding), of all the clip's.
+    pub normalized: usize,
+    /// All quaternions read (root and spherical joints, every frame).
+    pub total: usize,
+    /// The largest `|norm − 1|` seen.
+    pub largest_deviation: f64,
+}
 
 /// What happens after the last frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -172,6 +188,7 @@ pub struct Clip {
     frames: Vec<Pose>,
     /// Start time of each frame; the last is the clip's duration.
     times: Vec<f64>,
+    quaternions: QuaternionRepair,
 }
 
 impl Clip {
@@ -221,6 +238,7 @@ impl Clip {
 
         let mut frames = Vec::with_capacity(rows.len());
         let mut times = Vec::with_capacity(rows.len());
+        let mut repair = QuaternionRepair::default();
         let mut time = 0.0;
         for (i, row) in rows.iter().enumerate() {
             let at = |j: usize| format!("frames[{i}][{j}] ({}): ", column_name(j));
@@ -251,15 +269,24 @@ impl Clip {
                     format!("duration {duration} must be positive (only the last frame may be 0)"),
                 ));
             }
-            let quat_at = |j: usize| -> Result<Quat, ClipError> {
+            let mut quat_at = |j: usize| -> Result<Quat, ClipError> {
                 let q = Quat::new(numbers[j], numbers[j + 1], numbers[j + 2], numbers[j + 3]);
                 let norm = q.norm();
-                if (norm - 1.0).abs() > QUATERNION_TOLERANCE {
+                let deviation = (norm - 1.0).abs();
+                if deviation > QUATERNION_TOLERANCE {
                     return Err(fail(
                         at(j),
-                        format!("quaternion has norm {norm:.4}, expected a unit quaternion"),
+                        format!(
+                            "quaternion has norm {norm:.4}, too far from 1 to be a rotation \
+                             (norms within {QUATERNION_TOLERANCE} of 1 are normalised)"
+                        ),
                     ));
                 }
+                repair.total += 1;
+                if deviation > UNIT_NORM_ROUNDING {
+                    repair.normalized += 1;
+                }
+                repair.largest_deviation = repair.largest_deviation.max(deviation);
                 Ok(y_up_to_z_up(q.normalized()))
             };
             let root_pos = [numbers[1], -numbers[3], numbers[2]];
@@ -286,6 +313,7 @@ impl Clip {
             loop_mode,
             frames,
             times,
+            quaternions: repair,
         })
     }
 
@@ -316,7 +344,14 @@ impl Clip {
             loop_mode,
             frames,
             times,
+            quaternions: QuaternionRepair::default(),
         })
+    }
+
+    /// How far the file's quaternions were from unit length (all zero for a clip built from
+    /// poses).
+    pub fn quaternion_repair(&self) -> QuaternionRepair {
+        self.quaternions
     }
 
     /// Where the clip came from (a path, or the name it was given).

@@ -76,7 +76,7 @@ pub mod math;
 pub mod motions;
 mod wheel;
 
-pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose};
+pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose, QuaternionRepair};
 pub use env::{
     ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Done, Env, EnvConfig, EnvError, OBS_DIM,
     ReferenceSampler, ResetMode, RewardConfig, StepOutcome, TorqueLimit, VecEnv, VecEnvConfig,

@@ -237,6 +237,29 @@ fn any_frame_rate_and_length_loads() {
 }
 
 #[test]
+fn quaternions_off_unit_length_are_normalised_and_counted() {
+    let mut rows = vec![frame_row(0.1), frame_row(0.1), frame_row(0.0)];
+    let exact = Clip::from_json_str(&clip_text(&rows), "exact.txt").unwrap();
+    assert_eq!(exact.quaternion_repair().normalized, 0);
+    assert_eq!(exact.quaternion_repair().total, 27);
+    // DeepMimic's clips hold norms from 0.85 to 1.06: scaled, the rotation is the same.
+    for j in 16..20 {
+        rows[2][j] *= 0.88; // the right hip, in the last frame
+    }
+    rows[0][8] *= 1.05; // the chest's w alone, in the first frame
+    let loose = Clip::from_json_str(&clip_text(&rows), "loose.txt").unwrap();
+    let repair = loose.quaternion_repair();
+    assert_eq!((repair.normalized, repair.total), (2, 27));
+    assert!((repair.largest_deviation - 0.12).abs() < 1e-9, "{repair:?}");
+    assert_eq!(loose.frames()[2], exact.frames()[2]);
+    let chest = |clip: &Clip| match clip.frames()[0].joints[0] {
+        JointRotation::Spherical(q) => q,
+        JointRotation::Revolute(_) => unreachable!("the chest is spherical"),
+    };
+    assert!((chest(&loose).norm() - 1.0).abs() < 1e-12);
+}
+
+#[test]
 fn bad_files_are_refused_naming_the_file_frame_and_column() {
     let good = || vec![frame_row(0.1), frame_row(0.1), frame_row(0.0)];
     let mut short = good();
@@ -244,7 +267,13 @@ fn bad_files_are_refused_naming_the_file_frame_and_column() {
     let mut negative = good();
     negative[0][0] = -0.1;
     let mut not_unit = good();
-    not_unit[2][16] = 0.5; // right hip w
+    not_unit[2][16] = 0.3; // right hip w
+    let mut zero_quaternion = good();
+    for j in 4..8 {
+        zero_quaternion[1][j] = 0.0; // the root rotation
+    }
+    let mut too_long = good();
+    too_long[0][8] = 1.6; // chest w
     let mut text_cases: Vec<(String, &str)> = vec![
         ("not json at all".into(), "bad.txt: not a JSON clip"),
         ("[1, 2]".into(), "bad.txt: expected a JSON object"),
@@ -270,7 +299,16 @@ fn bad_files_are_refused_naming_the_file_frame_and_column() {
         ),
         (
             clip_text(&not_unit),
-            "bad.txt: frames[2][16] (right_hip rotation w): quaternion has norm 0.5000",
+            "bad.txt: frames[2][16] (right_hip rotation w): quaternion has norm 0.3000, too far \
+             from 1 to be a rotation",
+        ),
+        (
+            clip_text(&zero_quaternion),
+            "bad.txt: frames[1][4] (root rotation w): quaternion has norm 0.0000",
+        ),
+        (
+            clip_text(&too_long),
+            "bad.txt: frames[0][8] (chest rotation w): quaternion has norm 1.6000",
         ),
     ];
     let mut nan = clip_text(&good());
