@@ -230,6 +230,12 @@ impl BalancerOverrides {
     }
 }
 
+/// α's bounds for a motion other than walk, jog and run when none are given: the middle band
+/// the paper's `smoothing` run uses for every motion, around DeepMimic's even mix
+/// (`TaskRewardLerp` 0.5), so that neither reward can drown the other while the motion's own
+/// bounds are unknown.
+pub const OTHER_MOTION_BOUNDS: Bounds = Bounds::new(0.3, 0.7);
+
 /// `MIN,MAX` as bounds.
 pub fn parse_bounds(text: &str) -> Result<Bounds, String> {
     let expected = || format!("`{text}` is not MIN,MAX (two numbers, e.g. 0.3,0.7)");

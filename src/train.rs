@@ -9,10 +9,11 @@ use std::time::Instant;
 
 use amp::{Budget, HumanoidTask, IterationMetrics, Trainer};
 use anyhow::Context;
+use balancer::Bounds;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cli::TrainArgs;
-use crate::config::RunConfig;
+use crate::config::{OTHER_MOTION_BOUNDS, RunConfig};
 use crate::error::bad_input;
 use crate::motion::resolve;
 use crate::output::write_atomically;
@@ -165,6 +166,17 @@ impl Setup {
         clip: sim::Clip,
         quiet: bool,
     ) -> anyhow::Result<Setup> {
+        if config.balancer.bounds.is_none()
+            && config.run.scheme.uses_motion_bounds()
+            && Bounds::for_motion(&motion).is_none()
+        {
+            // Written to config.toml with the rest, so a resumed run keeps them.
+            config.balancer.bounds = Some(OTHER_MOTION_BOUNDS);
+            eprintln!(
+                "stride: motion `{motion}` has no tuned bounds; α stays in {OTHER_MOTION_BOUNDS} \
+                 (set balancer.bounds or --bounds to change them)"
+            );
+        }
         let balancer = config
             .balancer
             .resolve(config.run.scheme, Some(&motion), false)?;

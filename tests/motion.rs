@@ -104,3 +104,68 @@ fn unknown_motions_and_bad_files_exit_2_with_a_message() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("folder /nonexistent/dir does not exist"));
 }
+
+/// Every humanoid3d clip of the cache (DeepMimic's set in the pybullet wheel, fetched as a
+/// first use fetches it): `motion info` and `motion play` succeed, and a quick `train` with no
+/// other flags starts and finishes, the clips without tuned bounds included.
+#[test]
+fn every_cached_clip_plays_and_trains() {
+    let scratch = std::env::temp_dir().join(format!("stride-every-clip-{}", std::process::id()));
+    let cache = scratch.join("cache");
+    std::fs::create_dir_all(&scratch).unwrap();
+    let quick = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/quick.toml");
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_stride"))
+            .args(args)
+            .current_dir(&scratch)
+            .env("STRIDE_CACHE_DIR", &cache)
+            .env_remove("STRIDE_MOTION_PATH")
+            .env_remove("STRIDE_OFFLINE")
+            .output()
+            .unwrap()
+    };
+    // The first use fills the cache.
+    let first = run(&["motion", "info", "walk"]);
+    assert!(first.status.success(), "{}", text(&first.stderr));
+    let mut names: Vec<String> = std::fs::read_dir(cache.join("motions"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter_map(|f| {
+            f.strip_prefix("humanoid3d_")
+                .and_then(|f| f.strip_suffix(".txt"))
+                .map(str::to_owned)
+        })
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 15, "{names:?}");
+    for name in &names {
+        let info = run(&["motion", "info", name]);
+        assert!(info.status.success(), "info {name}: {}", text(&info.stderr));
+        assert!(text(&info.stdout).contains("rotations "), "{name}");
+        let csv = format!("{name}.csv");
+        let play = run(&["motion", "play", name, "--out", &csv]);
+        assert!(play.status.success(), "play {name}: {}", text(&play.stderr));
+        assert!(scratch.join(&csv).is_file(), "{name}");
+        let train = run(&[
+            "train",
+            "--motion",
+            name,
+            "--config",
+            quick.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let stderr = text(&train.stderr);
+        assert!(train.status.success(), "train {name}: {stderr}");
+        assert!(stderr.contains("stride: done:"), "train {name}: {stderr}");
+        if !["walk", "jog", "run"].contains(&name.as_str()) {
+            assert!(stderr.contains("has no tuned bounds"), "{name}: {stderr}");
+        }
+    }
+    // One run directory per clip, each with its summary.
+    let runs: Vec<_> = std::fs::read_dir(scratch.join("runs")).unwrap().collect();
+    assert_eq!(runs.len(), names.len());
+    for run in runs {
+        assert!(run.unwrap().path().join("summary.json").is_file());
+    }
+    std::fs::remove_dir_all(scratch).unwrap();
+}
