@@ -162,3 +162,34 @@ fn csv_problem(err: &csv::Error) -> String {
         _ => err.to_string(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use balancer::{BalancerConfig, Scheme};
+
+    #[test]
+    fn fuzz_balance_csv_never_panics_and_names_the_file_and_line() {
+        let seeds: [&[u8]; 3] = [
+            b"task_abs,style_abs,style_mean,progress\n0.5,0.2,0.1,0\n0.6,0.3,-0.2,0.5\n0.7,0.1,0.1,1\n",
+            b"iteration,task_abs,style_abs,style_mean\n1,0.5,1.2,1.2\n2,0.55,1.1,1.0\n3,0.6,nan,0.9\n",
+            b"style_mean, task_abs ,style_abs\n0.3,0.4,0.3\n",
+        ];
+        crate::fuzz::survive("balance-csv", 3, &seeds, &[], |bytes| {
+            let text = String::from_utf8_lossy(bytes);
+            match parse_trace(&text, "fuzz.csv") {
+                Ok((_, rows)) => {
+                    // The rows replay as `stride balance` replays them.
+                    let config = BalancerConfig::for_motion(Scheme::Full, "walk").unwrap();
+                    let mut balancer = Balancer::new(config).unwrap();
+                    for row in rows {
+                        if balancer.update(row.rewards).is_ok() {
+                            assert!((0.4..=0.8).contains(&balancer.alpha()));
+                        }
+                    }
+                }
+                Err(e) => assert!(e.to_string().starts_with("fuzz.csv"), "{e}"),
+            }
+        });
+    }
+}

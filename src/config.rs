@@ -404,6 +404,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn fuzz_config_toml_never_panics_and_names_the_file() {
+        let default_text = RunConfig::default().to_toml();
+        let seeds: [&[u8]; 4] = [
+            include_bytes!("../configs/default.toml"),
+            include_bytes!("../configs/paper.toml"),
+            include_bytes!("../configs/quick.toml"),
+            default_text.as_bytes(),
+        ];
+        crate::fuzz::survive("config", 2, &seeds, &[], |bytes| {
+            let text = String::from_utf8_lossy(bytes);
+            match RunConfig::from_toml(&text, "fuzz.toml") {
+                Ok(config) => {
+                    // What loads goes on as a run would take it: written back, read again,
+                    // and its balancer resolved (which may refuse, naming the key).
+                    let again = RunConfig::from_toml(&config.to_toml(), "again.toml");
+                    assert!(again.is_ok(), "{again:?}");
+                    if let Err(e) = config
+                        .balancer
+                        .resolve(config.run.scheme, Some("walk"), false)
+                    {
+                        assert!(e.to_string().contains("balancer."), "{e}");
+                    }
+                }
+                Err(e) => assert!(e.to_string().starts_with("fuzz.toml"), "{e}"),
+            }
+        });
+    }
+
+    #[test]
     fn the_documented_defaults_are_the_built_in_ones() {
         let text = include_str!("../configs/default.toml");
         assert_eq!(

@@ -6,6 +6,10 @@ mod cli;
 mod config;
 mod error;
 mod eval;
+// Generated inputs for the readers' tests, shared with sim's.
+#[cfg(test)]
+#[path = "../crates/sim/tests/common/fuzz.rs"]
+mod fuzz;
 mod motion;
 mod output;
 mod report;

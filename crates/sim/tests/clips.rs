@@ -243,8 +243,8 @@ fn quaternions_off_unit_length_are_normalised_and_counted() {
     assert_eq!(exact.quaternion_repair().normalized, 0);
     assert_eq!(exact.quaternion_repair().total, 27);
     // DeepMimic's clips hold norms from 0.85 to 1.06: scaled, the rotation is the same.
-    for j in 16..20 {
-        rows[2][j] *= 0.88; // the right hip, in the last frame
+    for x in &mut rows[2][16..20] {
+        *x *= 0.88; // the right hip, in the last frame
     }
     rows[0][8] *= 1.05; // the chest's w alone, in the first frame
     let loose = Clip::from_json_str(&clip_text(&rows), "loose.txt").unwrap();
@@ -269,9 +269,7 @@ fn bad_files_are_refused_naming_the_file_frame_and_column() {
     let mut not_unit = good();
     not_unit[2][16] = 0.3; // right hip w
     let mut zero_quaternion = good();
-    for j in 4..8 {
-        zero_quaternion[1][j] = 0.0; // the root rotation
-    }
+    zero_quaternion[1][4..8].fill(0.0); // the root rotation
     let mut too_long = good();
     too_long[0][8] = 1.6; // chest w
     let mut text_cases: Vec<(String, &str)> = vec![

@@ -1,6 +1,8 @@
-//! Shared by the integration tests: where DeepMimic's data is.
+//! Shared by the integration tests: where DeepMimic's data is, and generated inputs.
 
 #![allow(dead_code)]
+
+pub mod fuzz;
 
 use std::path::PathBuf;
 
