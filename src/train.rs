@@ -116,6 +116,7 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
             dir.display()
         )));
     }
+    remove_stray_temporaries(dir)?;
     let mut config = RunConfig::from_run_file(&config_path)?;
     if let Some(threads) = args.threads {
         config.run.threads = threads;
@@ -148,6 +149,40 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         describe(trainer.config().budget)
     );
     setup.train(trainer, dir, metrics)
+}
+
+/// Removes the temporary files (`.NAME.tmp-PID`) that a process killed mid-write left in a
+/// run directory. A live process's own are left alone where the system says which processes
+/// live (`/proc`); its files are the run's, and two processes on one run are not supported.
+fn remove_stray_temporaries(dir: &Path) -> anyhow::Result<()> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list the run directory {}", dir.display()))?;
+    let proc = Path::new("/proc");
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .strip_prefix('.')
+            .and_then(|rest| rest.rsplit_once(".tmp-"))
+            .and_then(|(_, pid)| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let alive =
+            pid == std::process::id() || (proc.is_dir() && proc.join(pid.to_string()).exists());
+        if !alive {
+            std::fs::remove_file(entry.path()).with_context(|| {
+                format!(
+                    "cannot remove the stray temporary file {}",
+                    entry.path().display()
+                )
+            })?;
+            eprintln!(
+                "stride: removed {} (left by an interrupted write)",
+                entry.path().display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// The bits every run needs, resolved once.

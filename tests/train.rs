@@ -254,6 +254,109 @@ fn a_resumed_run_repeats_the_unbroken_one() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// SIGKILL at several moments of a run that checkpoints every iteration — after a few rows of
+/// metrics, further on, and the moment a checkpoint's temporary file appears (mid-write) —
+/// each resumes to the end, and no temporary file is left.
+#[test]
+fn a_run_killed_at_any_moment_resumes_and_leaves_no_temporaries() {
+    const ITERATIONS: usize = 600;
+    let root = scratch("killed");
+    let config = root.join("often.toml");
+    let quick = std::fs::read_to_string(QUICK).unwrap();
+    std::fs::write(
+        &config,
+        quick
+            .replace("checkpoint_every = 2", "checkpoint_every = 1")
+            .replace(
+                "budget = { iterations = 3 }",
+                &format!("budget = {{ iterations = {ITERATIONS} }}"),
+            ),
+    )
+    .unwrap();
+    // jog ships with stride: no clip files and no network needed.
+    let command = |args: &[&str]| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_stride"));
+        c.args(args)
+            .env_remove("STRIDE_MOTION_PATH")
+            .env("STRIDE_OFFLINE", "1")
+            .env("STRIDE_CACHE_DIR", root.join("no-cache"));
+        c
+    };
+    let rows = |dir: &Path| {
+        std::fs::read_to_string(dir.join("metrics.csv")).map_or(0, |t| t.lines().count().max(1) - 1)
+    };
+    let writing = |dir: &Path| {
+        std::fs::read_dir(dir).is_ok_and(|entries| {
+            entries.flatten().any(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".checkpoint.ckpt.tmp-")
+            })
+        })
+    };
+    // Kill when this many rows are written, or (None) when a checkpoint is being written.
+    let moments = [Some(3), Some(60), None, Some(200), None];
+    for (k, moment) in moments.into_iter().enumerate() {
+        let dir = root.join(format!("run{k}"));
+        let mut child = command(&[
+            "train",
+            "--motion",
+            "jog",
+            "--config",
+            config.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+        loop {
+            let due = match moment {
+                Some(n) => rows(&dir) >= n,
+                None => rows(&dir) >= 10 && writing(&dir),
+            };
+            if due || child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        assert_eq!(
+            summary(&dir)["complete"],
+            false,
+            "run {k} ended before the kill"
+        );
+        assert!(dir.join("checkpoint.ckpt").is_file(), "run {k}");
+        // A temporary file of a process long gone, as a kill mid-write leaves one.
+        std::fs::write(dir.join(".config.toml.tmp-4000000000"), b"partial").unwrap();
+        let out = command(&["train", "--resume", dir.to_str().unwrap(), "--threads", "1"])
+            .output()
+            .unwrap();
+        ok(&out);
+        assert!(
+            text(&out.stderr).contains("left by an interrupted write"),
+            "run {k}"
+        );
+        assert_eq!(summary(&dir)["complete"], true, "run {k}");
+        assert_eq!(summary(&dir)["iterations"], ITERATIONS, "run {k}");
+        let iterations: Vec<f64> = column(&dir, "iteration");
+        let expected: Vec<f64> = (1..=ITERATIONS).map(|i| i as f64).collect();
+        assert_eq!(iterations, expected, "run {k}");
+        let strays: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".tmp-"))
+            .collect();
+        assert!(strays.is_empty(), "run {k}: {strays:?}");
+    }
+    std::fs::remove_dir_all(root).unwrap();
+}
+
 #[test]
 fn alpha_follows_the_scheme() {
     let root = scratch("alpha");
