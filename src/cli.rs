@@ -61,6 +61,20 @@ pub enum Command {
         #[arg(value_name = "DIR")]
         dir: PathBuf,
     },
+
+    /// Draw learning curves over samples — episode length, falls, pose error, task and style
+    /// reward, α — of one or several runs, overlaid (each point the mean of 20 logs).
+    ///
+    /// Writes a PNG and the SVG beside it: --out, or RUN_DIR/curves.png for one run (which
+    /// `train` also keeps up to date at each checkpoint), or ./curves.png for several.
+    Plot {
+        /// Run directories (each with a metrics.csv).
+        #[arg(value_name = "RUN_DIR", required = true)]
+        dirs: Vec<PathBuf>,
+        /// The PNG to write (the .svg goes beside it).
+        #[arg(long, value_name = "FILE.png")]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(Debug, Subcommand)]

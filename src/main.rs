@@ -12,6 +12,7 @@ mod eval;
 mod fuzz;
 mod motion;
 mod output;
+mod plot;
 mod report;
 mod run_dir;
 mod train;
@@ -87,5 +88,6 @@ fn run(cli: Cli) -> anyhow::Result<Finished> {
         Command::Balance(args) => done(balance::run(&args)),
         Command::Motion(command) => done(motion::run(&command)),
         Command::Report { dir } => done(report::run(&dir)),
+        Command::Plot { dirs, out } => done(plot::run(&dirs, out.as_deref())),
     }
 }

@@ -32,6 +32,62 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// What plotters' drawing calls return.
+pub type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+type Area<DB> = plotters::drawing::DrawingArea<DB, plotters::coord::Shift>;
+
+/// Draws a `size` PNG with `draw` and puts it at `path` atomically: the PNG backend writes its
+/// own file, so it draws to a temporary name in the same folder that is then renamed.
+pub fn write_png_atomically(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(Area<plotters::backend::BitMapBackend>) -> DrawResult<()>,
+) -> anyhow::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let stem = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    // The extension stays last: the backend picks the image format by it.
+    let tmp = dir.join(format!(".{stem}.tmp-{}.png", std::process::id()));
+    let drawn = (|| -> DrawResult<()> {
+        use plotters::drawing::IntoDrawingArea;
+        let root = plotters::backend::BitMapBackend::new(&tmp, size).into_drawing_area();
+        draw(root.clone())?;
+        root.present()?;
+        Ok(())
+    })();
+    let renamed = drawn
+        .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))
+        .and_then(|()| {
+            std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+        });
+    if renamed.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    renamed
+}
+
+/// Draws a `size` SVG with `draw` and writes it to `path` atomically.
+pub fn write_svg_atomically(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(Area<plotters::backend::SVGBackend>) -> DrawResult<()>,
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        use plotters::drawing::IntoDrawingArea;
+        let root = plotters::backend::SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw(root.clone()).map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+        root.present()
+            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+    }
+    write_atomically(path, svg.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,7 +13,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::bad_input;
-use crate::output::write_atomically;
+use crate::output::{DrawResult, write_atomically, write_png_atomically, write_svg_atomically};
 use crate::run_dir::{METRICS_FILE, Metrics, RunSummary};
 
 /// Logs averaged for a run's final value, and over which its stability (variance) is measured.
@@ -285,36 +285,13 @@ fn csv_table(rows: &[Row]) -> String {
 const FIGURE_SIZE: (u32, u32) = (1500, 460);
 
 fn draw_figure(dir: &Path, rows: &[Row], runs: &[RunResult]) -> anyhow::Result<()> {
-    // The PNG backend writes its own file: draw to a temporary name and rename it into place.
-    let png = dir.join("figure1.png");
-    let tmp = dir.join(format!(".figure1.tmp-{}.png", std::process::id()));
-    let drawn = (|| -> DrawResult<()> {
-        let root = BitMapBackend::new(&tmp, FIGURE_SIZE).into_drawing_area();
-        draw_panels(&root, rows, runs)?;
-        root.present()?;
-        Ok(())
-    })();
-    let renamed = drawn
-        .map_err(|e| anyhow::anyhow!("drawing {}: {e}", png.display()))
-        .and_then(|()| {
-            std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))
-        });
-    if renamed.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    renamed?;
-
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, FIGURE_SIZE).into_drawing_area();
-        draw_panels(&root, rows, runs).map_err(|e| anyhow::anyhow!("drawing figure1.svg: {e}"))?;
-        root.present()
-            .map_err(|e| anyhow::anyhow!("drawing figure1.svg: {e}"))?;
-    }
-    write_atomically(&dir.join("figure1.svg"), svg.as_bytes())
+    write_png_atomically(&dir.join("figure1.png"), FIGURE_SIZE, |root| {
+        draw_panels(&root, rows, runs)
+    })?;
+    write_svg_atomically(&dir.join("figure1.svg"), FIGURE_SIZE, |root| {
+        draw_panels(&root, rows, runs)
+    })
 }
-
-type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 fn scheme_color(scheme: &str) -> RGBColor {
     match scheme_rank(scheme) {

@@ -17,6 +17,7 @@ use crate::config::{OTHER_MOTION_BOUNDS, RunConfig};
 use crate::error::bad_input;
 use crate::motion::resolve;
 use crate::output::write_atomically;
+use crate::plot;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
 
 /// Set by Ctrl-C: the run stops after the current iteration and writes a checkpoint.
@@ -149,6 +150,13 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         describe(trainer.config().budget)
     );
     setup.train(trainer, dir, metrics)
+}
+
+/// Redraws the run's curves.png: a picture, so a failure is reported and training goes on.
+fn redraw_curves(dir: &Path) {
+    if let Err(e) = plot::draw(&[dir.to_owned()], &dir.join(plot::CURVES_FILE)) {
+        eprintln!("stride: could not draw the curves: {e:#}");
+    }
 }
 
 /// Removes the temporary files (`.NAME.tmp-PID`) that a process killed mid-write left in a
@@ -294,12 +302,12 @@ impl Setup {
                     progress.log(trainer, m);
                 }
                 progress.tick(trainer, m);
-                if iteration % self.config.run.checkpoint_every == 0
-                    && !last
-                    && let Err(e) = trainer.save_checkpoint(&checkpoint)
-                {
-                    failure = Some(e.into());
-                    return false;
+                if iteration % self.config.run.checkpoint_every == 0 && !last {
+                    if let Err(e) = trainer.save_checkpoint(&checkpoint) {
+                        failure = Some(e.into());
+                        return false;
+                    }
+                    redraw_curves(dir);
                 }
                 !INTERRUPTED.load(Ordering::SeqCst)
             })
@@ -311,6 +319,7 @@ impl Setup {
         trainer
             .save_checkpoint(&checkpoint)
             .context("writing the final checkpoint")?;
+        redraw_curves(dir);
         let complete = trainer.is_done();
         write_summary(self, &trainer, dir, metrics.last.clone(), complete)?;
         let elapsed = started.elapsed().as_secs_f64();

@@ -357,6 +357,89 @@ fn a_run_killed_at_any_moment_resumes_and_leaves_no_temporaries() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// `train` keeps a run's curves.png; `stride plot` overlays runs; bad arguments exit 2.
+#[test]
+fn plot_draws_the_curves_of_one_or_several_runs() {
+    let root = scratch("plot");
+    let command = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_stride"))
+            .args(args)
+            .env_remove("STRIDE_MOTION_PATH")
+            .env("STRIDE_OFFLINE", "1")
+            .env("STRIDE_CACHE_DIR", root.join("no-cache"))
+            .output()
+            .unwrap()
+    };
+    let runs: Vec<PathBuf> = (1..=2)
+        .map(|seed| root.join(format!("jog{seed}")))
+        .collect();
+    for (seed, dir) in runs.iter().enumerate() {
+        ok(&command(&[
+            "train",
+            "--motion",
+            "jog",
+            "--config",
+            QUICK,
+            "--iterations",
+            "45",
+            "--threads",
+            "1",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+            dir.to_str().unwrap(),
+        ]));
+        assert!(dir.join("curves.svg").is_file());
+    }
+    // The colours of the first and second line (plot.rs's palette).
+    let blue = image::Rgb([31u8, 119, 180]);
+    let orange = image::Rgb([255u8, 127, 14]);
+    let pixels = |png: &Path| {
+        let picture = image::open(png).unwrap().to_rgb8();
+        assert_eq!(picture.dimensions(), (1500, 820));
+        let count = |c| picture.pixels().filter(|p| **p == c).count();
+        (count(blue), count(orange))
+    };
+    let (own_blue, own_orange) = pixels(&runs[0].join("curves.png"));
+    assert!(own_blue > 500 && own_orange == 0, "{own_blue} {own_orange}");
+    let overlay = root.join("both.png");
+    let out = command(&[
+        "plot",
+        runs[0].to_str().unwrap(),
+        runs[1].to_str().unwrap(),
+        "--out",
+        overlay.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let (both_blue, both_orange) = pixels(&overlay);
+    assert!(
+        both_blue > 500 && both_orange > 500,
+        "{both_blue} {both_orange}"
+    );
+    assert!(
+        std::fs::read_to_string(root.join("both.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+    // Bad arguments: a folder that is no run, and an output that is no PNG.
+    let missing = root.join("nothing-here");
+    let out = command(&["plot", missing.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("nothing-here"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = command(&["plot", runs[0].to_str().unwrap(), "--out", "curves.jpg"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("curves.jpg"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
+
 #[test]
 fn alpha_follows_the_scheme() {
     let root = scratch("alpha");

@@ -1,0 +1,204 @@
+//! Learning curves as pictures: `curves.png` and `curves.svg` of one or several runs' metrics
+//! over samples — episode length, falls, pose error, task and style reward, α. `train` keeps a
+//! run's own up to date at each checkpoint; `stride plot` overlays runs.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::error::bad_input;
+use crate::output::{DrawResult, write_png_atomically, write_svg_atomically};
+use crate::run_dir::{METRICS_FILE, Metrics};
+
+/// The curves file a run directory keeps.
+pub const CURVES_FILE: &str = "curves.png";
+
+const SIZE: (u32, u32) = (1500, 820);
+
+/// Logs averaged into each plotted point, so per-iteration noise does not hide the trend.
+const SMOOTHING: usize = 20;
+
+/// The panels: metrics.csv column and its caption.
+const PANELS: [(&str, &str); 6] = [
+    ("episode_length", "episode length (steps)"),
+    ("falls", "falls per iteration"),
+    ("pose_error", "pose error (rad)"),
+    ("task_reward", "task reward"),
+    ("disc_reward", "style (discriminator) reward"),
+    ("alpha", "α (task weight)"),
+];
+
+/// One run's curves: its label and, per panel, (million samples, smoothed value) points.
+struct Curves {
+    label: String,
+    panels: Vec<Vec<(f64, f64)>>,
+}
+
+impl Curves {
+    fn read(dir: &Path) -> anyhow::Result<Curves> {
+        let path = dir.join(METRICS_FILE);
+        if !path.is_file() {
+            return Err(bad_input(format!(
+                "{} is not a run directory (it has no {METRICS_FILE})",
+                dir.display()
+            )));
+        }
+        let metrics = Metrics::read(&path)?;
+        let samples = metrics.column("samples")?;
+        let mut panels = Vec::with_capacity(PANELS.len());
+        for (column, _) in PANELS {
+            let values = metrics.column(column)?;
+            panels.push(smooth(&samples, &values));
+        }
+        let label = dir.file_name().map_or_else(
+            || dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        Ok(Curves { label, panels })
+    }
+}
+
+/// Means of [`SMOOTHING`] consecutive logs, at their last sample count (in millions); logs
+/// with a non-finite value are left out.
+fn smooth(samples: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
+    let finite: Vec<(f64, f64)> = samples
+        .iter()
+        .zip(values)
+        .filter(|(s, v)| s.is_finite() && v.is_finite())
+        .map(|(&s, &v)| (s / 1e6, v))
+        .collect();
+    finite
+        .chunks(SMOOTHING)
+        .map(|chunk| {
+            let x = chunk[chunk.len() - 1].0;
+            let y = chunk.iter().map(|p| p.1).sum::<f64>() / chunk.len() as f64;
+            (x, y)
+        })
+        .collect()
+}
+
+/// Draws the curves of the runs in `dirs` (one line each) to `png` and the `.svg` beside it.
+///
+/// # Errors
+///
+/// A folder without a readable metrics.csv (naming it), an output that cannot be written.
+pub fn draw(dirs: &[PathBuf], png: &Path) -> anyhow::Result<()> {
+    if dirs.is_empty() {
+        return Err(bad_input("plot: no run directories given"));
+    }
+    let runs = dirs
+        .iter()
+        .map(|d| Curves::read(d))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    write_png_atomically(png, SIZE, |root| draw_panels(&root, &runs))?;
+    write_svg_atomically(&png.with_extension("svg"), SIZE, |root| {
+        draw_panels(&root, &runs)
+    })
+}
+
+/// `stride plot RUN_DIR… [--out FILE.png]`.
+pub fn run(dirs: &[PathBuf], out: Option<&Path>) -> anyhow::Result<()> {
+    let png = match (out, dirs) {
+        (Some(out), _) => {
+            if out.extension().and_then(|e| e.to_str()) != Some("png") {
+                return Err(bad_input(format!(
+                    "--out {}: expected a .png file (the .svg is written beside it)",
+                    out.display()
+                )));
+            }
+            out.to_owned()
+        }
+        (None, [one]) => one.join(CURVES_FILE),
+        (None, _) => PathBuf::from(CURVES_FILE),
+    };
+    draw(dirs, &png)?;
+    eprintln!(
+        "stride: wrote {} and {}",
+        png.display(),
+        png.with_extension("svg").display()
+    );
+    Ok(())
+}
+
+fn color(k: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 8] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(90, 90, 90),
+    ];
+    PALETTE[k % PALETTE.len()]
+}
+
+fn draw_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[Curves]) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let areas = root.split_evenly((2, 3));
+    for (p, (area, (_, caption))) in areas.iter().zip(PANELS).enumerate() {
+        let points = runs.iter().flat_map(|r| r.panels[p].iter());
+        let (x_max, lo, hi) = points.fold(
+            (1e-3f64, f64::INFINITY, f64::NEG_INFINITY),
+            |(x, lo, hi), &(px, py)| (x.max(px), lo.min(py), hi.max(py)),
+        );
+        let (lo, hi) = if lo.is_finite() {
+            let span = (hi - lo).abs().max(1e-6);
+            (lo - 0.05 * span, hi + 0.05 * span)
+        } else {
+            (0.0, 1.0)
+        };
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(34)
+            .y_label_area_size(54)
+            .build_cartesian_2d(0.0..x_max, lo..hi)?;
+        chart.configure_mesh().x_desc("samples (millions)").draw()?;
+        for (k, run) in runs.iter().enumerate() {
+            let c = color(k);
+            chart
+                .draw_series(LineSeries::new(run.panels[p].clone(), c.stroke_width(2)))?
+                .label(run.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+        }
+        if p == 0 {
+            chart
+                .configure_series_labels()
+                .border_style(BLACK)
+                .background_style(WHITE.mix(0.8))
+                .draw()?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smoothing_averages_consecutive_logs_and_skips_non_finite_ones() {
+        let samples: Vec<f64> = (1..=45).map(|i| f64::from(i) * 1e5).collect();
+        let mut values: Vec<f64> = (1..=45).map(f64::from).collect();
+        values[3] = f64::NAN;
+        let points = smooth(&samples, &values);
+        // 44 finite logs: two full groups of 20 and one of 4.
+        assert_eq!(points.len(), 3);
+        let first: f64 = [1.0, 2.0, 3.0]
+            .into_iter()
+            .chain((5..=21).map(f64::from))
+            .sum::<f64>()
+            / 20.0;
+        assert!((points[0].1 - first).abs() < 1e-12, "{points:?}");
+        assert!((points[0].0 - 2.1).abs() < 1e-12, "{points:?}");
+        assert!((points[2].0 - 4.5).abs() < 1e-12, "{points:?}");
+    }
+}
