@@ -48,7 +48,7 @@ fn track_reference(env: &mut Env, steps: usize) -> Result<(f32, f64, f64, f32), 
 
 #[test]
 fn sizes_are_as_documented() {
-    assert_eq!(OBS_DIM, 225);
+    assert_eq!(OBS_DIM, 229);
     assert_eq!(AMP_FRAME_DIM, 105);
     assert_eq!(AMP_OBS_DIM, 210);
     assert_eq!(ACTION_DIM, 28);
@@ -305,7 +305,7 @@ fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
 }
 
 #[test]
-fn observations_do_not_depend_on_heading_or_position_on_the_floor() {
+fn observations_do_not_depend_on_heading_or_position_on_the_floor_but_the_reference_offset_does() {
     let h = humanoid();
     let Some(jog) = load("jog") else { return };
     let mut env = eval_env(&h, &jog);
@@ -313,6 +313,12 @@ fn observations_do_not_depend_on_heading_or_position_on_the_floor() {
     let (qpos, qvel) = clip_state(&h, &jog, t);
     env.set_state(&qpos, &qvel, t).unwrap();
     let (obs, amp) = (*env.observation(), *env.amp_frame());
+    // On the reference: no offset, the same heading.
+    let reference = OBS_DIM - 6..OBS_DIM - 2;
+    let at_reference = &obs[reference.clone()];
+    for (got, expected) in at_reference.iter().zip([0.0, 0.0, 1.0, 0.0]) {
+        assert!((got - expected).abs() < 1e-5, "{at_reference:?}");
+    }
     // The same state turned by 2 rad about the vertical and moved on the floor.
     let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], 2.0);
     let mut turned = qpos.clone();
@@ -326,8 +332,37 @@ fn observations_do_not_depend_on_heading_or_position_on_the_floor() {
     turned_vel[..3].copy_from_slice(&yaw.rotate([qvel[0], qvel[1], qvel[2]]));
     env.set_state(&turned, &turned_vel, t).unwrap();
     let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 2e-5);
-    assert!(close(&obs, env.observation()), "policy observation changed");
+    let turned_obs = env.observation();
+    assert!(
+        close(&obs[..reference.start], &turned_obs[..reference.start])
+            && close(&obs[reference.end..], &turned_obs[reference.end..]),
+        "policy observation changed"
+    );
     assert!(close(&amp, env.amp_frame()), "AMP frame changed");
+    // The reference, which stayed where it was, is now behind the character's turn: it
+    // faces 2 rad clockwise of the character, and its root is where the character's root
+    // was, seen from the turned and moved one.
+    let seen = &turned_obs[reference];
+    assert!((seen[2] - 2.0f32.cos()).abs() < 1e-5, "{seen:?}");
+    assert!((seen[3] + 2.0f32.sin()).abs() < 1e-5, "{seen:?}");
+    let back = yaw
+        .conjugate()
+        .rotate([qpos[0] - turned[0], qpos[1] - turned[1], 0.0]);
+    let heading_back = {
+        // The offset is in the character's heading frame, whose yaw is the clip's plus 2 rad.
+        let clip_yaw = Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]);
+        let forward = clip_yaw.rotate([1.0, 0.0, 0.0]);
+        let clip_heading = forward[1].atan2(forward[0]);
+        Quat::from_axis_angle([0.0, 0.0, 1.0], -clip_heading).rotate(back)
+    };
+    assert!(
+        (f64::from(seen[0]) - heading_back[0]).abs() < 1e-4,
+        "{seen:?} vs {heading_back:?}"
+    );
+    assert!(
+        (f64::from(seen[1]) - heading_back[1]).abs() < 1e-4,
+        "{seen:?} vs {heading_back:?}"
+    );
 }
 
 #[test]

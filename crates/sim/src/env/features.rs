@@ -171,12 +171,14 @@ pub fn write_amp_frame(humanoid: &Humanoid, data: &Data, snap: &Snapshot, out: &
     debug_assert_eq!(at, AMP_FRAME_DIM);
 }
 
-/// Writes the policy observation ([`OBS_DIM`] numbers; layout on the constant) for clip phase
-/// `phase` in [0, 1).
+/// Writes the policy observation ([`OBS_DIM`] numbers; layout on the constant) of the state
+/// `snap` was read from, with the reference character's root `reference` at the same motion
+/// time, for clip phase `phase` in [0, 1).
 pub fn write_policy_obs(
     humanoid: &Humanoid,
     data: &Data,
     snap: &Snapshot,
+    reference: &Snapshot,
     phase: f64,
     out: &mut [f32],
 ) {
@@ -217,6 +219,16 @@ pub fn write_policy_obs(
         let v = cvel[body];
         push3(out, &mut at, snap.in_heading_frame([v[0], v[1], v[2]]));
     }
+    // Where the reference root is and which way it faces, seen from the character's heading
+    // frame: everything else is heading-invariant, so without these a policy cannot tell
+    // that it has turned away from the clip's line.
+    let offset = snap.in_heading_frame(math::sub(reference.root_pos, snap.root_pos));
+    out[at] = offset[0] as f32;
+    out[at + 1] = offset[1] as f32;
+    let facing = snap.in_heading_frame(reference.heading_inv.conjugate().rotate([1.0, 0.0, 0.0]));
+    out[at + 2] = facing[0] as f32;
+    out[at + 3] = facing[1] as f32;
+    at += 4;
     let angle = TAU * phase;
     out[at] = angle.sin() as f32;
     out[at + 1] = angle.cos() as f32;

@@ -85,7 +85,7 @@ pub const ACTION_DIM: usize = 28;
 /// right knee, right ankle, left hip, left knee, left ankle.
 pub const NUM_BODIES: usize = 15;
 
-/// Size of the policy observation, 225, all in the root's heading frame:
+/// Size of the policy observation, 229, all in the root's heading frame:
 ///
 /// | offset | size | what |
 /// |---|---|---|
@@ -94,11 +94,13 @@ pub const NUM_BODIES: usize = 15;
 /// | 43 | 90 | rotations of all 15 bodies: tangent (R·x̂, 3) then normal (R·ẑ, 3) each |
 /// | 133 | 45 | linear velocities of the 15 body origins (world velocity, m/s) |
 /// | 178 | 45 | angular velocities of the 15 bodies (world velocity, rad/s) |
-/// | 223 | 2 | clip phase φ as sin(2πφ), cos(2πφ) |
+/// | 223 | 2 | the reference root's horizontal offset from the root (m) |
+/// | 225 | 2 | the reference root's heading: cos and sin of its yaw relative to the root's |
+/// | 227 | 2 | clip phase φ as sin(2πφ), cos(2πφ) |
 ///
 /// Body order is [`NUM_BODIES`]'s. Velocities are world velocities rotated into the heading
 /// frame (not relative to the root's velocity), as DeepMimic's state has them.
-pub const OBS_DIM: usize = 1 + 3 * (NUM_BODIES - 1) + 6 * NUM_BODIES + 3 * NUM_BODIES * 2 + 2;
+pub const OBS_DIM: usize = 1 + 3 * (NUM_BODIES - 1) + 6 * NUM_BODIES + 3 * NUM_BODIES * 2 + 4 + 2;
 
 /// Size of one AMP frame, 105 (DESIGN §5), heading frame throughout:
 ///
@@ -524,9 +526,9 @@ impl Env {
         self.sim.ctrl_mut().copy_from_slice(&targets[..nu]);
         self.sim.forward();
         self.sim.subtree_vel();
+        self.update_reference();
         self.read_sim_features();
         self.amp_prev = self.amp_frame;
-        self.update_reference();
     }
 
     /// Appends the environment's complete state to `out`, for a checkpoint from which it
@@ -656,9 +658,9 @@ impl Env {
         self.rng = state.rng;
         // The derived quantities, as a step leaves them: kinematics, features, the reference.
         features::update_kinematics(&mut self.sim);
+        self.update_reference();
         self.read_sim_features();
         self.amp_prev = state.amp_prev;
-        self.update_reference();
     }
 
     /// Physics step duration × substeps: the time one action holds (1/30 s by default).
@@ -723,8 +725,8 @@ impl Env {
             };
         }
         features::update_kinematics(&mut self.sim);
-        self.read_sim_features();
         self.update_reference();
+        self.read_sim_features();
         let terms = self.reward_terms();
         let pose_error = reward::pose_error(&self.sim_snapshot, &self.ref_snapshot);
         let clip_ended =
@@ -779,6 +781,7 @@ impl Env {
             &self.humanoid,
             &self.sim,
             &self.sim_snapshot,
+            &self.ref_snapshot,
             phase,
             &mut self.obs,
         );
