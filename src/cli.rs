@@ -267,7 +267,8 @@ pub struct BalancerArgs {
     #[arg(long, value_name = "NAME", default_value = "full")]
     pub scheme: Scheme,
 
-    /// Motion whose α bounds to use (walk, jog and run have them built in).
+    /// Motion whose α bounds to use (walk, jog and run have them built in; any other motion
+    /// gets [0.3, 0.7]).
     #[arg(long, value_name = "NAME")]
     pub motion: Option<String>,
 

@@ -189,16 +189,10 @@ impl BalancerOverrides {
                 config.bounds = bounds;
                 config
             }
-            (None, Some(motion)) => BalancerConfig::for_motion(scheme, motion).map_err(|e| {
-                bad_input(format!(
-                    "{e} ({} MIN,MAX)",
-                    if flag_names {
-                        "--bounds"
-                    } else {
-                        "balancer.bounds ="
-                    }
-                ))
-            })?,
+            (None, Some(motion)) => match Bounds::for_motion(motion) {
+                Some(bounds) => BalancerConfig::preset(scheme, bounds),
+                None => BalancerConfig::preset(scheme, OTHER_MOTION_BOUNDS),
+            },
             (None, None) if scheme.uses_motion_bounds() => {
                 return Err(bad_input(format!(
                     "scheme `{scheme}` clips α to a motion's bounds: pass --motion walk|jog|run or --bounds MIN,MAX"
