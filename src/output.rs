@@ -1,25 +1,14 @@
 //! Writing results so that a crash, a full disk or a second writer never leaves a damaged file.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
 /// Writes `bytes` to `path` through a temporary file in the same folder, synced and then
 /// renamed over `path`: readers see the old file or the new one, never a part.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let file_name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file path", path.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        file_name.to_string_lossy(),
-        std::process::id()
-    ));
+    let tmp = temporary_sibling(path, "")?;
     let result = (|| -> std::io::Result<()> {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;
@@ -30,6 +19,31 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result.with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The temporary file `path` is written through: `.NAME.tmp-PID` plus `extension` (for
+/// writers that pick a format by it), in the same folder so that the rename is atomic.
+fn temporary_sibling(path: &Path, extension: &str) -> anyhow::Result<PathBuf> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let file_name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file path", path.display()))?;
+    Ok(dir.join(format!(
+        ".{}.tmp-{}{extension}",
+        file_name.to_string_lossy(),
+        std::process::id()
+    )))
+}
+
+/// The process that writes through the temporary file named `name`, if it is one
+/// ([`temporary_sibling`]'s names).
+pub fn temporary_owner(name: &str) -> Option<u32> {
+    let (_, tail) = name.strip_prefix('.')?.rsplit_once(".tmp-")?;
+    let digits = tail.split('.').next()?;
+    digits.parse().ok()
 }
 
 /// What plotters' drawing calls return.
@@ -44,15 +58,8 @@ pub fn write_png_atomically(
     size: (u32, u32),
     draw: impl FnOnce(Area<plotters::backend::BitMapBackend>) -> DrawResult<()>,
 ) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let stem = path
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     // The extension stays last: the backend picks the image format by it.
-    let tmp = dir.join(format!(".{stem}.tmp-{}.png", std::process::id()));
+    let tmp = temporary_sibling(path, ".png")?;
     let drawn = (|| -> DrawResult<()> {
         use plotters::drawing::IntoDrawingArea;
         let root = plotters::backend::BitMapBackend::new(&tmp, size).into_drawing_area();
@@ -102,6 +109,20 @@ mod tests {
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn temporary_files_name_their_writer() {
+        let tmp = temporary_sibling(Path::new("run/curves.png"), ".png").unwrap();
+        let name = tmp.file_name().unwrap().to_str().unwrap();
+        assert_eq!(temporary_owner(name), Some(std::process::id()));
+        let tmp = temporary_sibling(Path::new("checkpoint.ckpt"), "").unwrap();
+        assert_eq!(tmp.parent(), Some(Path::new(".")));
+        let name = tmp.file_name().unwrap().to_str().unwrap();
+        assert_eq!(temporary_owner(name), Some(std::process::id()));
+        for other in ["checkpoint.ckpt", ".hidden", ".a.tmp-x", "a.tmp-12"] {
+            assert_eq!(temporary_owner(other), None, "{other}");
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@ use crate::cli::TrainArgs;
 use crate::config::{OTHER_MOTION_BOUNDS, RunConfig};
 use crate::error::bad_input;
 use crate::motion::resolve;
-use crate::output::write_atomically;
+use crate::output::{self, write_atomically};
 use crate::plot;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
 
@@ -168,11 +168,7 @@ fn remove_stray_temporaries(dir: &Path) -> anyhow::Result<()> {
     let proc = Path::new("/proc");
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        let Some(pid) = name
-            .strip_prefix('.')
-            .and_then(|rest| rest.rsplit_once(".tmp-"))
-            .and_then(|(_, pid)| pid.parse::<u32>().ok())
-        else {
+        let Some(pid) = output::temporary_owner(&name) else {
             continue;
         };
         let alive =

@@ -26,6 +26,18 @@ fn ok(out: &Output) {
     );
 }
 
+/// stride with only the clips shipped with it (jog): no search path, no cache, no network, so
+/// these tests need neither DeepMimic's files nor a download.
+fn shipped_clips_only(root: &Path, args: &[&str]) -> std::process::Command {
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_stride"));
+    command
+        .args(args)
+        .env_remove("STRIDE_MOTION_PATH")
+        .env("STRIDE_OFFLINE", "1")
+        .env("STRIDE_CACHE_DIR", root.join("no-cache"));
+    command
+}
+
 /// One metrics.csv column as written.
 fn cells(dir: &Path, name: &str) -> Vec<String> {
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
@@ -273,15 +285,7 @@ fn a_run_killed_at_any_moment_resumes_and_leaves_no_temporaries() {
             ),
     )
     .unwrap();
-    // jog ships with stride: no clip files and no network needed.
-    let command = |args: &[&str]| {
-        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_stride"));
-        c.args(args)
-            .env_remove("STRIDE_MOTION_PATH")
-            .env("STRIDE_OFFLINE", "1")
-            .env("STRIDE_CACHE_DIR", root.join("no-cache"));
-        c
-    };
+    let command = |args: &[&str]| shipped_clips_only(&root, args);
     let rows = |dir: &Path| {
         std::fs::read_to_string(dir.join("metrics.csv")).map_or(0, |t| t.lines().count().max(1) - 1)
     };
@@ -361,15 +365,7 @@ fn a_run_killed_at_any_moment_resumes_and_leaves_no_temporaries() {
 #[test]
 fn plot_draws_the_curves_of_one_or_several_runs() {
     let root = scratch("plot");
-    let command = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_stride"))
-            .args(args)
-            .env_remove("STRIDE_MOTION_PATH")
-            .env("STRIDE_OFFLINE", "1")
-            .env("STRIDE_CACHE_DIR", root.join("no-cache"))
-            .output()
-            .unwrap()
-    };
+    let command = |args: &[&str]| shipped_clips_only(&root, args).output().unwrap();
     let runs: Vec<PathBuf> = (1..=2)
         .map(|seed| root.join(format!("jog{seed}")))
         .collect();

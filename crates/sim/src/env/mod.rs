@@ -10,8 +10,9 @@
 //! ([`ActionOffset::None`], DeepMimic's and AMP's form, this crate's default) or **corrections**
 //! added to the clip's hinge angles at the end of the step ([`ActionOffset::Reference`]). Each
 //! target is clamped into its hinge's range before it is written to `ctrl` (a target past a
-//! limit would only push into the limit); the PD torque is limited by the model's
-//! `forcerange`.
+//! limit would only push into the limit). Each physics step the target is then held where the
+//! joint's PD torque stays within the model's `forcerange` ([`EnvConfig::torque_limit`]: the
+//! whole torque by default, as DeepMimic limits it).
 //!
 //! # Episodes
 //!
