@@ -249,8 +249,8 @@ pub struct RunConfig {
 }
 
 /// Samples a run trains for when no budget is given: where jog and run met their imitation
-/// targets, about 13 minutes on two cores at the default configuration's 7,000–8,000 samples
-/// per second.
+/// targets, at most 17 minutes on two cores at the default configuration's 6,000 samples per
+/// second (the rate early in training, when episodes are shortest).
 pub const DEFAULT_SAMPLES: u64 = 6_000_000;
 
 impl Default for RunConfig {
