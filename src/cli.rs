@@ -119,7 +119,7 @@ pub struct TrainArgs {
     #[arg(long, value_name = "NAME|PATH")]
     pub motion: Option<String>,
 
-    /// Balancing scheme: fixed, basic, bounded, phase, smoothing or full.
+    /// Balancing scheme: fixed, basic, bounded, phase, smoothing, full or auto.
     #[arg(long, value_name = "NAME")]
     pub scheme: Option<Scheme>,
 
@@ -189,7 +189,7 @@ pub struct AblateArgs {
     /// Schemes, comma-separated.
     #[arg(
         long,
-        default_value = "fixed,basic,bounded,phase,smoothing",
+        default_value = "fixed,basic,bounded,phase,smoothing,auto",
         value_name = "LIST"
     )]
     pub schemes: String,
@@ -263,7 +263,7 @@ pub struct BalanceArgs {
 #[derive(Debug, Clone, Args)]
 #[command(next_help_heading = "Balancing")]
 pub struct BalancerArgs {
-    /// Balancing scheme: fixed, basic, bounded, phase, smoothing or full.
+    /// Balancing scheme: fixed, basic, bounded, phase, smoothing, full or auto.
     #[arg(long, value_name = "NAME", default_value = "full")]
     pub scheme: Scheme,
 
@@ -355,7 +355,7 @@ mod tests {
     fn unknown_schemes_list_the_valid_ones() {
         let err = parse(&["--scheme", "magic"]).unwrap_err().to_string();
         assert!(
-            err.contains("fixed, basic, bounded, phase, smoothing, full"),
+            err.contains("fixed, basic, bounded, phase, smoothing, full, auto"),
             "{err}"
         );
     }

@@ -19,7 +19,7 @@ use crate::error::bad_input;
 pub struct RunSection {
     /// The motion: a name (walk, jog, run, …) or a clip file's path.
     pub motion: String,
-    /// The balancing scheme: fixed, basic, bounded, phase, smoothing or full.
+    /// The balancing scheme: fixed, basic, bounded, phase, smoothing, full or auto.
     pub scheme: Scheme,
     /// Seeds everything: networks, environments, sampling.
     pub seed: u64,
@@ -148,6 +148,10 @@ pub struct BalancerOverrides {
     /// The weight held during the warm-up (`phase`: 0.7).
     #[arg(long, value_name = "ALPHA")]
     pub warmup_alpha: Option<f32>,
+
+    /// Fraction of training that `auto` observes before choosing α's bounds (`auto`: 0.1).
+    #[arg(long, value_name = "FRACTION")]
+    pub calibration_fraction: Option<f32>,
 }
 
 impl BalancerOverrides {
@@ -164,6 +168,7 @@ impl BalancerOverrides {
             gamma_max: later.gamma_max.or(self.gamma_max),
             warmup_fraction: later.warmup_fraction.or(self.warmup_fraction),
             warmup_alpha: later.warmup_alpha.or(self.warmup_alpha),
+            calibration_fraction: later.calibration_fraction.or(self.calibration_fraction),
         }
     }
 
@@ -213,6 +218,7 @@ impl BalancerOverrides {
         set(&mut config.gamma_max, self.gamma_max);
         set(&mut config.warmup_fraction, self.warmup_fraction);
         set(&mut config.warmup_alpha, self.warmup_alpha);
+        set(&mut config.calibration_fraction, self.calibration_fraction);
         if let Some(smoothing) = self.smoothing {
             config.smoothing = smoothing;
         }

@@ -25,6 +25,10 @@ pub struct RunSummary {
     pub complete: bool,
     pub iterations: u64,
     pub samples: u64,
+    /// The bounds α was clipped to at the end (`auto` chooses its own during training); absent
+    /// from summaries written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_bounds: Option<[f32; 2]>,
     /// The last log's metrics, by column name.
     #[serde(default)]
     pub final_metrics: BTreeMap<String, f64>,

@@ -286,10 +286,19 @@ impl Setup {
         let checkpoint = dir.join(CHECKPOINT_FILE);
         let mut failure = None;
         let started = Instant::now();
+        let mut bounds_chosen = trainer.balancer().bounds_chosen();
         trainer
             .train(|trainer, m| {
                 let iteration = trainer.iterations_done();
                 let last = trainer.is_done();
+                if !bounds_chosen && trainer.balancer().bounds_chosen() {
+                    bounds_chosen = true;
+                    let bounds = trainer.balancer().bounds();
+                    eprintln!(
+                        "stride: α's bounds chosen at iteration {iteration}: [{:.3}, {:.3}]",
+                        bounds.min, bounds.max
+                    );
+                }
                 if iteration % self.config.run.log_every == 0 || last {
                     if let Err(e) = metrics.append(m) {
                         failure = Some(e);
@@ -352,6 +361,10 @@ fn write_summary(
         complete,
         iterations: trainer.iterations_done(),
         samples: trainer.samples_done(),
+        alpha_bounds: {
+            let bounds = trainer.balancer().bounds();
+            Some([bounds.min, bounds.max])
+        },
         // JSON has no NaN (e.g. a return before any episode ended): such values are left out.
         final_metrics: last
             .unwrap_or_default()

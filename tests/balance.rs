@@ -248,7 +248,7 @@ fn bad_flags_and_missing_files_exit_2() {
     let cases: [(&[&str], &str); 4] = [
         (
             &["balance", "-", "--scheme", "magic"],
-            "fixed, basic, bounded, phase, smoothing, full",
+            "fixed, basic, bounded, phase, smoothing, full, auto",
         ),
         (&["balance", "-", "--scheme", "full"], "--motion"),
         (

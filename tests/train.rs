@@ -549,7 +549,7 @@ fn bad_input_is_refused_with_exit_2_and_leaves_runs_alone() {
 
     let out = stride(&["train", "--scheme", "magic"]).unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("fixed, basic, bounded, phase, smoothing, full"));
+    assert!(text(&out.stderr).contains("fixed, basic, bounded, phase, smoothing, full, auto"));
 
     let out = stride(&["train", "--config", "/no/such.toml"]).unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -118,7 +118,7 @@ pub struct TrainConfig {
     pub replay_fraction: f32,
 
     // ---- balancer ----
-    /// The balancing scheme: fixed, basic, bounded, phase, smoothing or full.
+    /// The balancing scheme: fixed, basic, bounded, phase, smoothing, full or auto.
     pub scheme: Scheme,
     /// The motion name, for the per-motion α bounds (walk, jog, run).
     pub motion: String,

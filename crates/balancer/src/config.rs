@@ -1,4 +1,4 @@
-//! The balancer's parameters, the six named presets and their validation.
+//! The balancer's parameters, the seven named presets and their validation.
 
 use std::fmt;
 use std::str::FromStr;
@@ -69,6 +69,10 @@ pub enum Scheme {
     Smoothing,
     /// Motion bounds and adaptive smoothing: the method as a whole.
     Full,
+    /// `full` with bounds chosen during training instead of per motion: α is held at 0.5 for
+    /// the first 10 % of training, then clipped to the band that `α_raw` kept in its second
+    /// half (see [`BalancerConfig::calibration_fraction`]).
+    Auto,
 }
 
 impl Scheme {
@@ -80,6 +84,7 @@ impl Scheme {
         Scheme::Phase,
         Scheme::Smoothing,
         Scheme::Full,
+        Scheme::Auto,
     ];
 
     /// The name configs, flags and reports use.
@@ -91,6 +96,7 @@ impl Scheme {
             Scheme::Phase => "phase",
             Scheme::Smoothing => "smoothing",
             Scheme::Full => "full",
+            Scheme::Auto => "auto",
         }
     }
 
@@ -174,6 +180,21 @@ pub struct BalancerConfig {
     pub warmup_fraction: f32,
     /// The weight held during the warm-up.
     pub warmup_alpha: f32,
+    /// Automatic bounds (0 = off): while the progress is below this fraction α is `alpha0`
+    /// (clipped into `bounds`), and `α_raw` is observed over the window's second half; at its
+    /// end the bounds become `mean ± h`, `h = clamp(calibration_sigmas · sd, half_width_min,
+    /// half_width_max)`, intersected with `bounds`. See [`Balancer::bounds`](crate::Balancer::bounds).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub calibration_fraction: f32,
+    /// How many standard deviations of `α_raw` the automatic band spans on each side.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub calibration_sigmas: f32,
+    /// The narrowest half-width of the automatic band.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub half_width_min: f32,
+    /// The widest half-width of the automatic band.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub half_width_max: f32,
 }
 
 impl BalancerConfig {
@@ -192,6 +213,10 @@ impl BalancerConfig {
             alpha0: 0.5,
             warmup_fraction: 0.0,
             warmup_alpha: 0.7,
+            calibration_fraction: 0.0,
+            calibration_sigmas: 3.0,
+            half_width_min: 0.1,
+            half_width_max: 0.2,
         };
         match scheme {
             Scheme::Fixed => BalancerConfig {
@@ -217,6 +242,12 @@ impl BalancerConfig {
             },
             Scheme::Full => BalancerConfig {
                 smoothing: true,
+                ..bounded
+            },
+            Scheme::Auto => BalancerConfig {
+                bounds: Bounds::UNBOUNDED,
+                smoothing: true,
+                calibration_fraction: 0.1,
                 ..bounded
             },
         }
@@ -293,6 +324,35 @@ impl BalancerConfig {
         fraction("alpha0", self.alpha0)?;
         fraction("warmup_fraction", self.warmup_fraction)?;
         fraction("warmup_alpha", self.warmup_alpha)?;
+        fraction("calibration_fraction", self.calibration_fraction)?;
+        if self.calibration_fraction > 0.0 {
+            if !(self.calibration_sigmas.is_finite() && self.calibration_sigmas >= 0.0) {
+                return Err(ConfigError::Field {
+                    field: "calibration_sigmas",
+                    value: self.calibration_sigmas,
+                    expected: "a finite number >= 0",
+                });
+            }
+            for (field, value) in [
+                ("half_width_min", self.half_width_min),
+                ("half_width_max", self.half_width_max),
+            ] {
+                if !(value.is_finite() && (0.0..=0.5).contains(&value)) {
+                    return Err(ConfigError::Field {
+                        field,
+                        value,
+                        expected: "a number in [0, 0.5]",
+                    });
+                }
+            }
+            if self.half_width_min > self.half_width_max {
+                return Err(ConfigError::Field {
+                    field: "half_width_min",
+                    value: self.half_width_min,
+                    expected: "a number <= half_width_max",
+                });
+            }
+        }
         Ok(())
     }
 }

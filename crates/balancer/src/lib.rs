@@ -22,8 +22,26 @@
 //!    `α^(k) = (1−γ)·α^(k−1) + γ·α_clip`; on the first update γ = 1.
 //! 5. Mixing: `r = α·r_t + (1−α)·r_s` for every step of the batch ([`mix`]).
 //!
-//! The six named presets ([`Scheme`]) are the fixed-weight baseline and the paper's five
-//! variants; [`BalancerConfig`] holds every number and can be changed field by field.
+//! The seven named presets ([`Scheme`]) are the fixed-weight baseline, the paper's five
+//! variants and `auto`, which chooses its bounds during training (the paper's future work:
+//! see below); [`BalancerConfig`] holds every number and can be changed field by field.
+//!
+//! # Automatic bounds (`auto`)
+//!
+//! The paper tunes α's bounds per motion. `auto` chooses them from the run itself:
+//!
+//! 1. Calibration: for the first `calibration_fraction` of training (10 %) α is held at
+//!    `alpha0` (0.5, the `fixed` baseline), while the softmax `α_raw` is computed as usual.
+//!    Over the window's second half (when the discriminator has started to learn) the mean μ
+//!    and standard deviation σ of `α_raw` are kept.
+//! 2. Choice: the bounds become `[μ − h, μ + h]` with `h = clamp(3σ, 0.1, 0.2)`: wide enough to
+//!    hold the ratio's own fluctuations, never narrower than ±0.1 (α must still be able to move)
+//!    nor wider than the paper's hand-tuned bands (±0.2). The band is shifted, keeping its
+//!    width, to lie inside the configuration's `bounds` ([0, 1] by default).
+//! 3. From then on the update is `full`'s, with the chosen bounds ([`Balancer::bounds`]).
+//!
+//! μ is where the softmax puts the balance of the two rewards' magnitudes under the
+//! baseline's mix, measured on the motion at hand instead of tuned for it.
 //!
 //! # Example
 //!
@@ -243,6 +261,59 @@ pub struct Balancer {
     alpha_raw: f32,
     updates: u64,
     skipped: u64,
+    /// Observations of `α_raw` in the calibration window (automatic bounds only).
+    #[cfg_attr(feature = "serde", serde(default))]
+    calibration: Welford,
+    /// The bounds chosen at the end of the calibration window.
+    #[cfg_attr(feature = "serde", serde(default))]
+    chosen_bounds: Option<Bounds>,
+}
+
+/// A running mean and variance (Welford), in f64 so that long windows do not lose precision.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Welford {
+    count: u64,
+    mean: f64,
+    m2: f64,
+}
+
+impl Welford {
+    fn push(&mut self, x: f32) {
+        let x = f64::from(x);
+        self.count += 1;
+        let delta = x - self.mean;
+        self.mean += delta / self.count as f64;
+        self.m2 += delta * (x - self.mean);
+    }
+
+    fn std_dev(&self) -> f64 {
+        if self.count < 2 {
+            0.0
+        } else {
+            (self.m2 / self.count as f64).sqrt()
+        }
+    }
+}
+
+/// The automatic band: `mean ± clamp(sigmas · sd, h_min, h_max)` of the observed `α_raw`,
+/// shifted (not cut) to lie inside `outer` where it fits, so its width is kept.
+fn choose_bounds(observed: &Welford, fallback_centre: f32, config: &BalancerConfig) -> Bounds {
+    let centre = if observed.count == 0 {
+        f64::from(fallback_centre)
+    } else {
+        observed.mean
+    };
+    let half = (f64::from(config.calibration_sigmas) * observed.std_dev()).clamp(
+        f64::from(config.half_width_min),
+        f64::from(config.half_width_max),
+    );
+    let (outer_min, outer_max) = (f64::from(config.bounds.min), f64::from(config.bounds.max));
+    let width = (2.0 * half).min(outer_max - outer_min);
+    // `max` last, so that rounding can never put the band below the outer minimum.
+    let min = (centre - half).min(outer_max - width).max(outer_min);
+    let max = (min + width).min(outer_max);
+    Bounds::new(min as f32, max as f32)
 }
 
 impl Balancer {
@@ -265,6 +336,8 @@ impl Balancer {
             alpha_raw: alpha,
             updates: 0,
             skipped: 0,
+            calibration: Welford::default(),
+            chosen_bounds: None,
         })
     }
 
@@ -293,9 +366,22 @@ impl Balancer {
         } else if rewards.progress < c.warmup_fraction {
             let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
             (c.warmup_alpha, softmax)
+        } else if self.chosen_bounds.is_none() && rewards.progress < c.calibration_fraction {
+            let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
+            // The first half of the window is skipped: the discriminator is still untrained.
+            if rewards.progress >= 0.5 * c.calibration_fraction {
+                self.calibration.push(softmax);
+            }
+            (c.bounds.clamp(c.alpha0), softmax)
         } else {
             let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
-            let clipped = c.bounds.clamp(softmax);
+            if c.calibration_fraction > 0.0 && self.chosen_bounds.is_none() {
+                let band = choose_bounds(&self.calibration, softmax, c);
+                // Smoothing starts from inside the band, so α never leaves it.
+                self.alpha = band.clamp(self.alpha);
+                self.chosen_bounds = Some(band);
+            }
+            let clipped = self.bounds().clamp(softmax);
             if c.smoothing && self.updates > 0 {
                 gamma = (rewards.style_mean - self.last_style_mean)
                     .abs()
@@ -318,6 +404,18 @@ impl Balancer {
             alpha_raw,
             gamma,
         })
+    }
+
+    /// The bounds α is clipped to now: the configuration's, or with automatic bounds
+    /// ([`BalancerConfig::calibration_fraction`] > 0) the band chosen at the end of the
+    /// calibration window (the configuration's outer bounds until then).
+    pub fn bounds(&self) -> Bounds {
+        self.chosen_bounds.unwrap_or(self.config.bounds)
+    }
+
+    /// Whether automatic bounds have been chosen (always false without them).
+    pub fn bounds_chosen(&self) -> bool {
+        self.chosen_bounds.is_some()
     }
 
     /// The current task weight α.

@@ -33,9 +33,11 @@ proptest! {
             let in_use = match config.fixed_alpha {
                 Some(fixed) => u.alpha == fixed,
                 None if r.progress < config.warmup_fraction => u.alpha == config.warmup_alpha,
-                None => config.bounds.contains(u.alpha),
+                None => balancer.bounds().contains(u.alpha),
             };
-            prop_assert!(in_use, "{scheme} on {motion}: α = {} outside {}", u.alpha, config.bounds);
+            prop_assert!(in_use, "{scheme} on {motion}: α = {} outside {}", u.alpha, balancer.bounds());
+            let (chosen, outer) = (balancer.bounds(), config.bounds);
+            prop_assert!(outer.min <= chosen.min && chosen.max <= outer.max && chosen.min <= chosen.max);
             prop_assert!((0.0..=1.0).contains(&u.alpha_raw));
         }
     }

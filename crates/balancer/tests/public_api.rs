@@ -115,7 +115,28 @@ fn scheme_names_and_presets_are_pinned() {
     let names: Vec<&str> = Scheme::ALL.iter().map(|s| s.name()).collect();
     assert_eq!(
         names,
-        ["fixed", "basic", "bounded", "phase", "smoothing", "full"]
+        [
+            "fixed",
+            "basic",
+            "bounded",
+            "phase",
+            "smoothing",
+            "full",
+            "auto"
+        ]
+    );
+    let auto = BalancerConfig::for_motion(Scheme::Auto, "cartwheel").unwrap();
+    assert_eq!(
+        (auto.bounds, auto.smoothing, auto.calibration_fraction),
+        (Bounds::UNBOUNDED, true, 0.1)
+    );
+    assert_eq!(
+        (
+            auto.calibration_sigmas,
+            auto.half_width_min,
+            auto.half_width_max
+        ),
+        (3.0, 0.1, 0.2)
     );
     for (motion, min, max) in [("walk", 0.4, 0.8), ("jog", 0.3, 0.7), ("run", 0.2, 0.6)] {
         assert_eq!(Bounds::for_motion(motion), Some(Bounds::new(min, max)));

@@ -187,7 +187,8 @@ fn scheme_names_round_trip_and_unknown_names_list_the_valid_ones() {
     }
     let err = "adaptive".parse::<Scheme>().unwrap_err().to_string();
     assert!(
-        err.contains("adaptive") && err.contains("fixed, basic, bounded, phase, smoothing, full")
+        err.contains("adaptive")
+            && err.contains("fixed, basic, bounded, phase, smoothing, full, auto")
     );
 }
 
@@ -242,6 +243,19 @@ fn every_bad_field_is_named() {
         ("warmup_fraction", with(base, |x| x.warmup_fraction = 1.1)),
         ("warmup_alpha", with(base, |x| x.warmup_alpha = f32::NAN)),
     ];
+    let auto = preset(Scheme::Auto, "walk");
+    let cases = cases.into_iter().chain([
+        (
+            "calibration_fraction",
+            with(auto, |x| x.calibration_fraction = -0.1),
+        ),
+        (
+            "calibration_sigmas",
+            with(auto, |x| x.calibration_sigmas = f32::NAN),
+        ),
+        ("half_width_max", with(auto, |x| x.half_width_max = 0.6)),
+        ("half_width_min", with(auto, |x| x.half_width_min = 0.3)),
+    ]);
     for (field, config) in cases {
         let err = Balancer::new(config).unwrap_err();
         assert_eq!(err.field(), field, "{err}");
@@ -258,6 +272,88 @@ fn smoothing_never_rounds_alpha_out_of_the_bounds() {
         let alpha = balancer.update(at(task_abs)).unwrap().alpha;
         assert!((0.4..=0.8).contains(&alpha), "α = {alpha}");
     }
+}
+
+/// Rewards whose magnitudes put the T = 2 softmax at `alpha_raw` exactly, once the EMAs have
+/// seen nothing else: √m_s / (√m_s + √m_t) = alpha_raw with √m_s + √m_t = 1.
+fn rewards_for(alpha_raw: f32, progress: f32) -> IterationRewards {
+    let (style, task) = (alpha_raw * alpha_raw, (1.0 - alpha_raw) * (1.0 - alpha_raw));
+    IterationRewards::new(task, style, 0.0, progress)
+}
+
+#[test]
+fn auto_holds_alpha0_while_calibrating_then_clips_to_a_band_around_what_it_saw() {
+    let mut balancer = Balancer::new(preset(Scheme::Auto, "run")).unwrap();
+    // 100 iterations at α_raw = 0.3: the band is 0.3 ± 0.1 (σ = 0, so the narrowest half-width).
+    for k in 0..10 {
+        let u = balancer.update(rewards_for(0.3, k as f32 / 100.0)).unwrap();
+        assert_eq!(
+            u.alpha, 0.5,
+            "iteration {k}: held at alpha0 while calibrating"
+        );
+        assert!(!balancer.bounds_chosen());
+    }
+    balancer.update(rewards_for(0.3, 0.1)).unwrap();
+    let band = balancer.bounds();
+    assert!(
+        (band.min - 0.2).abs() < 1e-5 && (band.max - 0.4).abs() < 1e-5,
+        "{band}"
+    );
+    // The style magnitude then grows (α_raw → 0.8): α climbs to the band's top and stops.
+    let mut alpha = 0.0;
+    for k in 11..100 {
+        alpha = balancer
+            .update(rewards_for(0.8, k as f32 / 100.0))
+            .unwrap()
+            .alpha;
+        assert!(band.contains(alpha), "iteration {k}: α = {alpha}");
+    }
+    assert!((alpha - band.max).abs() < 1e-3, "α = {alpha}");
+    assert_eq!(balancer.bounds(), band, "chosen once");
+}
+
+#[test]
+fn auto_widens_its_band_with_the_fluctuations_it_saw() {
+    let mut balancer = Balancer::new(preset(Scheme::Auto, "walk")).unwrap();
+    let mut seen = Vec::new();
+    for k in 0..100 {
+        // The magnitudes switch every 10 iterations; the EMAs make α_raw sweep between them.
+        let target = if (k / 10) % 2 == 0 { 0.35 } else { 0.75 };
+        let progress = k as f32 / 1000.0;
+        let u = balancer.update(rewards_for(target, progress)).unwrap();
+        if progress >= 0.05 {
+            seen.push(f64::from(u.alpha_raw));
+        }
+    }
+    balancer.update(rewards_for(0.55, 0.1)).unwrap();
+    let n = seen.len() as f64;
+    let mean = seen.iter().sum::<f64>() / n;
+    let sd = (seen.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let half = (3.0 * sd).clamp(0.1, 0.2);
+    assert!(half > 0.1, "the swings must widen the band: σ = {sd}");
+    let band = balancer.bounds();
+    assert!(
+        (f64::from(band.min) - (mean - half)).abs() < 1e-4
+            && (f64::from(band.max) - (mean + half)).abs() < 1e-4,
+        "{band}, expected {mean} ± {half}"
+    );
+}
+
+#[test]
+fn auto_keeps_its_band_inside_the_outer_bounds() {
+    let mut config = preset(Scheme::Auto, "walk");
+    config.bounds = Bounds::new(0.1, 0.9);
+    let mut balancer = Balancer::new(config).unwrap();
+    for k in 0..=10 {
+        balancer
+            .update(rewards_for(0.05, k as f32 / 100.0))
+            .unwrap();
+    }
+    let band = balancer.bounds();
+    assert!(
+        (band.min - 0.1).abs() < 1e-6 && (band.max - 0.3).abs() < 1e-5,
+        "shifted up, width kept: {band}"
+    );
 }
 
 /// `value` with one change: configs and rewards cannot be written as literals outside the crate.

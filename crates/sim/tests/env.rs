@@ -283,6 +283,24 @@ fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
             "pose error {bent_error}"
         );
 
+        // Standing 0.3 m beside the clip's path lowers the root term only: every other term is
+        // relative to the root or compares velocities.
+        let mut beside = qpos.clone();
+        beside[1] += 0.3;
+        env.set_state(&beside, &qvel, t).unwrap();
+        let (beside_terms, _) = env.evaluate();
+        let expected_root = (-5.0f64 * 0.09).exp();
+        assert!(
+            (beside_terms.root - expected_root).abs() < 1e-6,
+            "{beside_terms:?}"
+        );
+        assert!((beside_terms.pose - 1.0).abs() < 1e-9);
+        assert!((beside_terms.end_effector - 1.0).abs() < 1e-9);
+        assert!(
+            (beside_terms.total - 1.0).abs() < 1e-9,
+            "root weight 0 by default"
+        );
+
         // Moving faster lowers the velocity and COM terms only.
         let mut fast = qvel.clone();
         fast[0] += 1.0;

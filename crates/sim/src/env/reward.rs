@@ -2,10 +2,11 @@
 //!
 //! ```text
 //! r = w_p·exp(−k_p·E_pose) + w_v·exp(−k_v·E_vel) + w_e·exp(−k_e·E_ee) + w_c·exp(−k_c·E_com)
+//!   + w_r·exp(−k_r·E_root)
 //! ```
 //!
-//! with the paper's weights (0.65, 0.1, 0.15, 0.1) and scales (2, 0.1, 40, ·), and the error
-//! terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
+//! with the paper's weights (0.65, 0.1, 0.15, 0.1, 0) and scales (2, 0.1, 40, ·, 5), and the
+//! error terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
 //!
 //! * `E_pose = Σ_j w_j·θ_j²`, θ_j the angle of `q̂_j⁻¹·q_j` for each joint's local rotation,
 //!   the root's world rotation included as joint 0;
@@ -18,6 +19,10 @@
 //!   `com_err = 0.1·‖v̂_c − v_c‖²` with `com_scale = 10`, i.e. `exp(−1·‖v̂_c − v_c‖²)`; that is
 //!   the default here ([`ComTerm::Velocity`], `com_scale = 1`). The paper writes the COM
 //!   position with scale 10: [`ComTerm::Position`] with `com_scale = 10`.
+//! * `E_root = ‖p̂_r − p_r‖² + 0.1·θ_r² + 0.01·‖v̂_r − v_r‖² + 0.001·‖ω̂_r − ω_r‖²`: DeepMimic's
+//!   root term (weight 0.2 in its humanoid arguments, absent from the paper): the root's world
+//!   position, rotation angle, linear and angular velocity. It is the only term that asks the
+//!   character to stay on the clip's path rather than only move like it; off by default.
 //!
 //! `w_j` are the character file's `DiffWeight`s (root 1, chest 0.5, neck 0.3, hips 0.5, knees
 //! 0.3, ankles 0.2, shoulders 0.3, elbows 0.2) normalised to sum to 1, as DeepMimic normalises
@@ -65,6 +70,8 @@ pub struct RewardConfig {
     pub end_effector_weight: f64,
     /// Weight of the centre-of-mass term (0.1).
     pub com_weight: f64,
+    /// Weight of DeepMimic's root term (0: the paper's four terms).
+    pub root_weight: f64,
     /// Scale of the joint-rotation error (2).
     pub pose_scale: f64,
     /// Scale of the joint-velocity error (0.1).
@@ -73,6 +80,8 @@ pub struct RewardConfig {
     pub end_effector_scale: f64,
     /// Scale of the centre-of-mass error (1 for velocities, DeepMimic's effective value).
     pub com_scale: f64,
+    /// Scale of the root error (5, DeepMimic's).
+    pub root_scale: f64,
     /// What the centre-of-mass term compares.
     pub com_term: ComTerm,
     /// How joints are weighted in the pose and velocity errors.
@@ -86,10 +95,12 @@ impl Default for RewardConfig {
             velocity_weight: 0.1,
             end_effector_weight: 0.15,
             com_weight: 0.1,
+            root_weight: 0.0,
             pose_scale: 2.0,
             velocity_scale: 0.1,
             end_effector_scale: 40.0,
             com_scale: 1.0,
+            root_scale: 5.0,
             com_term: ComTerm::Velocity,
             joint_weighting: JointWeighting::DeepMimic,
         }
@@ -104,10 +115,12 @@ impl RewardConfig {
             ("velocity_weight", self.velocity_weight),
             ("end_effector_weight", self.end_effector_weight),
             ("com_weight", self.com_weight),
+            ("root_weight", self.root_weight),
             ("pose_scale", self.pose_scale),
             ("velocity_scale", self.velocity_scale),
             ("end_effector_scale", self.end_effector_scale),
             ("com_scale", self.com_scale),
+            ("root_scale", self.root_scale),
         ]
         .into_iter()
         .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
@@ -115,7 +128,7 @@ impl RewardConfig {
     }
 }
 
-/// The four terms of one step's imitation reward (each in [0, 1], before weighting) and their
+/// The terms of one step's imitation reward (each in [0, 1], before weighting) and their
 /// weighted sum.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RewardTerms {
@@ -127,6 +140,8 @@ pub struct RewardTerms {
     pub end_effector: f64,
     /// `exp(−k_c·E_com)`.
     pub com: f64,
+    /// `exp(−k_r·E_root)`.
+    pub root: f64,
     /// The weighted sum, the task reward.
     pub total: f64,
 }
@@ -214,19 +229,26 @@ pub(crate) fn imitation_reward(
         ComTerm::Velocity => norm2(math::sub(reference.com_vel, sim.com_vel)),
         ComTerm::Position => norm2(math::sub(reference.com_pos, sim.com_pos)),
     };
+    let root_err = norm2(math::sub(reference.root_pos, sim.root_pos))
+        + 0.1 * root_angle * root_angle
+        + 0.01 * norm2(math::sub(reference.root_linvel, sim.root_linvel))
+        + 0.001 * norm2(math::sub(reference.root_angvel, sim.root_angvel));
     let pose = (-config.pose_scale * pose_err).exp();
     let velocity = (-config.velocity_scale * vel_err).exp();
     let end_effector = (-config.end_effector_scale * ee_err).exp();
     let com = (-config.com_scale * com_err).exp();
+    let root = (-config.root_scale * root_err).exp();
     RewardTerms {
         pose,
         velocity,
         end_effector,
         com,
+        root,
         total: config.pose_weight * pose
             + config.velocity_weight * velocity
             + config.end_effector_weight * end_effector
-            + config.com_weight * com,
+            + config.com_weight * com
+            + config.root_weight * root,
     }
 }
 
