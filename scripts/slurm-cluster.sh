@@ -4,7 +4,7 @@
 # and slurmd as root without systemd. Config, state and logs live in
 # $SLURM_CLUSTER_DIR (default /tmp/stride-slurm); /etc/slurm/slurm.conf is symlinked
 # there when free, else callers need `export SLURM_CONF=$SLURM_CLUSTER_DIR/slurm.conf`.
-# Usage: scripts/slurm-cluster.sh start|stop|status
+# Usage: scripts/slurm-cluster.sh start|stop|status  (stop cancels jobs, wipes job state)
 set -euo pipefail
 
 DIR="${SLURM_CLUSTER_DIR:-/tmp/stride-slurm}"
@@ -60,18 +60,13 @@ SelectTypeParameters=CR_Core
 MpiDefault=none
 MailProg=/bin/true
 ReturnToService=2
-SlurmdTimeout=30
-NodeName=$NODE NodeAddr=127.0.0.1 NodeHostname=$NODE CPUs=$cpus RealMemory=$mem State=UNKNOWN
+NodeName=$NODE NodeAddr=127.0.0.1 NodeHostname=$NODE CPUs=$cpus RealMemory=$mem
 PartitionName=debug Nodes=$NODE Default=YES MaxTime=INFINITE State=UP
 EOF
   if [[ -f "$CONF" ]] && ! cmp -s "$CONF.tmp" "$CONF" && alive "$DIR/run/slurmctld.pid"; then
     log "slurm.conf changed while running; run 'stop' then 'start' to apply it"
   fi
   mv "$CONF.tmp" "$CONF"
-  # Let callers without SLURM_CONF reach this cluster too, unless a real config exists.
-  if [[ ! -e /etc/slurm/slurm.conf || -L /etc/slurm/slurm.conf ]]; then
-    mkdir -p /etc/slurm && ln -sfn "$CONF" /etc/slurm/slurm.conf
-  fi
 }
 
 dump_logs() {
@@ -104,14 +99,22 @@ start() {
       # A node left down/drained by an earlier run: ask for it back.
       down* | drain*) scontrol update nodename="$NODE" state=resume 2>/dev/null || true ;;
     esac
+    # Fail fast if a daemon died (e.g. port 6817/6818 already taken).
+    if ((i >= 3)) && ! { alive "$DIR/run/slurmctld.pid" && alive "$DIR/run/slurmd.pid"; }; then
+      state="daemon exited"; break
+    fi
     sleep 1
   done
   if [[ ! "$state" =~ ^(idle|mixed|allocated|completing)$ ]]; then
-    log "node $NODE not ready after 60s (state: '${state:-none}')"
+    log "node $NODE not ready (state: '${state:-none}'); run '$0 stop' to clean up"
     dump_logs
     exit 1
   fi
   log "node $NODE is $state"
+  # Let callers without SLURM_CONF reach this cluster too, unless a real config exists.
+  if [[ ! -e /etc/slurm/slurm.conf || -L /etc/slurm/slurm.conf ]]; then
+    mkdir -p /etc/slurm && ln -sfn "$CONF" /etc/slurm/slurm.conf
+  fi
   echo "export SLURM_CONF=$CONF"
 }
 
@@ -126,6 +129,7 @@ stop_pid() { # pidfile name: TERM, wait up to 10s, then KILL
 }
 
 stop() {
+  local i
   if alive "$DIR/run/slurmctld.pid"; then
     # Cancel jobs first so no slurmstepd or job processes outlive the daemons.
     scancel --full --quiet --partition=debug 2>/dev/null || true

@@ -1,79 +1,239 @@
 //! `stride ablate`: the grid of motions × schemes × seeds, each run a `stride train` child
 //! process in `OUT/<motion>-<scheme>-<seed>`. Complete runs are skipped and stopped ones
 //! resumed, so an interrupted ablation picks up where it was.
+//!
+//! The grid is recorded in `OUT/grid.json`, so that `--status`, `report` and Slurm's array
+//! tasks (`--slurm`, see [`crate::slurm`]) all know which cells it has. A cell whose run failed
+//! leaves `OUT/<cell>.failed` with the reason, removed when the cell is tried again.
 
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime};
 
 use anyhow::Context;
 use balancer::Scheme;
+use serde::{Deserialize, Serialize};
 
 use crate::cli::AblateArgs;
 use crate::error::bad_input;
+use crate::output::write_atomically;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary, SUMMARY_FILE};
+use crate::slurm;
+
+/// The grid's record in its folder.
+pub const GRID_FILE: &str = "grid.json";
+/// A run that wrote its metrics or checkpoint this recently counts as running when no
+/// scheduler can say (a log is written every few seconds at the default configuration).
+const ACTIVE_WITHIN: Duration = Duration::from_secs(600);
+
+/// What the grid is: its cells and what every run is given.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    pub motions: Vec<String>,
+    pub schemes: Vec<String>,
+    pub seeds: u64,
+    /// An absolute path, so that array tasks started elsewhere find it.
+    pub config: Option<PathBuf>,
+    pub iterations: Option<u64>,
+    pub samples: Option<u64>,
+}
 
 /// One cell of the grid.
-#[derive(Clone, Debug)]
-struct Cell {
-    motion: String,
-    scheme: Scheme,
-    seed: u64,
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cell {
+    pub motion: String,
+    pub scheme: String,
+    pub seed: u64,
 }
 
 impl Cell {
-    fn name(&self) -> String {
+    pub fn name(&self) -> String {
         format!("{}-{}-{}", self.motion, self.scheme, self.seed)
     }
 }
 
-/// What to do with a cell's folder.
-enum Plan {
-    Skip,
-    Start,
-    Resume,
-}
-
-pub fn run(args: &AblateArgs) -> anyhow::Result<bool> {
-    let motions: Vec<String> = split_list(&args.motions);
-    let schemes = split_list(&args.schemes)
-        .iter()
-        .map(|s| {
+impl Grid {
+    fn from_args(args: &AblateArgs) -> anyhow::Result<Grid> {
+        let motions = split_list(&args.motions);
+        let schemes = split_list(&args.schemes);
+        for s in &schemes {
             s.parse::<Scheme>()
-                .map_err(|e| bad_input(format!("--schemes: {e}")))
+                .map_err(|e| bad_input(format!("--schemes: {e}")))?;
+        }
+        if motions.is_empty() || schemes.is_empty() || args.seeds == 0 || args.jobs == 0 {
+            return Err(bad_input(
+                "--motions, --schemes, --seeds and --jobs must each name at least one",
+            ));
+        }
+        let config = match &args.config {
+            Some(config) => {
+                // Checked once here rather than failing in every child.
+                crate::config::RunConfig::from_file(config)?;
+                Some(
+                    std::path::absolute(config)
+                        .with_context(|| format!("cannot resolve the path {}", config.display()))?,
+                )
+            }
+            None => None,
+        };
+        Ok(Grid {
+            motions,
+            schemes,
+            seeds: args.seeds,
+            config,
+            iterations: args.iterations,
+            samples: args.samples,
         })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if motions.is_empty() || schemes.is_empty() || args.seeds == 0 || args.jobs == 0 {
-        return Err(bad_input(
-            "--motions, --schemes, --seeds and --jobs must each name at least one",
-        ));
     }
-    if let Some(config) = &args.config {
-        // Checked once here rather than failing in every child.
-        crate::config::RunConfig::from_file(config)?;
+
+    /// The grid recorded in `out`, if any.
+    pub fn read(out: &Path) -> anyhow::Result<Option<Grid>> {
+        let path = out.join(GRID_FILE);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let grid: Grid = serde_json::from_str(&text)
+            .map_err(|e| bad_input(format!("{}: not a grid record: {e}", path.display())))?;
+        Ok(Some(grid))
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let mut cells = Vec::new();
-    for motion in &motions {
-        for &scheme in &schemes {
-            for seed in 0..args.seeds {
-                cells.push(Cell {
-                    motion: motion.clone(),
-                    scheme,
-                    seed,
-                });
+
+    pub fn write(&self, out: &Path) -> anyhow::Result<()> {
+        let json = serde_json::to_string_pretty(self).context("serialising the grid")?;
+        write_atomically(&out.join(GRID_FILE), format!("{json}\n").as_bytes())
+    }
+
+    /// Every cell, motion by motion, scheme by scheme, seed by seed: the array task index of
+    /// a cell is its place here.
+    pub fn cells(&self) -> Vec<Cell> {
+        let mut cells = Vec::new();
+        for motion in &self.motions {
+            for scheme in &self.schemes {
+                for seed in 0..self.seeds {
+                    cells.push(Cell {
+                        motion: motion.clone(),
+                        scheme: scheme.clone(),
+                        seed,
+                    });
+                }
             }
         }
+        cells
     }
+}
+
+/// Where a cell stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CellState {
+    Done,
+    Running,
+    /// Waiting in the scheduler's queue.
+    Queued,
+    /// Has a checkpoint and is not running: the next `ablate` resumes it.
+    Stopped,
+    Failed(String),
+    NotStarted,
+}
+
+impl CellState {
+    pub fn label(&self) -> &'static str {
+        match self {
+            CellState::Done => "done",
+            CellState::Running => "running",
+            CellState::Queued => "queued",
+            CellState::Stopped => "stopped",
+            CellState::Failed(_) => "failed",
+            CellState::NotStarted => "not started",
+        }
+    }
+}
+
+/// The state of every cell of `grid` in `out`, asking Slurm about the grid's job when it has
+/// one.
+pub fn cell_states(out: &Path, grid: &Grid) -> anyhow::Result<Vec<(Cell, CellState)>> {
+    let scheduler = slurm::task_states(out);
+    grid.cells()
+        .into_iter()
+        .enumerate()
+        .map(|(index, cell)| {
+            let state = cell_state(out, &cell, scheduler.as_ref().and_then(|s| s.get(&index)))?;
+            Ok((cell, state))
+        })
+        .collect()
+}
+
+fn cell_state(
+    out: &Path,
+    cell: &Cell,
+    scheduled: Option<&slurm::TaskState>,
+) -> anyhow::Result<CellState> {
+    let dir = out.join(cell.name());
+    if RunSummary::read_if_complete(&dir)?.is_some() {
+        return Ok(CellState::Done);
+    }
+    match scheduled {
+        Some(slurm::TaskState::Running) => return Ok(CellState::Running),
+        Some(slurm::TaskState::Queued) => return Ok(CellState::Queued),
+        None => {}
+    }
+    if let Ok(reason) = std::fs::read_to_string(failure_marker(out, cell)) {
+        return Ok(CellState::Failed(reason.trim().to_owned()));
+    }
+    let recently = |file: &str| {
+        std::fs::metadata(dir.join(file))
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| SystemTime::now().duration_since(t).ok())
+            .is_some_and(|age| age < ACTIVE_WITHIN)
+    };
+    let checkpointed = dir.join(CHECKPOINT_FILE).is_file();
+    Ok(if recently(METRICS_FILE) || recently(CHECKPOINT_FILE) {
+        CellState::Running
+    } else if checkpointed {
+        CellState::Stopped
+    } else {
+        CellState::NotStarted
+    })
+}
+
+fn failure_marker(out: &Path, cell: &Cell) -> PathBuf {
+    out.join(format!("{}.failed", cell.name()))
+}
+
+/// Runs (or with `--slurm` submits, or with `--status` describes) the ablation. `false` when
+/// it was stopped before the end.
+pub fn run(args: &AblateArgs) -> anyhow::Result<bool> {
+    if let Some(dir) = &args.status {
+        print_status(dir)?;
+        return Ok(true);
+    }
+    let out = args
+        .out
+        .as_deref()
+        .context("--out is required without --status")?;
+    if let Some(index) = args.task_index {
+        return run_task(out, index, args.threads);
+    }
+    let grid = Grid::from_args(args)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if args.slurm {
+        return slurm::submit(out, &grid, &args.slurm_options()).map(|()| true);
+    }
+    grid.write(out)?;
+    run_locally(out, &grid, args)
+}
+
+fn run_locally(out: &Path, grid: &Grid, args: &AblateArgs) -> anyhow::Result<bool> {
     let mut queue = VecDeque::new();
     let mut skipped = 0;
-    for cell in cells {
-        let dir = args.out.join(cell.name());
-        match plan(&dir)? {
+    for cell in grid.cells() {
+        match plan(&out.join(cell.name()))? {
             Plan::Skip => skipped += 1,
             plan => queue.push_back((cell, plan)),
         }
@@ -83,7 +243,7 @@ pub fn run(args: &AblateArgs) -> anyhow::Result<bool> {
     let threads = args.threads.unwrap_or((cores / args.jobs).max(1));
     eprintln!(
         "stride: ablation in {}: {} runs to do, {skipped} already complete; {} at a time, {threads} thread(s) each",
-        args.out.display(),
+        out.display(),
         total,
         args.jobs
     );
@@ -96,15 +256,10 @@ pub fn run(args: &AblateArgs) -> anyhow::Result<bool> {
     }
     let queue = Arc::new(Mutex::new(queue));
     let failed = Arc::new(Mutex::new(Vec::new()));
-    let exe = std::env::current_exe().context("finding the stride executable")?;
     std::thread::scope(|scope| {
         for _ in 0..args.jobs.min(total.max(1)) {
-            let (queue, failed, stop, exe) = (
-                Arc::clone(&queue),
-                Arc::clone(&failed),
-                Arc::clone(&stop),
-                &exe,
-            );
+            let (queue, failed, stop) =
+                (Arc::clone(&queue), Arc::clone(&failed), Arc::clone(&stop));
             scope.spawn(move || {
                 loop {
                     if stop.load(Ordering::SeqCst) {
@@ -115,11 +270,10 @@ pub fn run(args: &AblateArgs) -> anyhow::Result<bool> {
                     else {
                         break;
                     };
-                    let name = cell.name();
-                    if let Err(e) = run_cell(exe, args, &cell, &plan, threads) {
-                        eprintln!("[{name}] failed: {e:#}");
+                    if let Err(e) = run_cell(out, grid, &cell, &plan, threads) {
+                        eprintln!("[{}] failed: {e:#}", cell.name());
                         if let Ok(mut f) = failed.lock() {
-                            f.push(name);
+                            f.push(cell.name());
                         }
                     }
                 }
@@ -140,10 +294,39 @@ pub fn run(args: &AblateArgs) -> anyhow::Result<bool> {
     }
     eprintln!(
         "stride: ablation complete in {}; compare with: stride report {}",
-        args.out.display(),
-        args.out.display()
+        out.display(),
+        out.display()
     );
     Ok(true)
+}
+
+/// One cell of the grid recorded in `out`, by its array index: what a Slurm array task runs.
+fn run_task(out: &Path, index: usize, threads: Option<usize>) -> anyhow::Result<bool> {
+    let grid = Grid::read(out)?.ok_or_else(|| {
+        bad_input(format!(
+            "{} has no {GRID_FILE}: run `stride ablate --slurm` to set up the grid",
+            out.display()
+        ))
+    })?;
+    let cells = grid.cells();
+    let cell = cells.get(index).ok_or_else(|| {
+        bad_input(format!(
+            "--task-index {index}: the grid in {} has {} cells (0 to {})",
+            out.display(),
+            cells.len(),
+            cells.len().saturating_sub(1)
+        ))
+    })?;
+    // Slurm gives the task its CPUs; threads follow them unless set.
+    let threads = threads
+        .or_else(|| std::env::var("SLURM_CPUS_PER_TASK").ok()?.parse().ok())
+        .unwrap_or(1);
+    let plan = plan(&out.join(cell.name()))?;
+    if matches!(plan, Plan::Skip) {
+        eprintln!("[{}] already complete", cell.name());
+        return Ok(true);
+    }
+    run_cell(out, &grid, cell, &plan, threads)
 }
 
 fn split_list(text: &str) -> Vec<String> {
@@ -152,6 +335,13 @@ fn split_list(text: &str) -> Vec<String> {
         .filter(|s| !s.is_empty())
         .map(str::to_owned)
         .collect()
+}
+
+/// What to do with a cell's folder.
+enum Plan {
+    Skip,
+    Start,
+    Resume,
 }
 
 /// Whether a cell's folder is done, resumable, or to be (re)started.
@@ -175,15 +365,34 @@ fn plan(dir: &Path) -> anyhow::Result<Plan> {
     Ok(Plan::Start)
 }
 
-/// Runs one cell as a child `stride train`, its output prefixed with the cell's name.
+/// Runs one cell as a child `stride train`, its output prefixed with the cell's name. `false`
+/// when the child was stopped (Ctrl-C, or the scheduler's SIGTERM) with its checkpoint
+/// written. A failure is recorded beside the cell's folder.
 fn run_cell(
-    exe: &PathBuf,
-    args: &AblateArgs,
+    out: &Path,
+    grid: &Grid,
     cell: &Cell,
     plan: &Plan,
     threads: usize,
-) -> anyhow::Result<()> {
-    let dir = args.out.join(cell.name());
+) -> anyhow::Result<bool> {
+    let marker = failure_marker(out, cell);
+    let _ = std::fs::remove_file(&marker);
+    let result = run_child(out, grid, cell, plan, threads);
+    if let Err(e) = &result {
+        let _ = write_atomically(&marker, format!("{e:#}\n").as_bytes());
+    }
+    result
+}
+
+fn run_child(
+    out: &Path,
+    grid: &Grid,
+    cell: &Cell,
+    plan: &Plan,
+    threads: usize,
+) -> anyhow::Result<bool> {
+    let dir = out.join(cell.name());
+    let exe = std::env::current_exe().context("finding the stride executable")?;
     let mut command = Command::new(exe);
     command
         .arg("train")
@@ -196,19 +405,19 @@ fn run_cell(
         }
         _ => {
             command
-                .args(["--motion", &cell.motion, "--scheme", cell.scheme.name()])
+                .args(["--motion", &cell.motion, "--scheme", &cell.scheme])
                 .args(["--seed", &cell.seed.to_string()])
                 .arg("--out")
                 .arg(&dir);
-            if let Some(config) = &args.config {
+            if let Some(config) = &grid.config {
                 command.arg("--config").arg(config);
             }
         }
     }
-    if let Some(n) = args.iterations {
+    if let Some(n) = grid.iterations {
         command.args(["--iterations", &n.to_string()]);
     }
-    if let Some(n) = args.samples {
+    if let Some(n) = grid.samples {
         command.args(["--samples", &n.to_string()]);
     }
     let mut child = command
@@ -236,8 +445,49 @@ fn run_cell(
     let _ = relay.join();
     let status = child.wait().context("waiting for stride train")?;
     match status.code() {
-        Some(0) => Ok(()),
-        Some(code) if code == i32::from(crate::train::INTERRUPTED_EXIT) => Ok(()),
+        Some(0) => Ok(true),
+        Some(code) if code == i32::from(crate::train::INTERRUPTED_EXIT) => Ok(false),
         _ => Err(anyhow::anyhow!("stride train exited with {status}")),
     }
+}
+
+/// `--status DIR`: how many cells are in each state, and which are not done.
+fn print_status(dir: &Path) -> anyhow::Result<()> {
+    let grid = Grid::read(dir)?.ok_or_else(|| {
+        bad_input(format!(
+            "{} holds no {GRID_FILE}: not a folder `stride ablate --out` made",
+            dir.display()
+        ))
+    })?;
+    let states = cell_states(dir, &grid)?;
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for (_, state) in &states {
+        *counts.entry(state.label()).or_default() += 1;
+    }
+    let order = [
+        "done",
+        "running",
+        "queued",
+        "stopped",
+        "failed",
+        "not started",
+    ];
+    let summary: Vec<String> = order
+        .iter()
+        .filter_map(|label| counts.get(label).map(|n| format!("{n} {label}")))
+        .collect();
+    println!(
+        "{}: {} cells: {}",
+        dir.display(),
+        states.len(),
+        summary.join(", ")
+    );
+    for (cell, state) in &states {
+        match state {
+            CellState::Done => {}
+            CellState::Failed(reason) => println!("  {}  failed: {reason}", cell.name()),
+            other => println!("  {}  {}", cell.name(), other.label()),
+        }
+    }
+    Ok(())
 }

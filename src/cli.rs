@@ -36,7 +36,9 @@ pub enum Command {
 
     /// Run the paper's grid: every motion × scheme × seed, each a `stride train` in
     /// OUT/<motion>-<scheme>-<seed>. Complete runs are skipped and stopped ones resumed, so
-    /// running the same command again continues a stopped ablation. Compare with `report`.
+    /// running the same command again continues a stopped ablation. `--slurm` submits the
+    /// grid as a Slurm job array instead; `--status OUT` says where every cell stands.
+    /// Compare with `report`.
     Ablate(AblateArgs),
 
     /// Replay a CSV of per-iteration rewards through a balancing scheme and print α per row.
@@ -219,8 +221,50 @@ pub struct AblateArgs {
     pub samples: Option<u64>,
 
     /// The folder of the grid's run directories.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "DIR", required_unless_present = "status")]
+    pub out: Option<PathBuf>,
+
+    /// Say how many cells of the grid in DIR are done, running, queued, stopped or failed,
+    /// and list those not done.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "slurm"])]
+    pub status: Option<PathBuf>,
+
+    /// Submit the grid to Slurm as a job array (a task per unfinished cell, each resumable)
+    /// instead of running it here.
+    #[arg(long)]
+    pub slurm: bool,
+
+    /// Slurm partition of the job array.
+    #[arg(long, value_name = "P", requires = "slurm")]
+    pub partition: Option<String>,
+
+    /// Slurm time limit of each task (`HH:MM:SS`, `D-HH:MM`, …).
+    #[arg(long, value_name = "T", requires = "slurm")]
+    pub time: Option<String>,
+
+    /// CPUs of each Slurm task (and the threads of its run).
+    #[arg(long, value_name = "N", default_value_t = 1, requires = "slurm")]
+    pub cpus_per_task: usize,
+
+    /// Write OUT/ablate.sbatch without submitting it.
+    #[arg(long, requires = "slurm")]
+    pub dry_run: bool,
+
+    /// Run one cell of the grid recorded in OUT, by index (what each Slurm task runs).
+    #[arg(long, value_name = "I", hide = true, conflicts_with = "slurm")]
+    pub task_index: Option<usize>,
+}
+
+impl AblateArgs {
+    /// What `--slurm` asks of sbatch.
+    pub fn slurm_options(&self) -> crate::slurm::SlurmOptions {
+        crate::slurm::SlurmOptions {
+            partition: self.partition.clone(),
+            time: self.time.clone(),
+            cpus_per_task: self.cpus_per_task,
+            dry_run: self.dry_run,
+        }
+    }
 }
 
 #[derive(Debug, Args)]

@@ -12,9 +12,11 @@ mod eval;
 mod fuzz;
 mod motion;
 mod output;
+mod paper;
 mod plot;
 mod report;
 mod run_dir;
+mod slurm;
 mod train;
 
 use std::process::ExitCode;

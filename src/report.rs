@@ -3,7 +3,9 @@
 //!
 //! A run counts when its folder holds a `summary.json` marked complete and a `metrics.csv`.
 //! Per run, the final value of a metric is its mean over the last [`FINAL_LOGS`] logs; per
-//! motion and scheme, runs (seeds) are summarised as mean ± standard error.
+//! motion and scheme, runs (seeds) are summarised as mean ± standard error. Each of the
+//! paper's claims is then judged held, not held or inconclusive ([`crate::paper`]); a grid that
+//! `ablate` recorded and that is not finished is reported with the cells it still lacks.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -12,8 +14,10 @@ use anyhow::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::ablate::{CellState, Grid};
 use crate::error::bad_input;
 use crate::output::{DrawResult, write_atomically, write_png_atomically, write_svg_atomically};
+use crate::paper::{self, Verdict};
 use crate::run_dir::{METRICS_FILE, Metrics, RunSummary};
 
 /// Logs averaged for a run's final value, and over which its stability (variance) is measured.
@@ -35,6 +39,10 @@ pub struct RunResult {
     pub pose_error: f64,
     /// Variance of the discriminator reward over the last logs.
     pub stability_variance: f64,
+    /// Mean falls per iteration over the last logs (NaN when not logged).
+    pub falls: f64,
+    /// The bounds α was clipped to at the end, when the summary records them.
+    pub alpha_bounds: Option<[f32; 2]>,
     /// First logged iteration whose discriminator reward reaches 90 % of the final value.
     pub convergence_iteration: f64,
     /// (iteration, loss) of every log, for the loss panel.
@@ -71,7 +79,14 @@ pub struct Row {
     pub disc_reward: Estimate,
     /// % change of the mean discriminator reward against `fixed` on the same motion.
     pub change_vs_fixed: Option<f64>,
+    /// Its standard error (%): both rows' standard errors combined, over `fixed`'s mean.
+    pub change_se: Option<f64>,
+    /// Whether this row and `fixed` each have at least 2 seeds, so standard errors exist.
+    pub enough_seeds: bool,
     pub pose_error: Estimate,
+    pub falls: Estimate,
+    /// Mean over seeds of the final α bounds (`auto` chooses its own), when recorded.
+    pub alpha_bounds: Option<(f64, f64)>,
     pub stability_variance: f64,
     pub convergence_iteration: f64,
 }
@@ -84,17 +99,31 @@ pub fn run(dir: &Path) -> anyhow::Result<()> {
         )));
     }
     let runs = collect_runs(dir)?;
+    let missing = match Grid::read(dir)? {
+        Some(grid) => crate::ablate::cell_states(dir, &grid)?
+            .into_iter()
+            .filter(|(_, state)| *state != CellState::Done)
+            .map(|(cell, state)| (cell.name(), state))
+            .collect(),
+        None => Vec::new(),
+    };
     if runs.is_empty() {
         return Err(bad_input(format!(
-            "{} holds no finished runs (folders with a complete summary.json and metrics.csv)",
-            dir.display()
+            "{} holds no finished runs (folders with a complete summary.json and metrics.csv){}",
+            dir.display(),
+            if missing.is_empty() {
+                String::new()
+            } else {
+                format!("; its grid has {} cells still to finish", missing.len())
+            }
         )));
     }
     let rows = compare(&runs);
-    write_atomically(&dir.join("report.md"), markdown(&rows, &runs).as_bytes())?;
+    let text = markdown(&rows, &runs, &missing);
+    write_atomically(&dir.join("report.md"), text.as_bytes())?;
     write_atomically(&dir.join("report.csv"), csv_table(&rows).as_bytes())?;
     draw_figure(dir, &rows, &runs)?;
-    println!("{}", markdown(&rows, &runs));
+    println!("{text}");
     eprintln!(
         "stride: {} runs → {}, {}, {}, {}",
         runs.len(),
@@ -172,6 +201,9 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
         // A relative tolerance, so that a value equal to 90 % up to rounding counts.
         .find(|(d, _)| **d >= 0.9 * final_disc - 1e-9 * final_disc.abs())
         .map_or(f64::NAN, |(_, it)| *it);
+    let falls = metrics
+        .column("falls")
+        .map_or(f64::NAN, |f| Estimate::of(&last(&f)).mean);
     let loss_curve = match metrics.column(LOSS_COLUMN) {
         Ok(loss) => iterations.iter().copied().zip(loss).collect(),
         Err(_) => Vec::new(),
@@ -183,6 +215,8 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
         disc_reward: final_disc,
         pose_error: Estimate::of(&last(&pose)).mean,
         stability_variance: variance,
+        falls,
+        alpha_bounds: summary.alpha_bounds,
         convergence_iteration: convergence,
         loss_curve,
     })
@@ -205,68 +239,162 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
         .into_iter()
         .map(|((_, motion, _, scheme), runs)| {
             let pick = |f: fn(&RunResult) -> f64| runs.iter().map(|r| f(r)).collect::<Vec<f64>>();
+            let bounds: Vec<[f32; 2]> = runs.iter().filter_map(|r| r.alpha_bounds).collect();
+            let alpha_bounds = (bounds.len() == runs.len()).then(|| {
+                let n = bounds.len() as f64;
+                let sum = |i: usize| bounds.iter().map(|b| f64::from(b[i])).sum::<f64>() / n;
+                (sum(0), sum(1))
+            });
             Row {
                 motion,
                 scheme,
                 seeds: runs.len(),
                 disc_reward: Estimate::of(&pick(|r| r.disc_reward)),
                 change_vs_fixed: None,
+                change_se: None,
+                enough_seeds: false,
                 pose_error: Estimate::of(&pick(|r| r.pose_error)),
+                falls: Estimate::of(&pick(|r| r.falls)),
+                alpha_bounds,
                 stability_variance: Estimate::of(&pick(|r| r.stability_variance)).mean,
                 convergence_iteration: Estimate::of(&pick(|r| r.convergence_iteration)).mean,
             }
         })
         .collect();
-    let baselines: BTreeMap<String, f64> = rows
+    let baselines: BTreeMap<String, (Estimate, usize)> = rows
         .iter()
         .filter(|r| r.scheme == "fixed")
-        .map(|r| (r.motion.clone(), r.disc_reward.mean))
+        .map(|r| (r.motion.clone(), (r.disc_reward, r.seeds)))
         .collect();
     for row in rows.iter_mut().filter(|r| r.scheme != "fixed") {
-        row.change_vs_fixed = baselines
+        let Some(&(base, base_seeds)) = baselines
             .get(&row.motion)
-            .filter(|b| b.abs() > f64::EPSILON)
-            .map(|b| (row.disc_reward.mean - b) / b.abs() * 100.0);
+            .filter(|(b, _)| b.mean.abs() > f64::EPSILON)
+        else {
+            continue;
+        };
+        let scale = 100.0 / base.mean.abs();
+        row.change_vs_fixed = Some((row.disc_reward.mean - base.mean) * scale);
+        row.change_se = Some(row.disc_reward.se.hypot(base.se) * scale);
+        row.enough_seeds = row.seeds >= 2 && base_seeds >= 2;
     }
     rows
 }
 
-fn markdown(rows: &[Row], runs: &[RunResult]) -> String {
+/// The paper's claim on a row and the grid's verdict on it.
+pub fn verdict(row: &Row) -> Option<(f64, Verdict)> {
+    let claimed = paper::claimed_change(&row.scheme, &row.motion)?;
+    let verdict = match (row.change_vs_fixed, row.change_se) {
+        (Some(change), Some(se)) => paper::judge(claimed, change, se, row.enough_seeds),
+        _ => Verdict::Inconclusive,
+    };
+    Some((claimed, verdict))
+}
+
+fn markdown(rows: &[Row], runs: &[RunResult], missing: &[(String, CellState)]) -> String {
     let mut md = String::from("# stride report\n\n");
     md.push_str(&format!(
         "{} runs. Final values are means over each run's last {FINAL_LOGS} logs; ± is the \
-         standard error over seeds. Stability is the variance of the discriminator reward over \
-         those logs; convergence is the first logged iteration at 90 % of the final value.\n\n",
+         standard error over seeds. Falls are episodes ended by a fall per iteration. \
+         Stability is the variance of the discriminator reward over those logs; convergence is \
+         the first logged iteration at 90 % of the final value. α bounds are those in force at \
+         the end (`auto` chooses its own).\n\n",
         runs.len()
     ));
-    md.push_str("| motion | scheme | seeds | disc reward | vs fixed | pose error (rad) | stability (var) | convergence (iter) |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| motion | scheme | seeds | disc reward | vs fixed | pose error (rad) | falls | stability (var) | convergence (iter) | α bounds |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         md.push_str(&format!(
-            "| {} | {} | {} | {:.3} ± {:.3} | {} | {:.3} ± {:.3} | {:.2e} | {:.0} |\n",
+            "| {} | {} | {} | {:.3} ± {:.3} | {} | {:.3} ± {:.3} | {} | {:.2e} | {:.0} | {} |\n",
             r.motion,
             r.scheme,
             r.seeds,
             r.disc_reward.mean,
             r.disc_reward.se,
-            r.change_vs_fixed
-                .map_or("–".to_owned(), |c| format!("{c:+.1} %")),
+            change_text(r),
             r.pose_error.mean,
             r.pose_error.se,
+            if r.falls.mean.is_finite() {
+                format!("{:.2} ± {:.2}", r.falls.mean, r.falls.se)
+            } else {
+                "–".to_owned()
+            },
             r.stability_variance,
-            r.convergence_iteration
+            r.convergence_iteration,
+            r.alpha_bounds
+                .map_or("–".to_owned(), |(lo, hi)| format!("[{lo:.2}, {hi:.2}]"))
+        ));
+    }
+    md.push_str(&claims_section(rows));
+    if !missing.is_empty() {
+        md.push_str(&format!(
+            "\n## Not finished\n\n{} cells of the grid are not done, so rows above may lack \
+             seeds or be absent: {}.\n",
+            missing.len(),
+            missing
+                .iter()
+                .map(|(name, state)| format!("{name} ({})", state.label()))
+                .collect::<Vec<_>>()
+                .join(", ")
         ));
     }
     md
 }
 
+fn change_text(r: &Row) -> String {
+    match (r.change_vs_fixed, r.change_se) {
+        (Some(c), Some(se)) if r.enough_seeds => format!("{c:+.1} ± {se:.1} %"),
+        (Some(c), _) => format!("{c:+.1} %"),
+        _ => "–".to_owned(),
+    }
+}
+
+/// The paper's claims, each with the grid's number beside it and the verdict.
+fn claims_section(rows: &[Row]) -> String {
+    let mut md = String::from("\n## The paper's claims\n\n");
+    md.push_str(paper::RULE);
+    md.push_str("\n\n| motion | scheme | paper | this grid | verdict |\n|---|---|---|---|---|\n");
+    let mut judged = 0;
+    for r in rows.iter().filter(|r| r.scheme == "fixed") {
+        if let Some(paper) = paper::baseline(&r.motion) {
+            md.push_str(&format!(
+                "| {} | fixed | disc reward {paper:.2} | {:.3} ± {:.3} | (baseline) |\n",
+                r.motion, r.disc_reward.mean, r.disc_reward.se
+            ));
+        }
+    }
+    for r in rows {
+        if let Some((claimed, verdict)) = verdict(r) {
+            judged += 1;
+            md.push_str(&format!(
+                "| {} | {} | {claimed:+.1} % | {} | **{}** |\n",
+                r.motion,
+                r.scheme,
+                change_text(r),
+                verdict.label()
+            ));
+        }
+    }
+    let total = paper::CHANGE_VS_FIXED.len();
+    md.push_str(&format!(
+        "\n{judged} of the paper's {total} claims are in this grid; the others need their motion, \
+         scheme and `fixed` run.\n"
+    ));
+    md
+}
+
 fn csv_table(rows: &[Row]) -> String {
     let mut csv = String::from(
-        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration\n",
+        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,paper_change_pct,verdict\n",
     );
     for r in rows {
+        let number = |v: Option<f64>| {
+            v.filter(|v| v.is_finite())
+                .map_or(String::new(), |v| v.to_string())
+        };
+        let claim = verdict(r);
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.motion,
             r.scheme,
             r.seeds,
@@ -276,7 +404,14 @@ fn csv_table(rows: &[Row]) -> String {
             r.pose_error.mean,
             r.pose_error.se,
             r.stability_variance,
-            r.convergence_iteration
+            r.convergence_iteration,
+            number(r.change_se.filter(|_| r.enough_seeds)),
+            number(Some(r.falls.mean)),
+            number(Some(r.falls.se)),
+            number(r.alpha_bounds.map(|b| b.0)),
+            number(r.alpha_bounds.map(|b| b.1)),
+            number(claim.map(|c| c.0)),
+            claim.map_or("", |c| c.1.label()),
         ));
     }
     csv

@@ -99,7 +99,7 @@ fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
 
     let md = std::fs::read_to_string(root.join("report.md")).unwrap();
     assert!(
-        md.contains("| run | full | 2 | 1.400 ± 0.100 | +27.3 % |"),
+        md.contains("| run | full | 2 | 1.400 ± 0.100 | +27.3 ± 12.9 % |"),
         "{md}"
     );
     assert!(!md.contains("bounded"));
@@ -119,6 +119,75 @@ fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
     ] {
         assert!(svg.contains(text), "figure1.svg lacks `{text}`");
     }
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn report_judges_the_papers_claims_and_names_the_cells_a_grid_lacks() {
+    let root = scratch("claims");
+    let seeds = |scheme: &str, values: &[f64]| {
+        for (seed, &v) in values.iter().enumerate() {
+            write_run(&root, "run", scheme, seed as u64, v, 0.2);
+        }
+    };
+    seeds("fixed", &[0.60, 0.64, 0.68]); // 0.64 ± 0.023, the paper's baseline
+    seeds("bounded", &[1.15, 1.17, 1.19]); // +82.8 % claimed, +82.8 ± 4.0 % here
+    seeds("phase", &[0.63, 0.64, 0.65]); // −5.6 % claimed (no material change), 0 ± 4 % here
+    seeds("smoothing", &[0.40, 0.42, 0.44]); // +115.9 % claimed, −34 % here
+    seeds("basic", &[0.9]); // one seed: no standard error
+    std::fs::write(
+        root.join("grid.json"),
+        r#"{"motions": ["run"], "schemes": ["fixed", "basic", "bounded", "phase", "smoothing"],
+            "seeds": 3, "config": null, "iterations": null, "samples": null}"#,
+    )
+    .unwrap();
+
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(root.join("report.md")).unwrap();
+    for line in [
+        "| run | fixed | disc reward 0.64 | 0.640 ± 0.023 | (baseline) |",
+        "| run | bounded | +82.8 % | +82.8 ± 4.0 % | **held** |",
+        "| run | phase | -5.6 % | +0.0 ± 3.7 % | **held** |",
+        "| run | smoothing | +115.9 % | -34.4 ± 4.0 % | **not held** |",
+        "| run | basic | +31.2 % | +40.6 % | **inconclusive** |",
+    ] {
+        assert!(md.contains(line), "report.md lacks `{line}`:\n{md}");
+    }
+    assert!(
+        md.contains("4 of the paper's 12 claims are in this grid"),
+        "{md}"
+    );
+    assert!(
+        md.contains("2 cells of the grid are not done")
+            && md.contains("run-basic-1 (not started), run-basic-2 (not started)"),
+        "{md}"
+    );
+    let csv = std::fs::read_to_string(root.join("report.csv")).unwrap();
+    let verdicts: Vec<(String, String)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let cols: Vec<&str> = l.split(',').collect();
+            (cols[1].to_owned(), cols[cols.len() - 1].to_owned())
+        })
+        .collect();
+    assert_eq!(
+        verdicts,
+        [
+            ("fixed", ""),
+            ("basic", "inconclusive"),
+            ("bounded", "held"),
+            ("phase", "held"),
+            ("smoothing", "not held")
+        ]
+        .map(|(a, b)| (a.to_owned(), b.to_owned())),
+        "{csv}"
+    );
     std::fs::remove_dir_all(root).unwrap();
 }
 

@@ -518,6 +518,101 @@ fn ablate_then_report_reproduce_the_comparison() {
         text(&again.stderr)
     );
 
+    // The grid is recorded, and its status read back from the runs' folders.
+    let status = stride(&["ablate", "--status", grid_s]).unwrap();
+    ok(&status);
+    assert!(
+        text(&status.stdout).contains(": 4 cells: 4 done"),
+        "{}",
+        text(&status.stdout)
+    );
+    // A Slurm dry run of a finished grid has nothing to submit; one task index runs one cell.
+    let dry = stride(&[
+        "ablate",
+        "--motions",
+        "walk",
+        "--schemes",
+        "fixed,full",
+        "--seeds",
+        "2",
+        "--config",
+        QUICK,
+        "--iterations",
+        "2",
+        "--out",
+        grid_s,
+        "--slurm",
+        "--dry-run",
+    ])
+    .unwrap();
+    ok(&dry);
+    assert!(
+        text(&dry.stderr).contains("every cell"),
+        "{}",
+        text(&dry.stderr)
+    );
+    std::fs::remove_dir_all(grid.join("walk-full-1")).unwrap();
+    let status = stride(&["ablate", "--status", grid_s]).unwrap();
+    assert!(
+        text(&status.stdout).contains("3 done, 1 not started")
+            && text(&status.stdout).contains("  walk-full-1  not started"),
+        "{}",
+        text(&status.stdout)
+    );
+    let dry = stride(&[
+        "ablate",
+        "--motions",
+        "walk",
+        "--schemes",
+        "fixed,full",
+        "--seeds",
+        "2",
+        "--config",
+        QUICK,
+        "--iterations",
+        "2",
+        "--out",
+        grid_s,
+        "--slurm",
+        "--dry-run",
+        "--cpus-per-task",
+        "2",
+        "--time",
+        "01:00:00",
+    ])
+    .unwrap();
+    ok(&dry);
+    let script = std::fs::read_to_string(grid.join("ablate.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --array=3",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --time=01:00:00",
+    ] {
+        assert!(
+            script.lines().any(|l| l == line),
+            "{line} not in:\n{script}"
+        );
+    }
+    ok(&stride(&["ablate", "--out", grid_s, "--task-index", "3"]).unwrap());
+    assert_eq!(
+        summary(&grid.join("walk-full-1"))["complete"].as_bool(),
+        Some(true)
+    );
+    let wrong = stride(&["ablate", "--out", grid_s, "--task-index", "4"]).unwrap();
+    assert_eq!(wrong.status.code(), Some(2));
+    assert!(
+        text(&wrong.stderr).contains("has 4 cells (0 to 3)"),
+        "{}",
+        text(&wrong.stderr)
+    );
+    let none = stride(&["ablate", "--status", root.to_str().unwrap()]).unwrap();
+    assert_eq!(none.status.code(), Some(2));
+    assert!(
+        text(&none.stderr).contains("holds no grid.json"),
+        "{}",
+        text(&none.stderr)
+    );
+
     ok(&stride(&["report", grid_s]).unwrap());
     let csv = std::fs::read_to_string(grid.join("report.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
