@@ -298,6 +298,19 @@ impl RunConfig {
         RunConfig::from_toml(&text, &path.display().to_string())
     }
 
+    /// Whether the configuration file sets `[run] scheme` (read after [`RunConfig::from_file`]
+    /// has accepted it).
+    pub fn file_sets_scheme(path: &Path) -> anyhow::Result<bool> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
+        let table: toml::Table =
+            toml::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+        Ok(table
+            .get("run")
+            .and_then(toml::Value::as_table)
+            .is_some_and(|run| run.contains_key("scheme")))
+    }
+
     /// A run directory's `config.toml`. Every key of the run's own version is in it; a key
     /// added since takes the value that reproduces what that version did, not today's
     /// default: runs written before `env.action_offset` existed trained on absolute targets,

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use amp::{Budget, HumanoidTask, IterationMetrics, Trainer};
 use anyhow::Context;
-use balancer::Bounds;
+use balancer::{Bounds, Scheme};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cli::TrainArgs;
@@ -39,12 +39,17 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
     }
 }
 
-/// The configuration of a new run: defaults, then `--config`, then flags.
-fn configure(args: &TrainArgs) -> anyhow::Result<RunConfig> {
-    let mut config = match &args.config {
-        Some(path) => RunConfig::from_file(path)?,
-        None => RunConfig::default(),
+/// The configuration of a new run: defaults, then `--config`, then flags; and whether the
+/// scheme was chosen (by a flag or the file) rather than left at its default.
+fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
+    let (mut config, file_sets_scheme) = match &args.config {
+        Some(path) => (
+            RunConfig::from_file(path)?,
+            RunConfig::file_sets_scheme(path)?,
+        ),
+        None => (RunConfig::default(), false),
     };
+    let scheme_chosen = file_sets_scheme || args.scheme.is_some();
     if let Some(motion) = &args.motion {
         config.run.motion = motion.clone();
     }
@@ -61,12 +66,24 @@ fn configure(args: &TrainArgs) -> anyhow::Result<RunConfig> {
         config.train.budget = budget;
     }
     config.balancer = config.balancer.then(args.overrides);
-    Ok(config)
+    Ok((config, scheme_chosen))
 }
 
 fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
-    let config = configure(args)?;
+    let (mut config, scheme_chosen) = configure(args)?;
     let motion = resolve(&config.run.motion)?;
+    if !scheme_chosen
+        && config.balancer.bounds.is_none()
+        && Bounds::for_motion(&motion.name).is_none()
+    {
+        // Bounds tuned for walk, jog and run say nothing of another clip: let it find its own.
+        config.run.scheme = Scheme::Auto;
+        eprintln!(
+            "stride: motion `{}` has no tuned bounds; scheme auto chooses α's bounds from the \
+             run's first 10 % (--scheme full --bounds MIN,MAX fixes them instead)",
+            motion.name
+        );
+    }
     let dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
             "{}-{}-{}-{}",

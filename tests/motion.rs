@@ -159,6 +159,7 @@ fn every_cached_clip_plays_and_trains() {
         assert!(stderr.contains("stride: done:"), "train {name}: {stderr}");
         if !["walk", "jog", "run"].contains(&name.as_str()) {
             assert!(stderr.contains("has no tuned bounds"), "{name}: {stderr}");
+            assert!(stderr.contains("with scheme auto"), "{name}: {stderr}");
         }
     }
     // One run directory per clip, each with its summary.
