@@ -291,6 +291,11 @@ pub struct EvalArgs {
     /// stream of this seed, so an evaluation repeats exactly).
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub seed: u64,
+
+    /// For a run trained on a dataset: the clip to evaluate, by its name in the dataset
+    /// (default: the first). Results go to eval-NAME.json and trajectory-NAME.csv.
+    #[arg(long, value_name = "NAME")]
+    pub clip: Option<String>,
 }
 
 #[derive(Debug, Args)]

@@ -12,7 +12,7 @@ use serde::Serialize;
 use crate::cli::EvalArgs;
 use crate::config::RunConfig;
 use crate::error::bad_input;
-use crate::motion::{qpos_columns, resolve};
+use crate::motion::{qpos_columns, resolve_motions};
 use crate::output::write_atomically;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE};
 use crate::train::Setup;
@@ -59,6 +59,8 @@ struct EvalFile {
     iterations: u64,
     /// Where episodes started.
     phase: Phase,
+    /// The clip evaluated (of a dataset: the one `--clip` picked).
+    clip: String,
     /// The seed of the random start times; `null` for `start`, which draws none.
     seed: Option<u64>,
     episodes: usize,
@@ -95,8 +97,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     }
     let (dir, checkpoint) = locate(&args.run)?;
     let config = RunConfig::from_run_file(&dir.join(CONFIG_FILE))?;
-    let motion = resolve(&config.run.motion)?;
-    let setup = Setup::new(config, motion.name.clone(), motion.clip, true)?;
+    let motion = resolve_motions(&config.run.motion)?;
+    let clip = pick_clip(&motion.set, args.clip.as_deref(), &motion.name)?;
+    let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
     let trainer = Trainer::load_checkpoint(
         &checkpoint,
         setup.task_of(false, setup.config.run.num_envs)?,
@@ -106,6 +109,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     // equal share of the episodes).
     let num_envs = args.episodes.min(MAX_EVAL_ENVS);
     let mut env = eval_task(&setup, num_envs, args.phase, args.seed)?;
+    env.set_fixed_clip(Some(clip.index))
+        .map_err(|e| anyhow::anyhow!("env: {e}"))?;
     let policy_hz = 30.0;
     let rounds = args.episodes.div_ceil(num_envs);
     let max_steps = args
@@ -115,7 +120,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         "stride: evaluating {} (iteration {}) on {} for {} episodes {}",
         checkpoint.display(),
         trainer.iterations_done(),
-        motion.name,
+        clip.describe(&motion.name),
         args.episodes,
         args.phase.describe(args.seed)
     );
@@ -132,6 +137,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         checkpoint: checkpoint.display().to_string(),
         iterations: trainer.iterations_done(),
         phase: args.phase,
+        clip: setup.motions.name(clip.index).to_owned(),
         seed: (args.phase == Phase::Random).then_some(args.seed),
         episodes: report.episodes,
         disc_reward: report.disc_reward,
@@ -189,7 +195,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         show(result.drift_per_10m, |d| format!("{d:.2} m"))
     );
     let json = serde_json::to_string_pretty(&result)?;
-    let suffix = args.phase.suffix();
+    let suffix = format!("{}{}", args.phase.suffix(), clip.suffix);
     let (eval_path, trajectory_path) = (
         dir.join(format!("eval{suffix}.json")),
         dir.join(format!("trajectory{suffix}.csv")),
@@ -205,6 +211,80 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         trajectory_path.display()
     );
     Ok(())
+}
+
+/// The clip an evaluation runs on.
+struct PickedClip {
+    index: usize,
+    /// Ends the output files' stems: `-NAME` for a clip of a dataset, else nothing.
+    suffix: String,
+    /// Of a dataset, the clip's name, for messages.
+    of_dataset: Option<String>,
+}
+
+impl PickedClip {
+    fn describe(&self, motion: &str) -> String {
+        match &self.of_dataset {
+            Some(clip) => format!("clip `{clip}` of {motion}"),
+            None => motion.to_owned(),
+        }
+    }
+}
+
+/// `--clip NAME` in the run's set of clips: required to be one of a dataset's (clip 0 when not
+/// given, announced), and for one clip only its own name.
+fn pick_clip(
+    set: &sim::MotionSet,
+    asked: Option<&str>,
+    motion: &str,
+) -> anyhow::Result<PickedClip> {
+    let names = || set.names().join(", ");
+    if set.len() == 1 {
+        if let Some(asked) = asked.filter(|a| *a != set.name(0) && *a != motion) {
+            return Err(bad_input(format!(
+                "--clip {asked}: this run trained on one clip, {motion}"
+            )));
+        }
+        return Ok(PickedClip {
+            index: 0,
+            suffix: String::new(),
+            of_dataset: None,
+        });
+    }
+    let index = match asked {
+        Some(name) => set.index_of(name).ok_or_else(|| {
+            bad_input(format!(
+                "--clip {name}: not a clip of {motion}; its clips are {}",
+                names()
+            ))
+        })?,
+        None => {
+            eprintln!(
+                "stride: {motion} has {} clips ({}); evaluating the first, `{}` (--clip NAME picks another)",
+                set.len(),
+                names(),
+                set.name(0)
+            );
+            0
+        }
+    };
+    // Clip names become file names: anything but letters, digits, `-` and `_` is replaced.
+    let safe: String = set
+        .name(index)
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    Ok(PickedClip {
+        index,
+        suffix: format!("-{safe}"),
+        of_dataset: Some(set.name(index).to_owned()),
+    })
 }
 
 /// A figure as `format` writes it, or a dash where there is none.

@@ -1,9 +1,13 @@
 //! `stride motion info|play`: what a `--motion` argument resolves to, and its kinematic playback.
 
 use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
 
 use anyhow::Context;
-use sim::{Humanoid, Motion, MotionError, Resolver};
+use balancer::Bounds;
+use serde::Deserialize;
+use sim::{Humanoid, Motion, MotionError, MotionSet, Resolver};
 
 use crate::cli::{MotionCommand, PlayArgs};
 use crate::error::bad_input;
@@ -14,6 +18,111 @@ pub fn run(command: &MotionCommand) -> anyhow::Result<()> {
         MotionCommand::Info { motion } => info(motion),
         MotionCommand::Play(args) => play(args),
     }
+}
+
+/// What `--motion` names for training: one clip, or a dataset of clips (a `.toml` file).
+pub struct Motions {
+    /// The motion's name (a dataset's `name`, else its file stem).
+    pub name: String,
+    /// Where it came from, for messages.
+    pub origin: String,
+    pub set: MotionSet,
+    /// The α bounds a dataset file sets.
+    pub bounds: Option<Bounds>,
+}
+
+/// A dataset file: clips (names or paths) with weights.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DatasetFile {
+    name: Option<String>,
+    bounds: Option<Bounds>,
+    #[serde(default)]
+    clips: Vec<DatasetEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DatasetEntry {
+    /// A motion name or a clip path (relative to the dataset's folder).
+    motion: String,
+    #[serde(default = "one")]
+    weight: f64,
+    /// The clip's name in the set (default: the motion's name).
+    name: Option<String>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Whether a `--motion` argument names a dataset file.
+pub fn is_dataset(name_or_path: &str) -> bool {
+    name_or_path.ends_with(".toml")
+}
+
+/// Resolves a `--motion` argument to what a run trains on: a dataset file, or one clip (a set
+/// of one).
+pub fn resolve_motions(name_or_path: &str) -> anyhow::Result<Motions> {
+    if !is_dataset(name_or_path) {
+        let motion = resolve(name_or_path)?;
+        return Ok(Motions {
+            set: MotionSet::single(motion.name.clone(), Arc::new(motion.clip)),
+            name: motion.name,
+            origin: motion.origin.to_string(),
+            bounds: None,
+        });
+    }
+    let path = Path::new(name_or_path);
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad_input(format!("cannot read dataset {}: {e}", path.display())))?;
+    let file: DatasetFile = toml::from_str(&text)
+        .map_err(|e| bad_input(format!("{}: {}", path.display(), e.message())))?;
+    let at = |message: String| bad_input(format!("{}: {message}", path.display()));
+    if let Some(b) = file.bounds {
+        let valid = |x: f32| x.is_finite() && (0.0..=1.0).contains(&x);
+        if !(valid(b.min) && valid(b.max) && b.min <= b.max) {
+            return Err(at(format!("bounds {b}: expected 0 <= min <= max <= 1")));
+        }
+    }
+    if file.clips.is_empty() {
+        return Err(at(
+            "lists no clips; add [[clips]] entries with `motion = \"NAME or PATH\"`".into(),
+        ));
+    }
+    let folder = path.parent().unwrap_or(Path::new(""));
+    let mut entries = Vec::with_capacity(file.clips.len());
+    for (i, entry) in file.clips.iter().enumerate() {
+        let place = format!("clips[{}] (`{}`)", i + 1, entry.motion);
+        if is_dataset(&entry.motion) {
+            return Err(at(format!(
+                "{place}: a dataset cannot list another dataset"
+            )));
+        }
+        // A relative clip path is read from the dataset's folder, wherever stride runs.
+        let looks_like_path = entry.motion.contains('/')
+            || entry.motion.ends_with(".txt")
+            || entry.motion.ends_with(".json");
+        let target = if looks_like_path && Path::new(&entry.motion).is_relative() {
+            folder.join(&entry.motion).display().to_string()
+        } else {
+            entry.motion.clone()
+        };
+        let motion = resolve(&target).map_err(|e| at(format!("{place}: {e:#}")))?;
+        let name = entry.name.clone().unwrap_or(motion.name);
+        entries.push((name, Arc::new(motion.clip), entry.weight));
+    }
+    let set = MotionSet::new(entries).map_err(|e| at(e.to_string()))?;
+    let name = file.name.unwrap_or_else(|| {
+        path.file_stem()
+            .map_or("dataset".into(), |s| s.to_string_lossy().into_owned())
+    });
+    Ok(Motions {
+        origin: format!("dataset {} of {} clips", path.display(), set.len()),
+        name,
+        set,
+        bounds: file.bounds,
+    })
 }
 
 /// Resolves a `--motion` argument as every command does, telling the user of downloads on
@@ -28,6 +137,29 @@ pub fn resolve(name_or_path: &str) -> anyhow::Result<Motion> {
 }
 
 fn info(name_or_path: &str) -> anyhow::Result<()> {
+    if is_dataset(name_or_path) {
+        let motions = resolve_motions(name_or_path)?;
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "dataset   {}", motions.name)?;
+        writeln!(out, "source    {}", motions.origin)?;
+        if let Some(bounds) = motions.bounds {
+            writeln!(out, "bounds    {bounds}")?;
+        }
+        for i in 0..motions.set.len() {
+            let clip = motions.set.clip(i);
+            writeln!(
+                out,
+                "clip      {}  weight {:.3}  {} frames, {:.3} s, loop {}, {}",
+                motions.set.name(i),
+                motions.set.weight(i),
+                clip.frames().len(),
+                clip.duration(),
+                clip.loop_mode().name(),
+                clip.source()
+            )?;
+        }
+        return Ok(());
+    }
     let motion = resolve(name_or_path)?;
     let clip = &motion.clip;
     let mut out = std::io::stdout().lock();

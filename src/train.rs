@@ -15,7 +15,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::cli::TrainArgs;
 use crate::config::{OTHER_MOTION_BOUNDS, RunConfig};
 use crate::error::bad_input;
-use crate::motion::resolve;
+use crate::motion::resolve_motions;
 use crate::output::{self, write_atomically};
 use crate::plot;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
@@ -71,7 +71,12 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
 
 fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
     let (mut config, scheme_chosen) = configure(args)?;
-    let motion = resolve(&config.run.motion)?;
+    let motion = resolve_motions(&config.run.motion)?;
+    if let (Some(bounds), None) = (motion.bounds, config.balancer.bounds) {
+        // Written to config.toml with the rest, so a resumed run keeps them.
+        config.balancer.bounds = Some(bounds);
+        eprintln!("stride: α's bounds {bounds} from {}", config.run.motion);
+    }
     if !scheme_chosen
         && config.balancer.bounds.is_none()
         && Bounds::for_motion(&motion.name).is_none()
@@ -94,7 +99,7 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
         ))
     });
     prepare_new_dir(&dir)?;
-    let setup = Setup::new(config, motion.name.clone(), motion.clip, args.quiet)?;
+    let setup = Setup::new(config, motion.name.clone(), motion.set, args.quiet)?;
     write_atomically(&dir.join(CONFIG_FILE), setup.config.to_toml().as_bytes())?;
     let trainer = setup.new_trainer()?;
     eprintln!(
@@ -139,8 +144,8 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
     if let Some(threads) = args.threads {
         config.run.threads = threads;
     }
-    let motion = resolve(&config.run.motion)?;
-    let setup = Setup::new(config, motion.name.clone(), motion.clip, args.quiet)?;
+    let motion = resolve_motions(&config.run.motion)?;
+    let setup = Setup::new(config, motion.name.clone(), motion.set, args.quiet)?;
     let mut trainer = Trainer::load_checkpoint(&checkpoint, setup.task(false)?)
         .map_err(|e| bad_input(e.to_string()))?;
     if let Some(budget) = args.budget()? {
@@ -210,7 +215,7 @@ fn remove_stray_temporaries(dir: &Path) -> anyhow::Result<()> {
 pub struct Setup {
     pub config: RunConfig,
     pub motion: String,
-    clip: Arc<sim::Clip>,
+    pub motions: Arc<sim::MotionSet>,
     pub humanoid: Arc<sim::Humanoid>,
     quiet: bool,
 }
@@ -219,7 +224,7 @@ impl Setup {
     pub fn new(
         mut config: RunConfig,
         motion: String,
-        clip: sim::Clip,
+        motions: sim::MotionSet,
         quiet: bool,
     ) -> anyhow::Result<Setup> {
         if config.balancer.bounds.is_none()
@@ -252,7 +257,7 @@ impl Setup {
         Ok(Setup {
             config,
             motion,
-            clip: Arc::new(clip),
+            motions: Arc::new(motions),
             humanoid,
             quiet,
         })
@@ -263,7 +268,7 @@ impl Setup {
         self.task_of(evaluation, self.config.run.num_envs)
     }
 
-    /// `num_envs` environments of this run's clip.
+    /// `num_envs` environments of this run's clips.
     pub fn task_of(&self, evaluation: bool, num_envs: usize) -> anyhow::Result<HumanoidTask> {
         let config = sim::env::VecEnvConfig {
             env: self.config.env.env_config(evaluation),
@@ -271,8 +276,12 @@ impl Setup {
             seed: self.config.run.seed,
             threads: self.config.run.threads,
         };
-        HumanoidTask::new(Arc::clone(&self.humanoid), Arc::clone(&self.clip), config)
-            .map_err(|e| bad_input(format!("env: {e}")))
+        HumanoidTask::with_motions(
+            Arc::clone(&self.humanoid),
+            Arc::clone(&self.motions),
+            config,
+        )
+        .map_err(|e| bad_input(format!("env: {e}")))
     }
 
     fn new_trainer(&self) -> anyhow::Result<Trainer<HumanoidTask>> {

@@ -170,3 +170,167 @@ fn every_cached_clip_plays_and_trains() {
     }
     std::fs::remove_dir_all(scratch).unwrap();
 }
+
+/// The quick configuration's path (tests run from the package root).
+const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
+
+#[test]
+fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
+    let dir = std::env::temp_dir().join(format!("stride-dataset-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let dataset = dir.join("locomotion.toml");
+    std::fs::write(
+        &dataset,
+        "bounds = { min = 0.35, max = 0.65 }\n\
+         [[clips]]\nmotion = \"walk\"\nweight = 3\n\
+         [[clips]]\nmotion = \"jog\"\n",
+    )
+    .unwrap();
+    let (d, run) = (dataset.to_str().unwrap(), dir.join("run"));
+    let Some(info) = stride(&["motion", "info", d]) else {
+        return;
+    };
+    assert!(info.status.success(), "{}", text(&info.stderr));
+    let stdout = text(&info.stdout);
+    assert!(
+        stdout.contains("dataset   locomotion")
+            && stdout.contains("clip      walk  weight 0.750")
+            && stdout.contains("clip      jog  weight 0.250"),
+        "{stdout}"
+    );
+
+    let train = stride(&[
+        "train",
+        "--motion",
+        d,
+        "--config",
+        QUICK,
+        "--quiet",
+        "--out",
+        run.to_str().unwrap(),
+    ])
+    .unwrap();
+    let stderr = text(&train.stderr);
+    assert!(train.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("bounds [0.35, 0.65] from") && stderr.contains("with scheme full"),
+        "the dataset's bounds, and the default scheme with them: {stderr}"
+    );
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    let table: toml::Table = toml::from_str(&config).unwrap();
+    let min = table["balancer"]["bounds"]["min"].as_float().unwrap();
+    assert!((min - 0.35).abs() < 1e-6, "{config}");
+
+    for (clip, file) in [(None, "eval-walk.json"), (Some("jog"), "eval-jog.json")] {
+        let mut args = vec!["eval", run.to_str().unwrap(), "--episodes", "2"];
+        args.extend(clip.iter().flat_map(|c| ["--clip", *c]));
+        let out = stride(&args).unwrap();
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let eval: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join(file)).unwrap()).unwrap();
+        assert_eq!(eval["clip"], clip.unwrap_or("walk"), "{file}");
+    }
+    let clip_distance = |file: &str| {
+        let eval: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join(file)).unwrap()).unwrap();
+        eval["clip_distance_m"].as_f64().unwrap()
+    };
+    // Each evaluation followed its own clip: jog's reference covers more ground than walk's.
+    assert!(clip_distance("eval-jog.json") > 1.5 * clip_distance("eval-walk.json"));
+    let wrong = stride(&["eval", run.to_str().unwrap(), "--clip", "run"]).unwrap();
+    assert_eq!(wrong.status.code(), Some(2));
+    assert!(
+        text(&wrong.stderr).contains("its clips are walk, jog"),
+        "{}",
+        text(&wrong.stderr)
+    );
+
+    let resumed = stride(&[
+        "train",
+        "--resume",
+        run.to_str().unwrap(),
+        "--iterations",
+        "5",
+    ])
+    .unwrap();
+    assert!(resumed.status.success(), "{}", text(&resumed.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_bad_dataset_names_the_entry_and_exits_2() {
+    let dir = std::env::temp_dir().join(format!("stride-bad-dataset-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (body, expected) in [
+        ("", "lists no clips"),
+        (
+            "[[clips]]\nmotion = \"jog\"\n[[clips]]\nmotion = \"nosuchclip\"\n",
+            "clips[2] (`nosuchclip`): motion `nosuchclip` not found",
+        ),
+        (
+            "[[clips]]\nmotion = \"jog\"\nweight = -1\n",
+            "clip 1 (`jog`): weight -1",
+        ),
+        (
+            "[[clips]]\nmotion = \"jog\"\nweight = 0\n",
+            "every weight is 0",
+        ),
+        (
+            "[[clips]]\nmotion = \"jog\"\n[[clips]]\nmotion = \"jog\"\n",
+            "clip 2 (`jog`): the name is already taken",
+        ),
+        (
+            "[[clips]]\nmotion = \"other.toml\"\n",
+            "clips[1] (`other.toml`): a dataset cannot list another dataset",
+        ),
+        (
+            "[[clips]]\nmotion = \"mine.txt\"\n",
+            "clips[1] (`mine.txt`)",
+        ),
+        (
+            "[[clips]]\nmotion = \"jog\"\nspeed = 2\n",
+            "unknown field `speed`",
+        ),
+        (
+            "bounds = { min = 0.8, max = 0.2 }\n[[clips]]\nmotion = \"jog\"\n",
+            "bounds [0.8, 0.2]",
+        ),
+        (
+            "[[clips]]\nmotion = \"jog\"\nweight = \"heavy\"\n",
+            "invalid type",
+        ),
+    ] {
+        let path = dir.join("set.toml");
+        std::fs::write(&path, body).unwrap();
+        // A clip of another character: a file that is not DeepMimic's humanoid3d format.
+        std::fs::write(
+            dir.join("mine.txt"),
+            r#"{"Loop": "wrap", "Frames": [[0.1, 0, 0, 0]]}"#,
+        )
+        .unwrap();
+        let Some(out) = stride(&[
+            "train",
+            "--motion",
+            path.to_str().unwrap(),
+            "--config",
+            QUICK,
+            "--out",
+            dir.join("run").to_str().unwrap(),
+        ]) else {
+            return;
+        };
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{body}: {stderr}");
+        assert!(
+            stderr.contains("set.toml") && stderr.contains(expected),
+            "{body}: expected `{expected}` in {stderr}"
+        );
+        assert!(
+            !dir.join("run").exists(),
+            "{body}: a refused dataset starts no run"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -4,14 +4,14 @@
 use std::sync::Arc;
 
 use sim::env::{ACTION_DIM, AMP_OBS_DIM, OBS_DIM, ReferenceSampler, VecEnvConfig};
-use sim::{Clip, Humanoid, ResetMode};
+use sim::{Clip, Humanoid, MotionSet, ResetMode};
 
 use crate::env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
 
 /// Names of the per-step values the humanoid reports besides rewards.
 pub const EXTRA_METRICS: [&str; 1] = ["pose_error"];
 
-/// Environments imitating one clip, and reference AMP samples from that clip.
+/// Environments imitating a clip (or a set of clips), and reference AMP samples from it.
 pub struct HumanoidTask {
     envs: sim::VecEnv,
     reference: ReferenceSampler,
@@ -28,11 +28,37 @@ impl HumanoidTask {
         clip: Arc<Clip>,
         config: VecEnvConfig,
     ) -> Result<Self, EnvError> {
-        let envs = sim::VecEnv::new(Arc::clone(&humanoid), Arc::clone(&clip), config)
+        let name = clip.source().to_owned();
+        Self::with_motions(humanoid, Arc::new(MotionSet::single(name, clip)), config)
+    }
+
+    /// `config.num_envs` environments of a set of clips (each episode imitates a clip drawn by
+    /// weight), and reference samples drawn from all of them by weight.
+    ///
+    /// # Errors
+    ///
+    /// A configuration `sim` refuses (the message names the field).
+    pub fn with_motions(
+        humanoid: Arc<Humanoid>,
+        motions: Arc<MotionSet>,
+        config: VecEnvConfig,
+    ) -> Result<Self, EnvError> {
+        let envs = sim::VecEnv::with_motions(Arc::clone(&humanoid), Arc::clone(&motions), config)
             .map_err(EnvError::other)?;
         let frame_dt = envs.envs()[0].policy_dt();
-        let reference = ReferenceSampler::new(humanoid, clip, frame_dt).map_err(EnvError::other)?;
+        let reference =
+            ReferenceSampler::with_motions(humanoid, motions, frame_dt).map_err(EnvError::other)?;
         Ok(Self { envs, reference })
+    }
+
+    /// Makes every episode start from clip `index` of the set (`None`: drawn by weight), and
+    /// resets: evaluation of one clip of a dataset.
+    ///
+    /// # Errors
+    ///
+    /// An index outside the set.
+    pub fn set_fixed_clip(&mut self, index: Option<usize>) -> Result<(), EnvError> {
+        self.envs.set_fixed_clip(index).map_err(EnvError::other)
     }
 
     /// The environments.

@@ -73,6 +73,7 @@ mod error;
 mod humanoid;
 mod joint;
 pub mod math;
+mod motion_set;
 pub mod motions;
 mod wheel;
 
@@ -84,6 +85,7 @@ pub use env::{
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};
 pub use joint::{Joint, JointKind};
+pub use motion_set::{MotionSet, MotionSetError};
 pub use motions::{Motion, MotionError, MotionOrigin, Resolver, ShippedClip};
 
 /// Re-export of the MuJoCo bindings this crate is built on, so that users name the same types.

@@ -711,3 +711,95 @@ fn the_torque_limit_bounds_the_whole_pd_torque_or_its_proportional_part() {
         );
     }
 }
+
+#[test]
+fn a_set_of_clips_starts_episodes_by_weight_and_samples_references_from_each() {
+    let h = humanoid();
+    let (Some(walk), Some(run)) = (load("walk"), load("run")) else {
+        return;
+    };
+    let set = |w_walk: f64, w_run: f64| {
+        Arc::new(
+            sim::MotionSet::new(vec![
+                ("walk".into(), walk.clone(), w_walk),
+                ("run".into(), run.clone(), w_run),
+            ])
+            .unwrap(),
+        )
+    };
+    let mut env = Env::with_motions(
+        h.clone(),
+        set(1.0, 3.0),
+        EnvConfig::default(),
+        env_rng(0, 0),
+    )
+    .unwrap();
+    let mut runs = 0;
+    for _ in 0..400 {
+        env.reset();
+        runs += env.clip_index();
+        assert!(Arc::ptr_eq(
+            env.clip(),
+            env.motions().clip(env.clip_index())
+        ));
+    }
+    assert!(
+        (240..=360).contains(&runs),
+        "run drawn {runs} of 400 times at weight 3/4"
+    );
+
+    // A fixed clip holds for every later episode; an index outside the set is refused.
+    env.set_fixed_clip(Some(0)).unwrap();
+    for _ in 0..20 {
+        env.reset();
+        assert_eq!(env.clip_index(), 0);
+    }
+    assert!(matches!(
+        env.set_fixed_clip(Some(2)),
+        Err(EnvError::Config { field: "clip", .. })
+    ));
+
+    // The episode's clip is part of the snapshot: a fresh environment continues on it.
+    env.set_fixed_clip(Some(1)).unwrap();
+    let zeros = [0.0f32; ACTION_DIM];
+    env.step(&zeros).unwrap();
+    let mut bytes = Vec::new();
+    env.write_snapshot(&mut bytes);
+    let mut other =
+        Env::with_motions(h.clone(), set(1.0, 3.0), EnvConfig::eval(), env_rng(5, 5)).unwrap();
+    assert_eq!(other.clip_index(), 0);
+    other.restore_snapshot(&mut bytes.as_slice()).unwrap();
+    assert_eq!(other.clip_index(), 1);
+    assert_eq!(other.observation(), env.observation());
+
+    // Reference samples of a set come from its clips by weight: the mean forward speed of the
+    // root in the samples (AMP feature 7, the local root velocity's x) is that of the clip that
+    // has all the weight, and halfway between the two at equal weights.
+    const FORWARD_SPEED: usize = 7;
+    let mean_speed = |sampler: &mut ReferenceSampler| {
+        let mut rng = env_rng(1, 1);
+        let samples = sampler.sample(&mut rng, 2000);
+        samples
+            .chunks_exact(AMP_OBS_DIM)
+            .map(|row| f64::from(row[FORWARD_SPEED]))
+            .sum::<f64>()
+            / 2000.0
+    };
+    let dt = 1.0 / 30.0;
+    let walk_only = mean_speed(&mut ReferenceSampler::new(h.clone(), walk.clone(), dt).unwrap());
+    let run_only = mean_speed(&mut ReferenceSampler::new(h.clone(), run.clone(), dt).unwrap());
+    assert!(
+        run_only > walk_only + 1.5,
+        "walk {walk_only} m/s, run {run_only} m/s"
+    );
+    let of_set = |w_walk, w_run| {
+        mean_speed(&mut ReferenceSampler::with_motions(h.clone(), set(w_walk, w_run), dt).unwrap())
+    };
+    assert!((of_set(0.0, 1.0) - run_only).abs() < 0.1);
+    assert!((of_set(1.0, 0.0) - walk_only).abs() < 0.1);
+    let even = of_set(1.0, 1.0);
+    assert!(
+        (even - 0.5 * (walk_only + run_only)).abs() < 0.15,
+        "{even} between {walk_only} and {run_only}"
+    );
+}

@@ -55,6 +55,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::clip::{Clip, LoopMode};
 use crate::humanoid::Humanoid;
+use crate::motion_set::MotionSet;
 
 pub use features::{
     CLIP_VELOCITY_WINDOW, ClipScratch, Data, clip_phase, clip_state, write_clip_qvel,
@@ -318,10 +319,16 @@ pub struct StepOutcome {
 /// largest possible angle and the reward is zero.
 const POSE_ERROR_OF_A_BROKEN_STATE: f64 = std::f64::consts::PI;
 
-/// One humanoid imitating one clip in MuJoCo. See the module docs for the rules.
+/// One humanoid imitating one clip in MuJoCo (of a [`MotionSet`]: each episode imitates the
+/// clip it started from). See the module docs for the rules.
 pub struct Env {
     humanoid: Arc<Humanoid>,
+    motions: Arc<MotionSet>,
+    /// The clip of this episode: its index in `motions`, and the clip.
+    clip_index: usize,
     clip: Arc<Clip>,
+    /// When set, every episode starts from this clip (evaluation of one clip of a set).
+    fixed_clip: Option<usize>,
     config: EnvConfig,
     rng: EnvRng,
     /// The simulated character.
@@ -372,6 +379,7 @@ pub(crate) struct EnvSnapshot {
     policy_steps: u64,
     amp_prev: [f32; AMP_FRAME_DIM],
     rng: EnvRng,
+    clip_index: usize,
 }
 
 /// Checks that `humanoid` has the body and actuator layout the observation sizes assume.
@@ -394,11 +402,25 @@ fn check_layout(humanoid: &Humanoid) -> Result<(), EnvError> {
 }
 
 impl Env {
-    /// A new environment, reset (by `config.reset_mode`) and ready to step. `rng` drives the
-    /// random reset times; use [`env_rng`] for a seeded one.
+    /// A new environment of one clip, reset (by `config.reset_mode`) and ready to step. `rng`
+    /// drives the random reset times; use [`env_rng`] for a seeded one.
     pub fn new(
         humanoid: Arc<Humanoid>,
         clip: Arc<Clip>,
+        config: EnvConfig,
+        rng: EnvRng,
+    ) -> Result<Env, EnvError> {
+        let name = clip.source().to_owned();
+        let motions = Arc::new(MotionSet::single(name, clip));
+        Env::with_motions(humanoid, motions, config, rng)
+    }
+
+    /// A new environment of a set of clips: reference state initialisation draws a clip by
+    /// weight, then a time in it; evaluation starts from clip 0 unless [`Env::set_fixed_clip`]
+    /// picks another.
+    pub fn with_motions(
+        humanoid: Arc<Humanoid>,
+        motions: Arc<MotionSet>,
         config: EnvConfig,
         rng: EnvRng,
     ) -> Result<Env, EnvError> {
@@ -415,7 +437,10 @@ impl Env {
             ctrl_range,
             targets: [0.0; ACTION_DIM],
             humanoid,
-            clip,
+            clip: Arc::clone(motions.clip(0)),
+            clip_index: 0,
+            motions,
+            fixed_clip: None,
             config,
             rng,
             start_time: 0.0,
@@ -439,6 +464,12 @@ impl Env {
 
     /// Starts a new episode by `mode`; returns the first observation.
     pub fn reset_with(&mut self, mode: ResetMode) -> &[f32; OBS_DIM] {
+        let index = match (self.fixed_clip, mode) {
+            (Some(index), _) => index,
+            (None, ResetMode::ClipStart) => 0,
+            (None, ResetMode::ReferenceStateInit) => self.motions.draw(&mut self.rng),
+        };
+        self.select_clip(index);
         let time = match mode {
             ResetMode::ClipStart => 0.0,
             ResetMode::ReferenceStateInit => {
@@ -555,6 +586,11 @@ impl Env {
         out.extend(self.rng.get_seed());
         out.extend(self.rng.get_stream().to_le_bytes());
         out.extend(self.rng.get_word_pos().to_le_bytes());
+        // Only a set of several clips has an episode clip to record (a one-clip snapshot keeps
+        // the layout it always had).
+        if self.motions.len() > 1 {
+            out.extend((self.clip_index as u64).to_le_bytes());
+        }
     }
 
     /// Restores a state written by [`Env::write_snapshot`] of an environment of the same model,
@@ -627,6 +663,18 @@ impl Env {
         let mut rng = EnvRng::from_seed(seed);
         rng.set_stream(stream);
         rng.set_word_pos(word_pos);
+        let clip_index = if self.motions.len() > 1 {
+            let index = u64_of(take(bytes, 8)?);
+            if index >= self.motions.len() as u64 {
+                return Err(bad(format!(
+                    "names clip {index}, but the set has {} clips",
+                    self.motions.len()
+                )));
+            }
+            index as usize
+        } else {
+            0
+        };
         Ok(EnvSnapshot {
             qpos,
             qvel,
@@ -639,11 +687,13 @@ impl Env {
             policy_steps,
             amp_prev,
             rng,
+            clip_index,
         })
     }
 
     /// Puts a parsed snapshot in place.
     pub(crate) fn apply_snapshot(&mut self, state: EnvSnapshot) {
+        self.select_clip(state.clip_index);
         self.sim.reset();
         self.sim.qpos_mut().copy_from_slice(&state.qpos);
         self.sim.qvel_mut().copy_from_slice(&state.qvel);
@@ -662,6 +712,32 @@ impl Env {
         self.update_reference();
         self.read_sim_features();
         self.amp_prev = state.amp_prev;
+    }
+
+    /// Makes clip `index` of the set this episode's clip (for the reset that follows).
+    fn select_clip(&mut self, index: usize) {
+        if index != self.clip_index {
+            self.clip_index = index;
+            self.clip = Arc::clone(self.motions.clip(index));
+        }
+    }
+
+    /// Makes every later episode start from clip `index` of the set (`None`: drawn by weight,
+    /// or clip 0 for [`ResetMode::ClipStart`]), and resets.
+    ///
+    /// # Errors
+    ///
+    /// [`EnvError::Config`] for an index outside the set; the environment is then unchanged.
+    pub fn set_fixed_clip(&mut self, index: Option<usize>) -> Result<(), EnvError> {
+        if let Some(i) = index.filter(|&i| i >= self.motions.len()) {
+            return Err(EnvError::Config {
+                field: "clip",
+                message: format!("is {i}, but the set has {} clips", self.motions.len()),
+            });
+        }
+        self.fixed_clip = index;
+        self.reset();
+        Ok(())
     }
 
     /// Physics step duration × substeps: the time one action holds (1/30 s by default).
@@ -909,9 +985,24 @@ impl Env {
         &self.humanoid
     }
 
-    /// The clip.
+    /// The clip of this episode.
     pub fn clip(&self) -> &Arc<Clip> {
         &self.clip
+    }
+
+    /// The index of this episode's clip in [`Env::motions`].
+    pub fn clip_index(&self) -> usize {
+        self.clip_index
+    }
+
+    /// The set of clips episodes start from.
+    pub fn motions(&self) -> &Arc<MotionSet> {
+        &self.motions
+    }
+
+    /// The clip every episode starts from, when fixed ([`Env::set_fixed_clip`]).
+    pub fn fixed_clip(&self) -> Option<usize> {
+        self.fixed_clip
     }
 
     /// The configuration.

@@ -1,4 +1,5 @@
-//! Reference AMP observations: discriminator samples drawn from a clip.
+//! Reference AMP observations: discriminator samples drawn from a clip, or from a set of clips
+//! by weight.
 
 use std::sync::Arc;
 
@@ -6,6 +7,7 @@ use rand::{Rng, RngExt};
 
 use crate::clip::Clip;
 use crate::humanoid::Humanoid;
+use crate::motion_set::MotionSet;
 
 use super::features::{self, ClipScratch, Data, Snapshot};
 use super::{AMP_FRAME_DIM, AMP_OBS_DIM, EnvError, check_layout};
@@ -18,8 +20,11 @@ use super::{AMP_FRAME_DIM, AMP_OBS_DIM, EnvError, check_layout};
 /// 1/30 s), with `t` uniform in `[0, duration − frame_dt)`: both frames lie inside one cycle,
 /// so no sample straddles the cut between a looping clip's last and first frames (which
 /// differ in DeepMimic's clips). The root is not lifted: the reference is the clip as it is.
+/// Of a set of clips, each sample's clip is drawn by weight first.
 pub struct ReferenceSampler {
     humanoid: Arc<Humanoid>,
+    motions: Arc<MotionSet>,
+    /// The clip [`ReferenceSampler::write_frame`] and [`ReferenceSampler::write_sample`] read.
     clip: Arc<Clip>,
     frame_dt: f64,
     data: Data,
@@ -43,6 +48,16 @@ impl ReferenceSampler {
         clip: Arc<Clip>,
         frame_dt: f64,
     ) -> Result<ReferenceSampler, EnvError> {
+        let name = clip.source().to_owned();
+        ReferenceSampler::with_motions(humanoid, Arc::new(MotionSet::single(name, clip)), frame_dt)
+    }
+
+    /// A sampler of a set of clips, each sample's clip drawn by weight.
+    pub fn with_motions(
+        humanoid: Arc<Humanoid>,
+        motions: Arc<MotionSet>,
+        frame_dt: f64,
+    ) -> Result<ReferenceSampler, EnvError> {
         check_layout(&humanoid)?;
         if !(frame_dt.is_finite() && frame_dt > 0.0) {
             return Err(EnvError::Config {
@@ -54,14 +69,26 @@ impl ReferenceSampler {
             data: humanoid.new_data(),
             scratch: ClipScratch::new(&humanoid),
             humanoid,
-            clip,
+            clip: Arc::clone(motions.clip(0)),
+            motions,
             frame_dt,
         })
     }
 
-    /// The clip.
+    /// The clip single samples are read from (clip 0 of the set until
+    /// [`ReferenceSampler::select_clip`]).
     pub fn clip(&self) -> &Arc<Clip> {
         &self.clip
+    }
+
+    /// Makes clip `index` of the set the one [`ReferenceSampler::write_frame`],
+    /// [`ReferenceSampler::write_sample`] and [`ReferenceSampler::max_start_time`] use.
+    ///
+    /// # Panics
+    ///
+    /// If `index` is outside the set.
+    pub fn select_clip(&mut self, index: usize) {
+        self.clip = Arc::clone(self.motions.clip(index));
     }
 
     /// Seconds between the two frames of a sample.
@@ -99,10 +126,15 @@ impl ReferenceSampler {
     }
 
     /// Fills `out` (a multiple of [`AMP_OBS_DIM`] long, row-major `[batch, AMP_OBS_DIM]`) with
-    /// samples at random times.
+    /// samples at random times (of clips drawn by weight, for a set of several).
     pub fn sample_into<R: Rng + ?Sized>(&mut self, rng: &mut R, out: &mut [f32]) {
-        let latest = self.max_start_time();
+        let several = self.motions.len() > 1;
         for row in out.chunks_exact_mut(AMP_OBS_DIM) {
+            if several {
+                let index = self.motions.draw(rng);
+                self.select_clip(index);
+            }
+            let latest = self.max_start_time();
             let time = if latest > 0.0 {
                 rng.random_range(0.0..latest)
             } else {

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::clip::Clip;
 use crate::humanoid::Humanoid;
+use crate::motion_set::MotionSet;
 
 use super::{
     ACTION_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM, ResetMode, check_action,
@@ -113,6 +114,17 @@ impl VecEnv {
         clip: Arc<Clip>,
         config: VecEnvConfig,
     ) -> Result<VecEnv, EnvError> {
+        let name = clip.source().to_owned();
+        VecEnv::with_motions(humanoid, Arc::new(MotionSet::single(name, clip)), config)
+    }
+
+    /// Builds and resets `config.num_envs` environments of a set of clips
+    /// ([`Env::with_motions`]).
+    pub fn with_motions(
+        humanoid: Arc<Humanoid>,
+        motions: Arc<MotionSet>,
+        config: VecEnvConfig,
+    ) -> Result<VecEnv, EnvError> {
         if config.num_envs == 0 {
             return Err(EnvError::Config {
                 field: "num_envs",
@@ -126,9 +138,9 @@ impl VecEnv {
             .map_err(|e| EnvError::ThreadPool(e.to_string()))?;
         let envs = (0..config.num_envs)
             .map(|i| {
-                Env::new(
+                Env::with_motions(
                     Arc::clone(&humanoid),
-                    Arc::clone(&clip),
+                    Arc::clone(&motions),
                     config.env,
                     env_rng(config.seed, i as u64),
                 )
@@ -189,15 +201,32 @@ impl VecEnv {
                     reset_mode: mode,
                     ..*env.config()
                 };
-                Env::new(
+                let mut fresh = Env::with_motions(
                     Arc::clone(env.humanoid()),
-                    Arc::clone(env.clip()),
+                    Arc::clone(env.motions()),
                     config,
                     env_rng(seed, i as u64),
-                )
+                )?;
+                fresh.set_fixed_clip(env.fixed_clip())?;
+                Ok(fresh)
             })
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, EnvError>>()?;
         self.envs = envs;
+        self.reset();
+        Ok(())
+    }
+
+    /// Makes every environment start its episodes from clip `index` of the set (`None`: drawn
+    /// by weight, or clip 0 at the clip's start), and resets them: how evaluation picks one
+    /// clip of a dataset.
+    ///
+    /// # Errors
+    ///
+    /// [`EnvError::Config`] for an index outside the set.
+    pub fn set_fixed_clip(&mut self, index: Option<usize>) -> Result<(), EnvError> {
+        for env in &mut self.envs {
+            env.set_fixed_clip(index)?;
+        }
         self.reset();
         Ok(())
     }
