@@ -76,29 +76,12 @@ pub fn resolve_motions(name_or_path: &str) -> anyhow::Result<Motions> {
     let path = Path::new(name_or_path);
     let text = std::fs::read_to_string(path)
         .map_err(|e| bad_input(format!("cannot read dataset {}: {e}", path.display())))?;
-    let file: DatasetFile = toml::from_str(&text)
-        .map_err(|e| bad_input(format!("{}: {}", path.display(), e.message())))?;
+    let file = parse_dataset(&text, &path.display().to_string())?;
     let at = |message: String| bad_input(format!("{}: {message}", path.display()));
-    if let Some(b) = file.bounds {
-        let valid = |x: f32| x.is_finite() && (0.0..=1.0).contains(&x);
-        if !(valid(b.min) && valid(b.max) && b.min <= b.max) {
-            return Err(at(format!("bounds {b}: expected 0 <= min <= max <= 1")));
-        }
-    }
-    if file.clips.is_empty() {
-        return Err(at(
-            "lists no clips; add [[clips]] entries with `motion = \"NAME or PATH\"`".into(),
-        ));
-    }
     let folder = path.parent().unwrap_or(Path::new(""));
     let mut entries = Vec::with_capacity(file.clips.len());
     for (i, entry) in file.clips.iter().enumerate() {
         let place = format!("clips[{}] (`{}`)", i + 1, entry.motion);
-        if is_dataset(&entry.motion) {
-            return Err(at(format!(
-                "{place}: a dataset cannot list another dataset"
-            )));
-        }
         // A relative clip path is read from the dataset's folder, wherever stride runs.
         let looks_like_path = entry.motion.contains('/')
             || entry.motion.ends_with(".txt")
@@ -123,6 +106,35 @@ pub fn resolve_motions(name_or_path: &str) -> anyhow::Result<Motions> {
         set,
         bounds: file.bounds,
     })
+}
+
+/// A dataset file's text, checked as far as it can be without its clips: TOML of the known
+/// keys, bounds in [0, 1] in order, at least one clip, no dataset within a dataset (weights
+/// are checked with the clips, by [`MotionSet::new`]). Errors start with `source`.
+fn parse_dataset(text: &str, source: &str) -> anyhow::Result<DatasetFile> {
+    let at = |message: String| bad_input(format!("{source}: {message}"));
+    let file: DatasetFile = toml::from_str(text).map_err(|e| at(e.message().to_owned()))?;
+    if let Some(b) = file.bounds {
+        let valid = |x: f32| x.is_finite() && (0.0..=1.0).contains(&x);
+        if !(valid(b.min) && valid(b.max) && b.min <= b.max) {
+            return Err(at(format!("bounds {b}: expected 0 <= min <= max <= 1")));
+        }
+    }
+    if file.clips.is_empty() {
+        return Err(at(
+            "lists no clips; add [[clips]] entries with `motion = \"NAME or PATH\"`".into(),
+        ));
+    }
+    for (i, entry) in file.clips.iter().enumerate() {
+        if is_dataset(&entry.motion) {
+            return Err(at(format!(
+                "clips[{}] (`{}`): a dataset cannot list another dataset",
+                i + 1,
+                entry.motion
+            )));
+        }
+    }
+    Ok(file)
 }
 
 /// Resolves a `--motion` argument as every command does, telling the user of downloads on
@@ -262,4 +274,24 @@ pub fn qpos_columns(humanoid: &Humanoid) -> Vec<String> {
     hinges.sort();
     names.extend(hinges.into_iter().map(|(_, name)| name));
     names
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fuzz_dataset_toml_never_panics_and_names_the_file() {
+        let seeds: [&[u8]; 2] = [
+            b"name = \"loco\"\nbounds = { min = 0.3, max = 0.7 }\n[[clips]]\nmotion = \"walk\"\nweight = 2.0\n[[clips]]\nmotion = \"clips/jog.txt\"\nname = \"jog\"\n",
+            b"[[clips]]\nmotion = \"run\"\n",
+        ];
+        crate::fuzz::survive("dataset", 3, &seeds, &[], |bytes| {
+            let text = String::from_utf8_lossy(bytes);
+            match parse_dataset(&text, "fuzz.toml") {
+                Ok(file) => assert!(!file.clips.is_empty()),
+                Err(e) => assert!(e.to_string().starts_with("fuzz.toml: "), "{e}"),
+            }
+        });
+    }
 }
