@@ -86,6 +86,12 @@
     </default>
   </default>
 
+  <!-- The offscreen buffer `stride render` draws into: pictures up to 1920x1080. -->
+  <visual>
+    <global offwidth="1920" offheight="1080"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6"/>
+  </visual>
+
   <asset>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512"
              rgb1="0.25 0.26 0.27" rgb2="0.32 0.33 0.34"/>

@@ -64,6 +64,13 @@ pub enum Command {
         dir: PathBuf,
     },
 
+    /// Draw a policy beside its reference (a run directory or checkpoint), or a clip's
+    /// playback, with MuJoCo's renderer: an animated GIF, a PNG filmstrip or an MP4.
+    ///
+    /// Offscreen through EGL (Mesa's software rasteriser where there is no GPU): on Debian,
+    /// apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgles2.
+    Render(RenderArgs),
+
     /// Draw learning curves over samples — episode length, falls, pose error, task and style
     /// reward, α — of one or several runs, overlaid (each point the mean of 20 logs).
     ///
@@ -296,6 +303,76 @@ pub struct EvalArgs {
     /// (default: the first). Results go to eval-NAME.json and trajectory-NAME.csv.
     #[arg(long, value_name = "NAME")]
     pub clip: Option<String>,
+
+    /// Also draw the first episode beside its reference: eval.gif next to eval.json.
+    #[arg(long)]
+    pub render: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// A run directory or checkpoint (its policy, run as `eval` runs it), or a clip's name or
+    /// path (its kinematic playback).
+    #[arg(value_name = "RUN_DIR|CHECKPOINT|CLIP")]
+    pub source: String,
+
+    /// The picture to write: .gif (animated, looping), .png (a filmstrip of --frames frames
+    /// side by side) or .mp4 (needs ffmpeg). Default: RUN_DIR/render.gif, or CLIP.gif.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+
+    /// Seconds of simulated time, at 30 frames per second.
+    #[arg(long, default_value_t = 5.0, value_name = "S")]
+    pub seconds: f64,
+
+    /// Where the camera looks from; it follows the root.
+    #[arg(long, value_enum, default_value_t = Camera::Track)]
+    pub camera: Camera,
+
+    /// Picture size in pixels.
+    #[arg(long, default_value = "640x360", value_name = "WxH")]
+    pub size: String,
+
+    /// Leave out the reference's translucent ghost beside the character.
+    #[arg(long)]
+    pub no_ghost: bool,
+
+    /// Frames of a .png filmstrip, evenly spread over the seconds.
+    #[arg(long, default_value_t = 6, value_name = "N")]
+    pub frames: usize,
+
+    /// Where the policy's episode starts: `start` or `random` (as `eval --phase`).
+    #[arg(long, value_enum, default_value_t = crate::eval::Phase::Start, value_name = "PHASE")]
+    pub phase: crate::eval::Phase,
+
+    /// Seed of a random start.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub seed: u64,
+
+    /// For a run trained on a dataset: the clip to run (default: the first).
+    #[arg(long, value_name = "NAME")]
+    pub clip: Option<String>,
+}
+
+/// `--camera`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Camera {
+    /// From behind and to the right, a little above.
+    Track,
+    /// From the character's right side.
+    Side,
+    /// From in front.
+    Front,
+}
+
+impl Camera {
+    pub fn view(self) -> sim::render::CameraView {
+        match self {
+            Camera::Track => sim::render::CameraView::Track,
+            Camera::Side => sim::render::CameraView::Side,
+            Camera::Front => sim::render::CameraView::Front,
+        }
+    }
 }
 
 #[derive(Debug, Args)]

@@ -14,6 +14,7 @@ use crate::config::RunConfig;
 use crate::error::bad_input;
 use crate::motion::{qpos_columns, resolve_motions};
 use crate::output::write_atomically;
+use crate::render::{Format, Frames};
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE};
 use crate::train::Setup;
 
@@ -95,22 +96,18 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if args.episodes == 0 {
         return Err(bad_input("--episodes must be at least 1"));
     }
-    let (dir, checkpoint) = locate(&args.run)?;
-    let config = RunConfig::from_run_file(&dir.join(CONFIG_FILE))?;
-    let motion = resolve_motions(&config.run.motion)?;
-    let clip = pick_clip(&motion.set, args.clip.as_deref(), &motion.name)?;
-    let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
-    let trainer = Trainer::load_checkpoint(
-        &checkpoint,
-        setup.task_of(false, setup.config.run.num_envs)?,
-    )
-    .map_err(|e| bad_input(e.to_string()))?;
+    let Loaded {
+        dir,
+        checkpoint,
+        motion_name,
+        clip,
+        setup,
+        trainer,
+    } = load(&args.run, args.clip.as_deref())?;
     // One episode per environment where it can be (each environment owes the evaluation an
     // equal share of the episodes).
     let num_envs = args.episodes.min(MAX_EVAL_ENVS);
-    let mut env = eval_task(&setup, num_envs, args.phase, args.seed)?;
-    env.set_fixed_clip(Some(clip.index))
-        .map_err(|e| anyhow::anyhow!("env: {e}"))?;
+    let mut env = eval_task(&setup, num_envs, args.phase, args.seed, clip.index)?;
     let policy_hz = 30.0;
     let rounds = args.episodes.div_ceil(num_envs);
     let max_steps = args
@@ -120,7 +117,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         "stride: evaluating {} (iteration {}) on {} for {} episodes {}",
         checkpoint.display(),
         trainer.iterations_done(),
-        clip.describe(&motion.name),
+        clip.describe(&motion_name),
         args.episodes,
         args.phase.describe(args.seed)
     );
@@ -210,7 +207,94 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         eval_path.display(),
         trajectory_path.display()
     );
+    if args.render {
+        let gif_path = dir.join(format!("eval{suffix}.gif"));
+        let frames = Frames::from_trajectory(&report.trajectory, setup.humanoid.nq());
+        let (width, height) = EVAL_RENDER_SIZE;
+        let bytes = crate::render::draw(
+            &setup.humanoid,
+            &frames,
+            width,
+            height,
+            sim::render::CameraView::Track,
+            true,
+            Format::Gif,
+            0,
+        )?;
+        write_atomically(&gif_path, &bytes)?;
+        eprintln!("stride: wrote {}", gif_path.display());
+    }
     Ok(())
+}
+
+/// The size of `eval --render`'s GIF.
+const EVAL_RENDER_SIZE: (u32, u32) = (320, 180);
+
+/// A run's checkpoint, loaded with everything evaluating it needs.
+struct Loaded {
+    dir: PathBuf,
+    checkpoint: PathBuf,
+    motion_name: String,
+    clip: PickedClip,
+    setup: Setup,
+    trainer: Trainer<HumanoidTask>,
+}
+
+/// The run that `path` names (a run directory or a checkpoint in one), loaded, with `clip`
+/// picked from its motions.
+fn load(path: &Path, clip: Option<&str>) -> anyhow::Result<Loaded> {
+    let (dir, checkpoint) = locate(path)?;
+    let config = RunConfig::from_run_file(&dir.join(CONFIG_FILE))?;
+    let motion = resolve_motions(&config.run.motion)?;
+    let clip = pick_clip(&motion.set, clip, &motion.name)?;
+    let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
+    let trainer = Trainer::load_checkpoint(
+        &checkpoint,
+        setup.task_of(false, setup.config.run.num_envs)?,
+    )
+    .map_err(|e| bad_input(e.to_string()))?;
+    Ok(Loaded {
+        dir,
+        checkpoint,
+        motion_name: motion.name,
+        clip,
+        setup,
+        trainer,
+    })
+}
+
+/// One evaluation episode of the run at `path` (mean action), at most `steps` policy steps:
+/// its frames, and what was run, for messages. What `stride render` draws.
+pub fn rollout(
+    path: &Path,
+    steps: usize,
+    phase: Phase,
+    seed: u64,
+    clip: Option<&str>,
+) -> anyhow::Result<(Frames, String)> {
+    let loaded = load(path, clip)?;
+    let mut env = eval_task(&loaded.setup, 1, phase, seed, loaded.clip.index)?;
+    let report = loaded
+        .trainer
+        .evaluate(&mut env, 1, steps)
+        .map_err(|e| anyhow::anyhow!("evaluation: {e}"))?;
+    let frames = Frames::from_trajectory(&report.trajectory, loaded.setup.humanoid.nq());
+    let ended = if frames.poses.len() + 1 < steps {
+        format!(
+            ", which fell after {:.1} s",
+            frames.poses.len() as f64 / 30.0
+        )
+    } else {
+        String::new()
+    };
+    let what = format!(
+        "{} (iteration {}) on {} {}{ended}",
+        loaded.checkpoint.display(),
+        loaded.trainer.iterations_done(),
+        loaded.clip.describe(&loaded.motion_name),
+        phase.describe(seed)
+    );
+    Ok((frames, what))
 }
 
 /// The clip an evaluation runs on.
@@ -302,12 +386,15 @@ fn eval_task(
     num_envs: usize,
     phase: Phase,
     seed: u64,
+    clip: usize,
 ) -> anyhow::Result<HumanoidTask> {
     let mut task = setup.task_of(true, num_envs)?;
     if phase == Phase::Random {
         task.set_reset_mode(sim::ResetMode::ReferenceStateInit, seed)
             .map_err(|e| anyhow::anyhow!("env: {e}"))?;
     }
+    task.set_fixed_clip(Some(clip))
+        .map_err(|e| anyhow::anyhow!("env: {e}"))?;
     Ok(task)
 }
 

@@ -14,6 +14,7 @@ mod motion;
 mod output;
 mod paper;
 mod plot;
+mod render;
 mod report;
 mod run_dir;
 mod slurm;
@@ -91,5 +92,6 @@ fn run(cli: Cli) -> anyhow::Result<Finished> {
         Command::Motion(command) => done(motion::run(&command)),
         Command::Report { dir } => done(report::run(&dir)),
         Command::Plot { dirs, out } => done(plot::run(&dirs, out.as_deref())),
+        Command::Render(args) => done(render::run(&args)),
     }
 }

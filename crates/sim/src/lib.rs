@@ -75,6 +75,8 @@ mod joint;
 pub mod math;
 mod motion_set;
 pub mod motions;
+#[cfg(feature = "render")]
+pub mod render;
 mod wheel;
 
 pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose, QuaternionRepair};
