@@ -29,6 +29,8 @@ pub const GRID_FILE: &str = "grid.json";
 /// A run that wrote its metrics or checkpoint this recently counts as running when no
 /// scheduler can say (a log is written every few seconds at the default configuration).
 const ACTIVE_WITHIN: Duration = Duration::from_secs(600);
+/// The most cells a grid may have.
+pub const MAX_CELLS: u64 = 10_000;
 
 /// What the grid is: its cells and what every run is given.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -81,14 +83,16 @@ impl Grid {
             }
             None => None,
         };
-        Ok(Grid {
+        let grid = Grid {
             motions,
             schemes,
             seeds: args.seeds,
             config,
             iterations: args.iterations,
             samples: args.samples,
-        })
+        };
+        grid.check_size().map_err(bad_input)?;
+        Ok(grid)
     }
 
     /// The grid recorded in `out`, if any.
@@ -99,9 +103,38 @@ impl Grid {
         }
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let grid: Grid = serde_json::from_str(&text)
-            .map_err(|e| bad_input(format!("{}: not a grid record: {e}", path.display())))?;
-        Ok(Some(grid))
+        Grid::parse(&text, &path.display().to_string()).map(Some)
+    }
+
+    /// A grid record's text; errors start with `source`.
+    pub fn parse(text: &str, source: &str) -> anyhow::Result<Grid> {
+        let grid: Grid = serde_json::from_str(text)
+            .map_err(|e| bad_input(format!("{source}: not a grid record: {e}")))?;
+        // Cell names become folder names: a scheme must be one stride knows.
+        for scheme in &grid.schemes {
+            scheme
+                .parse::<Scheme>()
+                .map_err(|e| bad_input(format!("{source}: {e}")))?;
+        }
+        grid.check_size()
+            .map_err(|e| bad_input(format!("{source}: {e}")))?;
+        Ok(grid)
+    }
+
+    /// Refuses a grid of more than [`MAX_CELLS`] cells (before anything lists them).
+    fn check_size(&self) -> Result<(), String> {
+        let cells = (self.motions.len() as u64)
+            .checked_mul(self.schemes.len() as u64)
+            .and_then(|n| n.checked_mul(self.seeds));
+        match cells {
+            Some(n) if n <= MAX_CELLS => Ok(()),
+            _ => Err(format!(
+                "{} motions × {} schemes × {} seeds is more than {MAX_CELLS} cells",
+                self.motions.len(),
+                self.schemes.len(),
+                self.seeds
+            )),
+        }
     }
 
     pub fn write(&self, out: &Path) -> anyhow::Result<()> {
@@ -490,4 +523,24 @@ fn print_status(dir: &Path) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fuzz_grid_records_never_panic_and_name_the_file() {
+        let grid: &[u8] = br#"{"motions": ["walk", "run"], "schemes": ["fixed", "auto"], "seeds": 3, "config": "/tmp/c.toml", "iterations": null, "samples": 3000000}"#;
+        crate::fuzz::survive("grid", 7, &[grid], &[], |bytes| {
+            match Grid::parse(&String::from_utf8_lossy(bytes), "fuzz.json") {
+                // A huge grid is a record, not an allocation: cells are listed only on use.
+                Ok(g) => {
+                    assert!(g.schemes.iter().all(|s| s.parse::<Scheme>().is_ok()));
+                    assert!(g.cells().len() as u64 <= MAX_CELLS);
+                }
+                Err(e) => assert!(e.to_string().starts_with("fuzz.json: "), "{e}"),
+            }
+        });
+    }
 }

@@ -57,8 +57,13 @@ impl RunSummary {
     pub fn read(path: &Path) -> anyhow::Result<RunSummary> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        serde_json::from_str(&text)
-            .map_err(|e| bad_input(format!("{}: not a stride run summary: {e}", path.display())))
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// A summary's text; errors start with `source`.
+    pub fn parse(text: &str, source: &str) -> anyhow::Result<RunSummary> {
+        serde_json::from_str(text)
+            .map_err(|e| bad_input(format!("{source}: not a stride run summary: {e}")))
     }
 }
 
@@ -73,8 +78,13 @@ pub struct Metrics {
 impl Metrics {
     pub fn read(path: &Path) -> anyhow::Result<Metrics> {
         let source = path.display().to_string();
-        let mut reader =
-            csv::Reader::from_path(path).with_context(|| format!("cannot read {source}"))?;
+        let bytes = std::fs::read(path).with_context(|| format!("cannot read {source}"))?;
+        Self::parse(&bytes, source)
+    }
+
+    /// A `metrics.csv`'s bytes; errors start with `source`.
+    pub fn parse(bytes: &[u8], source: String) -> anyhow::Result<Metrics> {
+        let mut reader = csv::Reader::from_reader(bytes);
         let header: Vec<String> = reader
             .headers()
             .map_err(|e| bad_input(format!("{source}: {e}")))?
@@ -113,5 +123,34 @@ impl Metrics {
             .position(|h| h == name)
             .ok_or_else(|| bad_input(format!("{}: no column `{name}`", self.source)))?;
         Ok(self.rows.iter().map(|r| r[index]).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fuzz_run_summaries_and_metrics_never_panic_and_name_the_file() {
+        let summary: &[u8] = br#"{"motion": "run", "scheme": "auto", "seed": 2, "complete": true, "iterations": 5860, "samples": 6000640, "alpha_bounds": [0.41, 0.61], "final_metrics": {"disc_reward": 1.43, "pose_error": 0.137}}"#;
+        crate::fuzz::survive("summary", 5, &[summary], &[], |bytes| {
+            if let Err(e) = RunSummary::parse(&String::from_utf8_lossy(bytes), "fuzz.json") {
+                assert!(e.to_string().starts_with("fuzz.json: "), "{e}");
+            }
+        });
+        let metrics: &[u8] = b"iteration,samples,alpha,disc_reward,pose_error,falls\n1,1024,0.5,1.5,0.3,40\n2,2048,0.52,1.4,0.29,38\n3,3072,0.51,1.3,0.28,37\n";
+        crate::fuzz::survive("metrics", 6, &[metrics], &[], |bytes| match Metrics::parse(
+            bytes,
+            "fuzz.csv".into(),
+        ) {
+            Ok(m) => {
+                for name in ["iteration", "disc_reward", "nonexistent"] {
+                    if let Ok(column) = m.column(name) {
+                        assert!(column.len() <= bytes.len());
+                    }
+                }
+            }
+            Err(e) => assert!(e.to_string().starts_with("fuzz.csv"), "{e}"),
+        });
     }
 }

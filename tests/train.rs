@@ -605,6 +605,13 @@ fn ablate_then_report_reproduce_the_comparison() {
         "{}",
         text(&wrong.stderr)
     );
+    let huge = stride(&["ablate", "--seeds", "100000000", "--out", grid_s]).unwrap();
+    assert_eq!(huge.status.code(), Some(2));
+    assert!(
+        text(&huge.stderr).contains("more than 10000 cells"),
+        "{}",
+        text(&huge.stderr)
+    );
     let none = stride(&["ablate", "--status", root.to_str().unwrap()]).unwrap();
     assert_eq!(none.status.code(), Some(2));
     assert!(
