@@ -288,21 +288,8 @@ pub struct EvalArgs {
     #[arg(long, value_name = "N")]
     pub max_steps: Option<usize>,
 
-    /// Where episodes start: `start` (the clip's start, written to eval.json and
-    /// trajectory.csv) or `random` (random clip times seeded by --seed, written to
-    /// eval-random.json and trajectory-random.csv).
-    #[arg(long, value_enum, default_value_t = crate::eval::Phase::Start, value_name = "PHASE")]
-    pub phase: crate::eval::Phase,
-
-    /// Seed of the random start times of `--phase random` (environment i draws from its own
-    /// stream of this seed, so an evaluation repeats exactly).
-    #[arg(long, default_value_t = 0, value_name = "N")]
-    pub seed: u64,
-
-    /// For a run trained on a dataset: the clip to evaluate, by its name in the dataset
-    /// (default: the first). Results go to eval-NAME.json and trajectory-NAME.csv.
-    #[arg(long, value_name = "NAME")]
-    pub clip: Option<String>,
+    #[command(flatten)]
+    pub episodes_from: EpisodeStart,
 
     /// Also draw the first episode beside its reference: eval.gif next to eval.json.
     #[arg(long)]
@@ -341,15 +328,26 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 6, value_name = "N")]
     pub frames: usize,
 
-    /// Where the policy's episode starts: `start` or `random` (as `eval --phase`).
+    #[command(flatten)]
+    pub episodes_from: EpisodeStart,
+}
+
+/// Where a policy's evaluation episodes start (`eval` and `render`).
+#[derive(Debug, Args)]
+pub struct EpisodeStart {
+    /// Where episodes start: `start` (the clip's start; eval writes eval.json and
+    /// trajectory.csv) or `random` (random clip times seeded by --seed; eval-random.json and
+    /// trajectory-random.csv).
     #[arg(long, value_enum, default_value_t = crate::eval::Phase::Start, value_name = "PHASE")]
     pub phase: crate::eval::Phase,
 
-    /// Seed of a random start.
+    /// Seed of the random start times of `--phase random` (environment i draws from its own
+    /// stream of this seed, so an evaluation repeats exactly).
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub seed: u64,
 
-    /// For a run trained on a dataset: the clip to run (default: the first).
+    /// For a run trained on a dataset: the clip to run, by its name in the dataset (default:
+    /// the first). eval writes eval-NAME.json and trajectory-NAME.csv.
     #[arg(long, value_name = "NAME")]
     pub clip: Option<String>,
 }

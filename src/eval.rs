@@ -103,11 +103,17 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         clip,
         setup,
         trainer,
-    } = load(&args.run, args.clip.as_deref())?;
+    } = load(&args.run, args.episodes_from.clip.as_deref())?;
     // One episode per environment where it can be (each environment owes the evaluation an
     // equal share of the episodes).
     let num_envs = args.episodes.min(MAX_EVAL_ENVS);
-    let mut env = eval_task(&setup, num_envs, args.phase, args.seed, clip.index)?;
+    let mut env = eval_task(
+        &setup,
+        num_envs,
+        args.episodes_from.phase,
+        args.episodes_from.seed,
+        clip.index,
+    )?;
     let policy_hz = 30.0;
     let rounds = args.episodes.div_ceil(num_envs);
     let max_steps = args
@@ -119,7 +125,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         trainer.iterations_done(),
         clip.describe(&motion_name),
         args.episodes,
-        args.phase.describe(args.seed)
+        args.episodes_from.phase.describe(args.episodes_from.seed)
     );
     let report = trainer
         .evaluate(&mut env, args.episodes, max_steps)
@@ -133,9 +139,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let result = EvalFile {
         checkpoint: checkpoint.display().to_string(),
         iterations: trainer.iterations_done(),
-        phase: args.phase,
+        phase: args.episodes_from.phase,
         clip: setup.motions.name(clip.index).to_owned(),
-        seed: (args.phase == Phase::Random).then_some(args.seed),
+        seed: (args.episodes_from.phase == Phase::Random).then_some(args.episodes_from.seed),
         episodes: report.episodes,
         disc_reward: report.disc_reward,
         task_reward: report.task_reward,
@@ -162,7 +168,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     println!(
         "episodes        {} {}{shortfall}",
         result.episodes,
-        args.phase.describe(args.seed)
+        args.episodes_from.phase.describe(args.episodes_from.seed)
     );
     println!("falls           {} of {}", result.falls, result.episodes);
     println!("disc reward     {:.4}", result.disc_reward);
@@ -192,7 +198,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         show(result.drift_per_10m, |d| format!("{d:.2} m"))
     );
     let json = serde_json::to_string_pretty(&result)?;
-    let suffix = format!("{}{}", args.phase.suffix(), clip.suffix);
+    let suffix = format!("{}{}", args.episodes_from.phase.suffix(), clip.suffix);
     let (eval_path, trajectory_path) = (
         dir.join(format!("eval{suffix}.json")),
         dir.join(format!("trajectory{suffix}.csv")),

@@ -101,8 +101,13 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let humanoid = std::sync::Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
     let steps = (args.seconds * FPS).round().max(1.0) as usize;
     let frames = if is_run {
-        let (frames, what) =
-            crate::eval::rollout(source, steps, args.phase, args.seed, args.clip.as_deref())?;
+        let (frames, what) = crate::eval::rollout(
+            source,
+            steps,
+            args.episodes_from.phase,
+            args.episodes_from.seed,
+            args.episodes_from.clip.as_deref(),
+        )?;
         eprintln!("stride: rendering {what}");
         frames
     } else {

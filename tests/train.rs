@@ -527,24 +527,13 @@ fn ablate_then_report_reproduce_the_comparison() {
         text(&status.stdout)
     );
     // A Slurm dry run of a finished grid has nothing to submit; one task index runs one cell.
-    let dry = stride(&[
-        "ablate",
-        "--motions",
-        "walk",
-        "--schemes",
-        "fixed,full",
-        "--seeds",
-        "2",
-        "--config",
-        QUICK,
-        "--iterations",
-        "2",
-        "--out",
-        grid_s,
-        "--slurm",
-        "--dry-run",
-    ])
-    .unwrap();
+    let dry_run = |extra: &[&str]| {
+        let mut args = args.to_vec();
+        args.extend(["--slurm", "--dry-run"]);
+        args.extend_from_slice(extra);
+        stride(&args).unwrap()
+    };
+    let dry = dry_run(&[]);
     ok(&dry);
     assert!(
         text(&dry.stderr).contains("every cell"),
@@ -559,28 +548,7 @@ fn ablate_then_report_reproduce_the_comparison() {
         "{}",
         text(&status.stdout)
     );
-    let dry = stride(&[
-        "ablate",
-        "--motions",
-        "walk",
-        "--schemes",
-        "fixed,full",
-        "--seeds",
-        "2",
-        "--config",
-        QUICK,
-        "--iterations",
-        "2",
-        "--out",
-        grid_s,
-        "--slurm",
-        "--dry-run",
-        "--cpus-per-task",
-        "2",
-        "--time",
-        "01:00:00",
-    ])
-    .unwrap();
+    let dry = dry_run(&["--cpus-per-task", "2", "--time", "01:00:00"]);
     ok(&dry);
     let script = std::fs::read_to_string(grid.join("ablate.sbatch")).unwrap();
     for line in [
