@@ -43,7 +43,8 @@ pub struct RunResult {
     pub falls: f64,
     /// The bounds α was clipped to at the end, when the summary records them.
     pub alpha_bounds: Option<[f32; 2]>,
-    /// First logged iteration whose discriminator reward reaches 90 % of the final value.
+    /// First logged iteration from which the discriminator reward (averaged over the last
+    /// [`FINAL_LOGS`] logs) stays within 10 % of its final value.
     pub convergence_iteration: f64,
     /// (iteration, loss) of every log, for the loss panel.
     pub loss_curve: Vec<(f64, f64)>,
@@ -195,12 +196,7 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
     let final_disc = Estimate::of(&last(&disc)).mean;
     let tail = last(&disc);
     let variance = tail.iter().map(|v| (v - final_disc).powi(2)).sum::<f64>() / tail.len() as f64;
-    let convergence = disc
-        .iter()
-        .zip(&iterations)
-        // A relative tolerance, so that a value equal to 90 % up to rounding counts.
-        .find(|(d, _)| **d >= 0.9 * final_disc - 1e-9 * final_disc.abs())
-        .map_or(f64::NAN, |(_, it)| *it);
+    let convergence = settling_iteration(&disc, &iterations, final_disc);
     let falls = metrics
         .column("falls")
         .map_or(f64::NAN, |f| Estimate::of(&last(&f)).mean);
@@ -221,6 +217,30 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
         loss_curve,
     })
 }
+
+/// The first logged iteration from which the discriminator reward, averaged over the last
+/// [`FINAL_LOGS`] logs, stays within [`SETTLED`] of its final value: how long a curve takes to
+/// settle whether it climbs or (as AMP's style reward usually does) falls.
+fn settling_iteration(values: &[f64], iterations: &[f64], final_value: f64) -> f64 {
+    let mut smoothed = Vec::with_capacity(values.len());
+    let mut sum = 0.0;
+    for (i, v) in values.iter().enumerate() {
+        sum += v;
+        if i >= FINAL_LOGS {
+            sum -= values[i - FINAL_LOGS];
+        }
+        smoothed.push(sum / (i + 1).min(FINAL_LOGS) as f64);
+    }
+    let band = SETTLED * final_value.abs();
+    let first_settled = smoothed
+        .iter()
+        .rposition(|v| (v - final_value).abs() > band)
+        .map_or(0, |i| i + 1);
+    iterations.get(first_settled).copied().unwrap_or(f64::NAN)
+}
+
+/// A curve has settled within this fraction of its final value.
+const SETTLED: f64 = 0.1;
 
 /// Groups runs by motion and scheme, in report order.
 pub fn compare(runs: &[RunResult]) -> Vec<Row> {
@@ -297,7 +317,8 @@ fn markdown(rows: &[Row], runs: &[RunResult], missing: &[(String, CellState)]) -
         "{} runs. Final values are means over each run's last {FINAL_LOGS} logs; ± is the \
          standard error over seeds. Falls are episodes ended by a fall per iteration. \
          Stability is the variance of the discriminator reward over those logs; convergence is \
-         the first logged iteration at 90 % of the final value. α bounds are those in force at \
+         the first logged iteration from which its mean over the last {FINAL_LOGS} logs stays \
+         within 10 % of the final value. α bounds are those in force at \
          the end (`auto` chooses its own).\n\n",
         runs.len()
     ));
@@ -322,6 +343,7 @@ fn markdown(rows: &[Row], runs: &[RunResult], missing: &[(String, CellState)]) -
             r.stability_variance,
             r.convergence_iteration,
             r.alpha_bounds
+                .filter(|&(lo, hi)| (lo, hi) != (0.0, 1.0))
                 .map_or("–".to_owned(), |(lo, hi)| format!("[{lo:.2}, {hi:.2}]"))
         ));
     }
@@ -656,4 +678,24 @@ fn schemes_of(rows: &[Row]) -> Vec<String> {
     schemes.sort_by_key(|s| (scheme_rank(s), s.clone()));
     schemes.dedup();
     schemes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_falling_curve_settles_where_it_stops_falling() {
+        // 1.5 down to 0.5 over 30 logs, then flat at 0.5 for 30 more.
+        let values: Vec<f64> = (0..60).map(|k| 1.5 - (k.min(30) as f64) / 30.0).collect();
+        let iterations: Vec<f64> = (1..=60).map(f64::from).collect();
+        let settled = settling_iteration(&values, &iterations, 0.5);
+        // The 10-log mean comes within 10 % of 0.5 about five logs after the fall ends
+        // (iteration 35 or 36), not at iteration 1 as "first reaches 90 %" would say.
+        assert!((30.0..=40.0).contains(&settled), "{settled}");
+        assert_eq!(
+            settling_iteration(&[2.0; 5], &[1.0, 2.0, 3.0, 4.0, 5.0], 2.0),
+            1.0
+        );
+    }
 }

@@ -92,8 +92,9 @@ fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
         "{full:?}"
     );
     assert!((num(full[6]) - 0.21).abs() < 1e-9);
-    // Linear climb: 90 % of the final value is first reached at the 9th log (iteration 90).
-    assert_eq!(num(full[9]), 90.0);
+    // A linear climb over 10 logs, then flat: the mean of the last 10 logs is 0.85 of the
+    // final value at the 14th log and within 10 % from the 15th on (iteration 150).
+    assert_eq!(num(full[9]), 150.0);
     // The last ten logs are constant: no variance.
     assert!(num(full[8]).abs() < 1e-12);
 
