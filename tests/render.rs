@@ -151,6 +151,27 @@ fn a_clip_renders_to_a_filmstrip_and_a_gif_whose_frames_move() {
         count += 1;
     }
     assert_eq!(count, 15, "0.5 s at 30 frames per second");
+
+    // With ffmpeg on the PATH, an MP4 (odd sizes padded to even ones).
+    let ffmpeg = Command::new("ffmpeg").arg("-version").output();
+    if ffmpeg.is_ok_and(|o| o.status.success()) {
+        let out = stride(
+            &root,
+            &[
+                "render",
+                "jog",
+                "--seconds",
+                "0.5",
+                "--size",
+                "65x49",
+                "--out",
+                "jog.mp4",
+            ],
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let mp4 = std::fs::read(root.join("jog.mp4")).unwrap();
+        assert_eq!(&mp4[4..8], b"ftyp", "an MP4 starts with its ftyp box");
+    }
     std::fs::remove_dir_all(root).unwrap();
 }
 
