@@ -19,7 +19,12 @@
 //! contact, time-outs reported apart from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame
 //! ([`AMP_FRAME_DIM`], [`AMP_OBS_DIM`]); [`ReferenceSampler`] draws reference AMP samples from
 //! a clip through the same feature code; [`VecEnv`] steps many environments on a thread pool,
-//! seeded per environment so that a run does not depend on the thread count.
+//! seeded per environment so that a run does not depend on the thread count. A [`MotionSet`]
+//! (a dataset: several clips with weights) can stand for the clip everywhere: each episode, and
+//! each reference sample, draws its clip by weight.
+//!
+//! With the `render` feature, [`render`] draws the character (and its reference as a ghost)
+//! with MuJoCo's renderer, offscreen through EGL.
 //!
 //! It knows nothing of networks, the discriminator, PPO or the loss balancing; those live in
 //! other crates. The task reward is here; the style reward is the trainer's.
