@@ -55,10 +55,10 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
     }
     // A clip or dataset file is recorded by its absolute path, so that `--resume`, `eval` and
     // Slurm's tasks find it from any working directory.
-    if Path::new(&config.run.motion).is_file() {
-        if let Ok(absolute) = std::path::absolute(&config.run.motion) {
-            config.run.motion = absolute.display().to_string();
-        }
+    if Path::new(&config.run.motion).is_file()
+        && let Ok(absolute) = std::path::absolute(&config.run.motion)
+    {
+        config.run.motion = absolute.display().to_string();
     }
     if let Some(scheme) = args.scheme {
         config.run.scheme = scheme;
