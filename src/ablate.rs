@@ -7,7 +7,8 @@
 //! leaves `OUT/<cell>.failed` with the reason, removed when the cell is tried again.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{BufRead, BufReader};
+use std::fmt::Write as _;
+use std::io::{BufRead, BufReader, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -472,7 +473,8 @@ fn run_child(
     });
     if let Some(stdout) = child.stdout.take() {
         for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            println!("[{name}] {line}");
+            // A closed stdout must not stop the run: its lines are then dropped.
+            let _ = writeln!(std::io::stdout().lock(), "[{name}] {line}");
         }
     }
     let _ = relay.join();
@@ -509,7 +511,9 @@ fn print_status(dir: &Path) -> anyhow::Result<()> {
         .iter()
         .filter_map(|label| counts.get(label).map(|n| format!("{n} {label}")))
         .collect();
-    println!(
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
         "{}: {} cells: {}",
         dir.display(),
         states.len(),
@@ -518,11 +522,15 @@ fn print_status(dir: &Path) -> anyhow::Result<()> {
     for (cell, state) in &states {
         match state {
             CellState::Done => {}
-            CellState::Failed(reason) => println!("  {}  failed: {reason}", cell.name()),
-            other => println!("  {}  {}", cell.name(), other.label()),
+            CellState::Failed(reason) => {
+                let _ = writeln!(text, "  {}  failed: {reason}", cell.name());
+            }
+            other => {
+                let _ = writeln!(text, "  {}  {}", cell.name(), other.label());
+            }
         }
     }
-    Ok(())
+    crate::output::print(&text)
 }
 
 #[cfg(test)]

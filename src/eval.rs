@@ -165,34 +165,46 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     } else {
         String::new()
     };
-    println!(
+    // Printed after the files are written, so that a closed stdout cannot lose them.
+    let mut summary = String::new();
+    let _ = writeln!(
+        summary,
         "episodes        {} {}{shortfall}",
         result.episodes,
         args.episodes_from.phase.describe(args.episodes_from.seed)
     );
-    println!("falls           {} of {}", result.falls, result.episodes);
-    println!("disc reward     {:.4}", result.disc_reward);
-    println!("task reward     {:.4}", result.task_reward);
-    println!(
+    let _ = writeln!(
+        summary,
+        "falls           {} of {}",
+        result.falls, result.episodes
+    );
+    let _ = writeln!(summary, "disc reward     {:.4}", result.disc_reward);
+    let _ = writeln!(summary, "task reward     {:.4}", result.task_reward);
+    let _ = writeln!(
+        summary,
         "pose error      {}",
         pose_error.map_or("–".into(), |p| format!("{p:.4} rad"))
     );
-    println!(
+    let _ = writeln!(
+        summary,
         "episode length  {:.1} steps ({:.2} s)",
         result.episode_length, result.episode_seconds
     );
-    println!(
+    let _ = writeln!(
+        summary,
         "distance        {} per episode (clip {})",
         show(result.distance_m, |d| format!("{d:.2} m")),
         show(result.clip_distance_m, |d| format!("{d:.2} m"))
     );
-    println!(
+    let _ = writeln!(
+        summary,
         "speed vs clip   {} (target {:.2}–{:.2})",
         show(result.speed_ratio, |r| format!("{r:.3}")),
         1.0 - SPEED_TOLERANCE,
         1.0 + SPEED_TOLERANCE
     );
-    println!(
+    let _ = writeln!(
+        summary,
         "sideways drift  {} ({} per 10 m; target under {DRIFT_TARGET_PER_10M} m)",
         show(result.sideways_drift_m, |d| format!("{d:.2} m")),
         show(result.drift_per_10m, |d| format!("{d:.2} m"))
@@ -230,7 +242,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         write_atomically(&gif_path, &bytes)?;
         eprintln!("stride: wrote {}", gif_path.display());
     }
-    Ok(())
+    crate::output::print(&summary)
 }
 
 /// The size of `eval --render`'s GIF.

@@ -46,6 +46,15 @@ pub fn temporary_owner(name: &str) -> Option<u32> {
     digits.parse().ok()
 }
 
+/// Writes `text` to standard output; a closed pipe (`stride … | head`) comes back as an error
+/// that `main` treats as success rather than a panic.
+pub fn print(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .context("writing to standard output")
+}
+
 /// What plotters' drawing calls return.
 pub type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 

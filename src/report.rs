@@ -124,7 +124,7 @@ pub fn run(dir: &Path) -> anyhow::Result<()> {
     write_atomically(&dir.join("report.md"), text.as_bytes())?;
     write_atomically(&dir.join("report.csv"), csv_table(&rows).as_bytes())?;
     draw_figure(dir, &rows, &runs)?;
-    println!("{text}");
+    crate::output::print(&format!("{text}\n"))?;
     eprintln!(
         "stride: {} runs → {}, {}, {}, {}",
         runs.len(),
