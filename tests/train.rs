@@ -580,6 +580,24 @@ fn ablate_then_report_reproduce_the_comparison() {
         "{}",
         text(&huge.stderr)
     );
+    // A status longer than a pipe holds, into a pipe closed at once (`… | head`): no panic.
+    let big = root.join("big-grid");
+    std::fs::create_dir_all(&big).unwrap();
+    std::fs::write(
+        big.join("grid.json"),
+        r#"{"motions": ["run"], "schemes": ["fixed"], "seeds": 9999, "config": null, "iterations": null, "samples": null}"#,
+    )
+    .unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_stride"))
+        .args(["ablate", "--status", big.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let closed = child.wait_with_output().unwrap();
+    assert!(closed.status.success(), "{}", text(&closed.stderr));
+    assert!(!text(&closed.stderr).contains("panicked"));
     let none = stride(&["ablate", "--status", root.to_str().unwrap()]).unwrap();
     assert_eq!(none.status.code(), Some(2));
     assert!(
