@@ -63,6 +63,18 @@ impl Cell {
 impl Grid {
     fn from_args(args: &AblateArgs) -> anyhow::Result<Grid> {
         let motions = split_list(&args.motions);
+        // Cell folders are named after motions: a name, not a path.
+        if let Some(bad) = motions.iter().find(|m| {
+            !m.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        }) {
+            return Err(bad_input(format!(
+                "--motions: `{bad}` is not a motion name (letters, digits, `_` and `-`): the \
+                 grid's folders are named after its motions. Put a clip of your own in a \
+                 STRIDE_MOTION_PATH folder to use it by name; a dataset trains with `stride \
+                 train --motion FILE.toml`"
+            )));
+        }
         let schemes = split_list(&args.schemes);
         for s in &schemes {
             s.parse::<Scheme>()

@@ -573,6 +573,9 @@ fn ablate_then_report_reproduce_the_comparison() {
         "{}",
         text(&wrong.stderr)
     );
+    let path = stride(&["ablate", "--motions", "clips/mine.txt", "--out", grid_s]).unwrap();
+    assert_eq!(path.status.code(), Some(2));
+    assert!(text(&path.stderr).contains("`clips/mine.txt` is not a motion name"));
     let huge = stride(&["ablate", "--seeds", "100000000", "--out", grid_s]).unwrap();
     assert_eq!(huge.status.code(), Some(2));
     assert!(
