@@ -28,8 +28,7 @@ impl HumanoidTask {
         clip: Arc<Clip>,
         config: VecEnvConfig,
     ) -> Result<Self, EnvError> {
-        let name = clip.source().to_owned();
-        Self::with_motions(humanoid, Arc::new(MotionSet::single(name, clip)), config)
+        Self::with_motions(humanoid, MotionSet::of_clip(clip), config)
     }
 
     /// `config.num_envs` environments of a set of clips (each episode imitates a clip drawn by

@@ -363,36 +363,37 @@ impl Balancer {
         let mut gamma = 1.0;
         let (alpha, alpha_raw) = if let Some(fixed) = c.fixed_alpha {
             (fixed, fixed)
-        } else if rewards.progress < c.warmup_fraction {
-            let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
-            (c.warmup_alpha, softmax)
-        } else if self.chosen_bounds.is_none() && rewards.progress < c.calibration_fraction {
-            let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
-            // The first half of the window is skipped: the discriminator is still untrained.
-            if rewards.progress >= 0.5 * c.calibration_fraction {
-                self.calibration.push(softmax);
-            }
-            (c.bounds.clamp(c.alpha0), softmax)
         } else {
             let softmax = task_share(self.task_ema, self.style_ema, c.temperature, c.epsilon);
-            if c.calibration_fraction > 0.0 && self.chosen_bounds.is_none() {
-                let band = choose_bounds(&self.calibration, softmax, c);
-                // Smoothing starts from inside the band, so α never leaves it.
-                self.alpha = band.clamp(self.alpha);
-                self.chosen_bounds = Some(band);
-            }
-            let clipped = self.bounds().clamp(softmax);
-            if c.smoothing && self.updates > 0 {
-                gamma = (rewards.style_mean - self.last_style_mean)
-                    .abs()
-                    .max(c.gamma_min)
-                    .min(c.gamma_max);
-            }
-            // Rounding can put the blend a hair outside its two ends (and so outside the
-            // bounds); it is held between them.
-            let blended = (1.0 - gamma) * self.alpha + gamma * clipped;
-            let (low, high) = (self.alpha.min(clipped), self.alpha.max(clipped));
-            (blended.max(low).min(high), softmax)
+            let alpha = if rewards.progress < c.warmup_fraction {
+                c.warmup_alpha
+            } else if self.chosen_bounds.is_none() && rewards.progress < c.calibration_fraction {
+                // The first half of the window is skipped: the discriminator is still untrained.
+                if rewards.progress >= 0.5 * c.calibration_fraction {
+                    self.calibration.push(softmax);
+                }
+                c.bounds.clamp(c.alpha0)
+            } else {
+                if c.calibration_fraction > 0.0 && self.chosen_bounds.is_none() {
+                    let band = choose_bounds(&self.calibration, softmax, c);
+                    // Smoothing starts from inside the band, so α never leaves it.
+                    self.alpha = band.clamp(self.alpha);
+                    self.chosen_bounds = Some(band);
+                }
+                let clipped = self.bounds().clamp(softmax);
+                if c.smoothing && self.updates > 0 {
+                    gamma = (rewards.style_mean - self.last_style_mean)
+                        .abs()
+                        .max(c.gamma_min)
+                        .min(c.gamma_max);
+                }
+                // Rounding can put the blend a hair outside its two ends (and so outside the
+                // bounds); it is held between them.
+                let blended = (1.0 - gamma) * self.alpha + gamma * clipped;
+                let (low, high) = (self.alpha.min(clipped), self.alpha.max(clipped));
+                blended.max(low).min(high)
+            };
+            (alpha, softmax)
         };
 
         self.alpha = alpha;

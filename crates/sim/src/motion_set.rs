@@ -71,6 +71,12 @@ impl MotionSet {
         }
     }
 
+    /// One clip, named after its source, as a set of one (what the one-clip constructors of
+    /// the environments take).
+    pub fn of_clip(clip: Arc<Clip>) -> Arc<MotionSet> {
+        Arc::new(MotionSet::single(clip.source().to_owned(), clip))
+    }
+
     /// Clips `(name, clip, weight)`, drawn in proportion to their weights.
     ///
     /// # Errors

@@ -324,9 +324,8 @@ const POSE_ERROR_OF_A_BROKEN_STATE: f64 = std::f64::consts::PI;
 pub struct Env {
     humanoid: Arc<Humanoid>,
     motions: Arc<MotionSet>,
-    /// The clip of this episode: its index in `motions`, and the clip.
+    /// The clip of this episode: its index in `motions`.
     clip_index: usize,
-    clip: Arc<Clip>,
     /// When set, every episode starts from this clip (evaluation of one clip of a set).
     fixed_clip: Option<usize>,
     config: EnvConfig,
@@ -358,7 +357,7 @@ pub struct Env {
 impl std::fmt::Debug for Env {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Env")
-            .field("clip", &self.clip.source())
+            .field("clip", &self.motions.clip(self.clip_index).source())
             .field("config", &self.config)
             .field("motion_time", &self.motion_time())
             .field("policy_steps", &self.policy_steps)
@@ -410,9 +409,7 @@ impl Env {
         config: EnvConfig,
         rng: EnvRng,
     ) -> Result<Env, EnvError> {
-        let name = clip.source().to_owned();
-        let motions = Arc::new(MotionSet::single(name, clip));
-        Env::with_motions(humanoid, motions, config, rng)
+        Env::with_motions(humanoid, MotionSet::of_clip(clip), config, rng)
     }
 
     /// A new environment of a set of clips: reference state initialisation draws a clip by
@@ -437,7 +434,6 @@ impl Env {
             ctrl_range,
             targets: [0.0; ACTION_DIM],
             humanoid,
-            clip: Arc::clone(motions.clip(0)),
             clip_index: 0,
             motions,
             fixed_clip: None,
@@ -469,11 +465,11 @@ impl Env {
             (None, ResetMode::ClipStart) => 0,
             (None, ResetMode::ReferenceStateInit) => self.motions.draw(&mut self.rng),
         };
-        self.select_clip(index);
+        self.clip_index = index;
         let time = match mode {
             ResetMode::ClipStart => 0.0,
             ResetMode::ReferenceStateInit => {
-                let duration = self.clip.duration();
+                let duration = self.motions.clip(self.clip_index).duration();
                 if duration > 0.0 {
                     self.rng.random_range(0.0..duration)
                 } else {
@@ -492,7 +488,7 @@ impl Env {
         self.sim.reset();
         features::set_clip_state(
             &self.humanoid,
-            &self.clip,
+            self.motions.clip(self.clip_index),
             time,
             &mut self.scratch,
             &mut self.sim,
@@ -693,7 +689,7 @@ impl Env {
 
     /// Puts a parsed snapshot in place.
     pub(crate) fn apply_snapshot(&mut self, state: EnvSnapshot) {
-        self.select_clip(state.clip_index);
+        self.clip_index = state.clip_index;
         self.sim.reset();
         self.sim.qpos_mut().copy_from_slice(&state.qpos);
         self.sim.qvel_mut().copy_from_slice(&state.qvel);
@@ -712,14 +708,6 @@ impl Env {
         self.update_reference();
         self.read_sim_features();
         self.amp_prev = state.amp_prev;
-    }
-
-    /// Makes clip `index` of the set this episode's clip (for the reset that follows).
-    fn select_clip(&mut self, index: usize) {
-        if index != self.clip_index {
-            self.clip_index = index;
-            self.clip = Arc::clone(self.motions.clip(index));
-        }
     }
 
     /// Makes every later episode start from clip `index` of the set (`None`: drawn by weight,
@@ -806,8 +794,8 @@ impl Env {
         self.read_sim_features();
         let terms = self.reward_terms();
         let pose_error = reward::pose_error(&self.sim_snapshot, &self.ref_snapshot);
-        let clip_ended =
-            self.clip.loop_mode() == LoopMode::None && self.motion_time() >= self.clip.duration();
+        let clip_ended = self.motions.clip(self.clip_index).loop_mode() == LoopMode::None
+            && self.motion_time() >= self.motions.clip(self.clip_index).duration();
         let strayed = self.config.max_root_distance.is_some_and(|max| {
             let (s, r) = (self.sim_snapshot.root_pos, self.ref_snapshot.root_pos);
             (s[0] - r[0]).hypot(s[1] - r[1]) > max
@@ -875,7 +863,7 @@ impl Env {
         let time = self.motion_time();
         features::set_clip_state(
             &self.humanoid,
-            &self.clip,
+            self.motions.clip(self.clip_index),
             time,
             &mut self.scratch,
             &mut self.reference,
@@ -946,7 +934,7 @@ impl Env {
 
     /// The clip phase at the motion time (see [`clip_phase`]).
     pub fn phase(&self) -> f64 {
-        features::clip_phase(&self.clip, self.motion_time())
+        features::clip_phase(self.motions.clip(self.clip_index), self.motion_time())
     }
 
     /// Writes the clip's hinge angles at motion time `time` into `targets` (28, actuator
@@ -961,7 +949,7 @@ impl Env {
 
     /// The clip's hinge angles at motion time `time`, in actuator order. Allocation-free.
     fn reference_hinges(&self, time: f64, out: &mut [f64; ACTION_DIM]) {
-        let pose = self.clip.pose_at(time);
+        let pose = self.motions.clip(self.clip_index).pose_at(time);
         // On the stack: `check_layout` fixed nq at 7 + ACTION_DIM.
         let mut qpos = [0.0f64; 7 + ACTION_DIM];
         let nq = self.humanoid.nq();
@@ -987,7 +975,7 @@ impl Env {
 
     /// The clip of this episode.
     pub fn clip(&self) -> &Arc<Clip> {
-        &self.clip
+        self.motions.clip(self.clip_index)
     }
 
     /// The index of this episode's clip in [`Env::motions`].

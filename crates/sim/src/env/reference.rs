@@ -24,8 +24,9 @@ use super::{AMP_FRAME_DIM, AMP_OBS_DIM, EnvError, check_layout};
 pub struct ReferenceSampler {
     humanoid: Arc<Humanoid>,
     motions: Arc<MotionSet>,
-    /// The clip [`ReferenceSampler::write_frame`] and [`ReferenceSampler::write_sample`] read.
-    clip: Arc<Clip>,
+    /// The clip of `motions` that [`ReferenceSampler::write_frame`] and
+    /// [`ReferenceSampler::write_sample`] read.
+    clip_index: usize,
     frame_dt: f64,
     data: Data,
     scratch: ClipScratch,
@@ -34,7 +35,7 @@ pub struct ReferenceSampler {
 impl std::fmt::Debug for ReferenceSampler {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ReferenceSampler")
-            .field("clip", &self.clip.source())
+            .field("clip", &self.motions.clip(self.clip_index).source())
             .field("frame_dt", &self.frame_dt)
             .finish_non_exhaustive()
     }
@@ -48,8 +49,7 @@ impl ReferenceSampler {
         clip: Arc<Clip>,
         frame_dt: f64,
     ) -> Result<ReferenceSampler, EnvError> {
-        let name = clip.source().to_owned();
-        ReferenceSampler::with_motions(humanoid, Arc::new(MotionSet::single(name, clip)), frame_dt)
+        ReferenceSampler::with_motions(humanoid, MotionSet::of_clip(clip), frame_dt)
     }
 
     /// A sampler of a set of clips, each sample's clip drawn by weight.
@@ -69,7 +69,7 @@ impl ReferenceSampler {
             data: humanoid.new_data(),
             scratch: ClipScratch::new(&humanoid),
             humanoid,
-            clip: Arc::clone(motions.clip(0)),
+            clip_index: 0,
             motions,
             frame_dt,
         })
@@ -78,7 +78,7 @@ impl ReferenceSampler {
     /// The clip single samples are read from (clip 0 of the set until
     /// [`ReferenceSampler::select_clip`]).
     pub fn clip(&self) -> &Arc<Clip> {
-        &self.clip
+        self.motions.clip(self.clip_index)
     }
 
     /// Makes clip `index` of the set the one [`ReferenceSampler::write_frame`],
@@ -88,7 +88,12 @@ impl ReferenceSampler {
     ///
     /// If `index` is outside the set.
     pub fn select_clip(&mut self, index: usize) {
-        self.clip = Arc::clone(self.motions.clip(index));
+        assert!(
+            index < self.motions.len(),
+            "clip {index} of a set of {}",
+            self.motions.len()
+        );
+        self.clip_index = index;
     }
 
     /// Seconds between the two frames of a sample.
@@ -99,14 +104,14 @@ impl ReferenceSampler {
     /// The latest start time of a sample: `duration − frame_dt`, or 0 for a clip shorter than
     /// one step (all its samples then start at 0).
     pub fn max_start_time(&self) -> f64 {
-        (self.clip.duration() - self.frame_dt).max(0.0)
+        (self.motions.clip(self.clip_index).duration() - self.frame_dt).max(0.0)
     }
 
     /// Writes the AMP frame of the clip at `time` into `out` ([`AMP_FRAME_DIM`]).
     pub fn write_frame(&mut self, time: f64, out: &mut [f32]) {
         features::set_clip_state(
             &self.humanoid,
-            &self.clip,
+            self.motions.clip(self.clip_index),
             time,
             &mut self.scratch,
             &mut self.data,

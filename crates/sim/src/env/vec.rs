@@ -114,8 +114,7 @@ impl VecEnv {
         clip: Arc<Clip>,
         config: VecEnvConfig,
     ) -> Result<VecEnv, EnvError> {
-        let name = clip.source().to_owned();
-        VecEnv::with_motions(humanoid, Arc::new(MotionSet::single(name, clip)), config)
+        VecEnv::with_motions(humanoid, MotionSet::of_clip(clip), config)
     }
 
     /// Builds and resets `config.num_envs` environments of a set of clips
