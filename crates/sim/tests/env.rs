@@ -300,6 +300,26 @@ fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
             (beside_terms.total - 1.0).abs() < 1e-9,
             "root weight 0 by default"
         );
+        assert!(
+            (beside_terms.heading - 1.0).abs() < 1e-9,
+            "{beside_terms:?}"
+        );
+
+        // Turned 15° about the vertical: the heading term is exp(−10·Δψ²), whichever way.
+        for degrees in [15.0f64, -15.0] {
+            let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], degrees.to_radians());
+            let mut turned = qpos.clone();
+            let q = yaw * Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]);
+            turned[3..7].copy_from_slice(&q.to_array());
+            env.set_state(&turned, &qvel, t).unwrap();
+            let (turned_terms, _) = env.evaluate();
+            let expected = (-10.0 * degrees.to_radians().powi(2)).exp();
+            assert!(
+                (turned_terms.heading - expected).abs() < 1e-6,
+                "{degrees}°: {turned_terms:?}"
+            );
+            assert!(turned_terms.pose < 1.0 && (turned_terms.root - 1.0).abs() > 1e-6);
+        }
 
         // Moving faster lowers the velocity and COM terms only.
         let mut fast = qvel.clone();

@@ -2,10 +2,10 @@
 //!
 //! ```text
 //! r = w_p·exp(−k_p·E_pose) + w_v·exp(−k_v·E_vel) + w_e·exp(−k_e·E_ee) + w_c·exp(−k_c·E_com)
-//!   + w_r·exp(−k_r·E_root)
+//!   + w_r·exp(−k_r·E_root) + w_h·exp(−k_h·E_heading)
 //! ```
 //!
-//! with the paper's weights (0.65, 0.1, 0.15, 0.1, 0) and scales (2, 0.1, 40, ·, 5), and the
+//! with the paper's weights (0.65, 0.1, 0.15, 0.1, 0, 0) and scales (2, 0.1, 40, ·, 5, 10), and the
 //! error terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
 //!
 //! * `E_pose = Σ_j w_j·θ_j²`, θ_j the angle of `q̂_j⁻¹·q_j` for each joint's local rotation,
@@ -23,6 +23,11 @@
 //!   root term (weight 0.2 in its humanoid arguments, absent from the paper): the root's world
 //!   position, rotation angle, linear and angular velocity. It is the only term that asks the
 //!   character to stay on the clip's path rather than only move like it; off by default.
+//! * `E_heading = Δψ²`, Δψ the difference (wrapped to ±π) between the simulated and the
+//!   reference root's heading, their yaw about world z: a reward for facing the way the clip
+//!   faces without being pulled back onto its path. The root's rotation in `E_pose` holds
+//!   the heading too, but at about a fifth of the pose term's weight a 15° turn costs under
+//!   3 % of it; off by default.
 //!
 //! `w_j` are the character file's `DiffWeight`s (root 1, chest 0.5, neck 0.3, hips 0.5, knees
 //! 0.3, ankles 0.2, shoulders 0.3, elbows 0.2) normalised to sum to 1, as DeepMimic normalises
@@ -72,6 +77,8 @@ pub struct RewardConfig {
     pub com_weight: f64,
     /// Weight of DeepMimic's root term (0: the paper's four terms).
     pub root_weight: f64,
+    /// Weight of the heading term (0: off).
+    pub heading_weight: f64,
     /// Scale of the joint-rotation error (2).
     pub pose_scale: f64,
     /// Scale of the joint-velocity error (0.1).
@@ -82,6 +89,8 @@ pub struct RewardConfig {
     pub com_scale: f64,
     /// Scale of the root error (5, DeepMimic's).
     pub root_scale: f64,
+    /// Scale of the heading error (10 per rad²: a 15° difference halves the term).
+    pub heading_scale: f64,
     /// What the centre-of-mass term compares.
     pub com_term: ComTerm,
     /// How joints are weighted in the pose and velocity errors.
@@ -96,11 +105,13 @@ impl Default for RewardConfig {
             end_effector_weight: 0.15,
             com_weight: 0.1,
             root_weight: 0.0,
+            heading_weight: 0.0,
             pose_scale: 2.0,
             velocity_scale: 0.1,
             end_effector_scale: 40.0,
             com_scale: 1.0,
             root_scale: 5.0,
+            heading_scale: 10.0,
             com_term: ComTerm::Velocity,
             joint_weighting: JointWeighting::DeepMimic,
         }
@@ -116,11 +127,13 @@ impl RewardConfig {
             ("end_effector_weight", self.end_effector_weight),
             ("com_weight", self.com_weight),
             ("root_weight", self.root_weight),
+            ("heading_weight", self.heading_weight),
             ("pose_scale", self.pose_scale),
             ("velocity_scale", self.velocity_scale),
             ("end_effector_scale", self.end_effector_scale),
             ("com_scale", self.com_scale),
             ("root_scale", self.root_scale),
+            ("heading_scale", self.heading_scale),
         ]
         .into_iter()
         .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
@@ -142,6 +155,8 @@ pub struct RewardTerms {
     pub com: f64,
     /// `exp(−k_r·E_root)`.
     pub root: f64,
+    /// `exp(−k_h·E_heading)`.
+    pub heading: f64,
     /// The weighted sum, the task reward.
     pub total: f64,
 }
@@ -238,18 +253,28 @@ pub(crate) fn imitation_reward(
     let end_effector = (-config.end_effector_scale * ee_err).exp();
     let com = (-config.com_scale * com_err).exp();
     let root = (-config.root_scale * root_err).exp();
+    let heading_err = heading_difference(reference.root_rot.heading(), sim.root_rot.heading());
+    let heading = (-config.heading_scale * heading_err * heading_err).exp();
     RewardTerms {
         pose,
         velocity,
         end_effector,
         com,
         root,
+        heading,
         total: config.pose_weight * pose
             + config.velocity_weight * velocity
             + config.end_effector_weight * end_effector
             + config.com_weight * com
-            + config.root_weight * root,
+            + config.root_weight * root
+            + config.heading_weight * heading,
     }
+}
+
+/// `a − b` for two headings (radians), wrapped into [−π, π].
+fn heading_difference(a: f64, b: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (a - b + PI).rem_euclid(TAU) - PI
 }
 
 /// DESIGN §6's pose error of one step: the RMS over the 12 joints (root excluded, unweighted)
@@ -275,5 +300,18 @@ mod tests {
         assert!((w[0] - 1.0 / 4.8).abs() < 1e-12);
         assert!(w.iter().all(|&x| x <= w[0]));
         assert_eq!(joint_weights(JointWeighting::Uniform), [1.0; 13]);
+    }
+
+    #[test]
+    fn heading_differences_wrap_to_the_short_way_round() {
+        use std::f64::consts::PI;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(heading_difference(0.3, 0.1), 0.2));
+        assert!(close(heading_difference(0.1, 0.3), -0.2));
+        // 170° against −170°: 20° apart, not 340°.
+        let (a, b) = (170f64.to_radians(), (-170f64).to_radians());
+        assert!(close(heading_difference(a, b), -20f64.to_radians()));
+        assert!(close(heading_difference(b, a), 20f64.to_radians()));
+        assert!(heading_difference(PI, -PI).abs() < 1e-12);
     }
 }
