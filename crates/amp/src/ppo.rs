@@ -159,88 +159,25 @@ impl PpoLearner<'_> {
         device: &Device,
     ) -> PpoStats {
         let n = batch.log_probs.len();
-        let obs_dim = batch.obs.len() / n.max(1);
-        let action_dim = batch.actions.len() / n.max(1);
-        let fixed_log_std = config.action_std.ln();
         let mut stats = PpoStats::default();
         for _epoch in 0..config.epochs {
             let order = permutation(rng, n);
             for idx in order.chunks(config.minibatch_size) {
-                let m = idx.len();
-                let obs = tensor2(gather(batch.obs, obs_dim, idx), m, obs_dim, device);
-                let actions = tensor2(
-                    gather(batch.actions, action_dim, idx),
-                    m,
-                    action_dim,
-                    device,
+                // The actor's and the critic's losses share no parameters, so each network
+                // takes its own backward pass and optimiser step, side by side: small matrix
+                // products run on one thread, and this keeps a second core busy.
+                let (actor, critic) = (&mut *self.actor, &mut *self.critic);
+                let (actor_optim, critic_optim) = (&mut *self.actor_optim, &mut *self.critic_optim);
+                let (a, (v_loss, critic_norm)) = rayon::join(
+                    || actor_step(actor, actor_optim, batch, idx, config, device),
+                    || critic_step(critic, critic_optim, batch, idx, config, device),
                 );
-                let old_log_probs = tensor2(gather(batch.log_probs, 1, idx), m, 1, device);
-                let advantages = tensor2(gather(batch.advantages, 1, idx), m, 1, device);
-                let returns = tensor2(gather(batch.returns, 1, idx), m, 1, device);
-
-                // ALGO: clipped surrogate objective.
-                let mean = self.actor.forward(obs.clone());
-                let new_log_probs = log_prob(self.actor, mean.clone(), actions, fixed_log_std);
-                let log_ratio = new_log_probs - old_log_probs;
-                let ratio = log_ratio.clone().exp();
-                let pg_loss1 = -advantages.clone() * ratio.clone();
-                let pg_loss2 =
-                    -advantages * ratio.clone().clamp(1.0 - config.clip, 1.0 + config.clip);
-                let pg_loss = pg_loss1.max_pair(pg_loss2).mean();
-
-                // Action-bound penalty: squared excess of the mean action beyond ±bound.
-                let bound = config.action_bound;
-                let excess = relu(mean.clone().sub_scalar(bound)) + relu((-mean).sub_scalar(bound));
-                let bound_loss = excess.powi_scalar(2).sum_dim(1).mean();
-
-                // Value loss.
-                let values = self.critic.forward(obs);
-                let v_loss = (values - returns).powi_scalar(2).mean().mul_scalar(0.5);
-
-                let loss = pg_loss.clone()
-                    + bound_loss.clone().mul_scalar(config.action_bound_weight)
-                    + v_loss.clone().mul_scalar(config.value_loss_weight);
-
-                // Diagnostics, read before the graph is consumed.
-                let ratio_host = ratio.inner();
-                let log_ratio_host = log_ratio.inner();
-                let approx_kl = (ratio_host.clone().sub_scalar(1.0) - log_ratio_host)
-                    .mean()
-                    .into_scalar::<f32>();
-                let clip_fraction = ratio_host
-                    .sub_scalar(1.0)
-                    .abs()
-                    .greater_elem(config.clip)
-                    .float()
-                    .mean()
-                    .into_scalar::<f32>();
-
-                let mut grads = loss.backward();
-                let mut actor_grads = GradientsParams::from_module(&mut grads, &*self.actor);
-                let mut critic_grads = GradientsParams::from_module(&mut grads, &*self.critic);
-                let (actor_norm, critic_norm) = match config.max_grad_norm {
-                    Some(max) => (
-                        clip_global_grad_norm(&*self.actor, &mut actor_grads, max),
-                        clip_global_grad_norm(&*self.critic, &mut critic_grads, max),
-                    ),
-                    None => (
-                        crate::clip::global_grad_norm(&*self.actor, &actor_grads),
-                        crate::clip::global_grad_norm(&*self.critic, &critic_grads),
-                    ),
-                };
-                let actor = std::mem::take(self.actor);
-                *self.actor = self.actor_optim.step(config.actor_lr, actor, actor_grads);
-                let critic = std::mem::take(self.critic);
-                *self.critic = self
-                    .critic_optim
-                    .step(config.critic_lr, critic, critic_grads);
-
-                stats.policy_loss += f64::from(pg_loss.into_scalar::<f32>());
-                stats.value_loss += f64::from(v_loss.into_scalar::<f32>());
-                stats.action_bound_loss += f64::from(bound_loss.into_scalar::<f32>());
-                stats.approx_kl += f64::from(approx_kl);
-                stats.clip_fraction += f64::from(clip_fraction);
-                stats.actor_grad_norm += f64::from(actor_norm);
+                stats.policy_loss += f64::from(a.policy_loss);
+                stats.value_loss += f64::from(v_loss);
+                stats.action_bound_loss += f64::from(a.action_bound_loss);
+                stats.approx_kl += f64::from(a.approx_kl);
+                stats.clip_fraction += f64::from(a.clip_fraction);
+                stats.actor_grad_norm += f64::from(a.grad_norm);
                 stats.critic_grad_norm += f64::from(critic_norm);
                 stats.steps += 1;
             }
@@ -255,6 +192,113 @@ impl PpoLearner<'_> {
         stats.critic_grad_norm /= k;
         stats
     }
+}
+
+/// What one actor step reports.
+struct ActorStepStats {
+    policy_loss: f32,
+    action_bound_loss: f32,
+    approx_kl: f32,
+    clip_fraction: f32,
+    grad_norm: f32,
+}
+
+impl PpoBatch<'_> {
+    fn rows(&self) -> usize {
+        self.log_probs.len()
+    }
+
+    /// Rows `idx` of `src` (`dim` columns) as a tensor.
+    fn gathered(&self, src: &[f32], idx: &[usize], device: &Device) -> Tensor<2> {
+        let dim = src.len() / self.rows().max(1);
+        tensor2(gather(src, dim, idx), idx.len(), dim, device)
+    }
+}
+
+/// One minibatch step of the actor on the clipped surrogate and the action-bound penalty.
+fn actor_step(
+    actor: &mut Actor,
+    optim: &mut ModuleOptimizer,
+    batch: &PpoBatch<'_>,
+    idx: &[usize],
+    config: &TrainConfig,
+    device: &Device,
+) -> ActorStepStats {
+    let obs = batch.gathered(batch.obs, idx, device);
+    let actions = batch.gathered(batch.actions, idx, device);
+    let old_log_probs = batch.gathered(batch.log_probs, idx, device);
+    let advantages = batch.gathered(batch.advantages, idx, device);
+
+    // ALGO: clipped surrogate objective.
+    let mean = actor.forward(obs);
+    let new_log_probs = log_prob(actor, mean.clone(), actions, config.action_std.ln());
+    let log_ratio = new_log_probs - old_log_probs;
+    let ratio = log_ratio.clone().exp();
+    let pg_loss1 = -advantages.clone() * ratio.clone();
+    let pg_loss2 = -advantages * ratio.clone().clamp(1.0 - config.clip, 1.0 + config.clip);
+    let pg_loss = pg_loss1.max_pair(pg_loss2).mean();
+
+    // Action-bound penalty: squared excess of the mean action beyond ±bound.
+    let bound = config.action_bound;
+    let excess = relu(mean.clone().sub_scalar(bound)) + relu((-mean).sub_scalar(bound));
+    let bound_loss = excess.powi_scalar(2).sum_dim(1).mean();
+    let loss = pg_loss.clone() + bound_loss.clone().mul_scalar(config.action_bound_weight);
+
+    // Diagnostics, read before the graph is consumed.
+    let ratio_host = ratio.inner();
+    let log_ratio_host = log_ratio.inner();
+    let approx_kl = (ratio_host.clone().sub_scalar(1.0) - log_ratio_host)
+        .mean()
+        .into_scalar::<f32>();
+    let clip_fraction = ratio_host
+        .sub_scalar(1.0)
+        .abs()
+        .greater_elem(config.clip)
+        .float()
+        .mean()
+        .into_scalar::<f32>();
+
+    let mut grads = loss.backward();
+    let mut actor_grads = GradientsParams::from_module(&mut grads, &*actor);
+    let grad_norm = match config.max_grad_norm {
+        Some(max) => clip_global_grad_norm(&*actor, &mut actor_grads, max),
+        None => crate::clip::global_grad_norm(&*actor, &actor_grads),
+    };
+    *actor = optim.step(config.actor_lr, std::mem::take(actor), actor_grads);
+    ActorStepStats {
+        policy_loss: pg_loss.into_scalar::<f32>(),
+        action_bound_loss: bound_loss.into_scalar::<f32>(),
+        approx_kl,
+        clip_fraction,
+        grad_norm,
+    }
+}
+
+/// One minibatch step of the critic on the value loss; returns the loss (before its weight)
+/// and the gradient norm.
+fn critic_step(
+    critic: &mut Mlp,
+    optim: &mut ModuleOptimizer,
+    batch: &PpoBatch<'_>,
+    idx: &[usize],
+    config: &TrainConfig,
+    device: &Device,
+) -> (f32, f32) {
+    let obs = batch.gathered(batch.obs, idx, device);
+    let returns = batch.gathered(batch.returns, idx, device);
+    let values = critic.forward(obs);
+    let v_loss = (values - returns).powi_scalar(2).mean().mul_scalar(0.5);
+    let mut grads = v_loss
+        .clone()
+        .mul_scalar(config.value_loss_weight)
+        .backward();
+    let mut critic_grads = GradientsParams::from_module(&mut grads, &*critic);
+    let grad_norm = match config.max_grad_norm {
+        Some(max) => clip_global_grad_norm(&*critic, &mut critic_grads, max),
+        None => crate::clip::global_grad_norm(&*critic, &critic_grads),
+    };
+    *critic = optim.step(config.critic_lr, std::mem::take(critic), critic_grads);
+    (v_loss.into_scalar::<f32>(), grad_norm)
 }
 
 /// The log-stds the policy samples with: the trained ones, or the fixed one repeated.
