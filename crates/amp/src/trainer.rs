@@ -15,7 +15,7 @@ use crate::cpu_time::process_cpu_seconds;
 use crate::disc::{DiscLearner, Replay, style_reward};
 use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
 use crate::metrics::IterationMetrics;
-use crate::nets::{Actor, Mlp, forward_host, tensor2};
+use crate::nets::{Actor, Mlp, forward_host};
 use crate::normalizer::Normalizer;
 use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae, log_prob_of_noise};
 use crate::rng::{TrainRng, fill_standard_normal, seeded};
@@ -473,9 +473,12 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             let x = &mut obs_buf[base * obs_dim..(base + n) * obs_dim];
             x.copy_from_slice(&self.obs);
             self.learners.obs_norm.normalize_in_place(x);
-            let x_tensor = tensor2(x.to_vec(), n, obs_dim, &inference_device);
-            let mean = crate::nets::to_vec(actor.forward(x_tensor.clone()));
-            let value = crate::nets::to_vec(critic.forward(x_tensor));
+            // Actor and critic side by side: at this batch each pass runs on one thread.
+            let x: &[f32] = x;
+            let (mean, value) = rayon::join(
+                || forward_host(&actor, x, n, &inference_device),
+                || forward_host(&critic, x, n, &inference_device),
+            );
             fill_standard_normal(&mut self.rng, &mut noise);
             let actions = &mut actions_buf[base * action_dim..(base + n) * action_dim];
             for e in 0..n {
