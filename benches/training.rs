@@ -8,7 +8,8 @@
 //! Prints, per configuration, samples per second, the split of an iteration between
 //! simulation, inference, the updates (PPO's and the discriminator's, which run side by side)
 //! and the balancer, and how many cores the updates kept busy (CPU seconds of all threads
-//! over wall seconds). Needs the
+//! over wall seconds); then the time of one policy forward pass at the rollout's batch, and
+//! the default configuration on one thread against all of them, as a ratio. Needs the
 //! walk clip: set `STRIDE_MOTION_PATH` to a folder holding `humanoid3d_walk.txt`, or let the
 //! first use fill the cache from PyPI (see the README).
 
@@ -88,7 +89,15 @@ fn matmul_gflops(m: usize, k: usize, n: usize) -> f64 {
     2.0 * (m * k * n) as f64 / best / 1e9
 }
 
-fn measure(name: &str, config: TrainConfig, env: HumanoidTask, iterations: u64, ceiling: f64) {
+/// Trains `iterations` iterations (after one warm-up) and prints their rates and time split;
+/// returns samples per second.
+fn measure(
+    name: &str,
+    config: TrainConfig,
+    env: HumanoidTask,
+    iterations: u64,
+    ceiling: f64,
+) -> f64 {
     let config = TrainConfig {
         budget: Budget::Iterations(iterations + 1),
         ..config
@@ -128,6 +137,76 @@ fn measure(name: &str, config: TrainConfig, env: HumanoidTask, iterations: u64, 
         std::thread::available_parallelism().map_or(1, |n| n.get()),
         ppo_flops_per_iteration * all.len() as f64 / sum(|m| m.time_ppo_s) / 1e9,
     );
+    per_s
+}
+
+/// Milliseconds of one forward pass of the policy network (`OBS_DIM → hidden → ACTION_DIM`)
+/// over `rows` observations, host to host as the rollout runs it: median of 200.
+fn inference_ms(hidden: &[usize], rows: usize) -> f64 {
+    use burn::tensor::{Device, Tensor, TensorData};
+    let device = Device::flex();
+    let mut rng = amp::rng::seeded(1);
+    let net = amp::nets::Mlp::new(
+        sim::env::OBS_DIM,
+        hidden,
+        ACTION_DIM,
+        0.01,
+        &mut rng,
+        &device,
+    );
+    let input: Vec<f32> = (0..rows * sim::env::OBS_DIM)
+        .map(|i| (i % 13) as f32 * 0.1 - 0.6)
+        .collect();
+    let mut times: Vec<f64> = (0..200)
+        .map(|_| {
+            let start = Instant::now();
+            let x: Tensor<2> = Tensor::from_data(
+                TensorData::new(input.clone(), [rows, sim::env::OBS_DIM]),
+                &device,
+            );
+            let out = net.forward(x).into_data();
+            let elapsed = start.elapsed().as_secs_f64();
+            std::hint::black_box(out);
+            elapsed
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    1e3 * times[times.len() / 2]
+}
+
+/// The default configuration trained on one thread (environments and kernels) and on
+/// `threads`, in the same run: how well an iteration uses the second core.
+fn thread_scaling(
+    humanoid: &Arc<sim::Humanoid>,
+    clip: &Arc<sim::Clip>,
+    iterations: u64,
+    threads: usize,
+    ceiling: f64,
+) {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    let on_one = one.install(|| {
+        measure(
+            "default, 1 thread",
+            stride_default(),
+            task(humanoid, clip, 1),
+            iterations,
+            ceiling,
+        )
+    });
+    let on_all = measure(
+        &format!("default, {threads} threads"),
+        stride_default(),
+        task(humanoid, clip, threads),
+        iterations,
+        ceiling,
+    );
+    println!(
+        "threads: default config {on_one:.0} samples/s on 1 thread, {on_all:.0} samples/s on {threads} threads: {:.2}×",
+        on_all / on_one
+    );
 }
 
 fn main() {
@@ -149,6 +228,22 @@ fn main() {
     println!(
         "burn-flex matmul ceiling: [1024, 1024]×[1024, 1024] {matmul_1024:.1} GFLOP/s, [256, 1024]×[1024, 1024] {matmul_256:.1} GFLOP/s"
     );
+    let inference = |hidden: &[usize]| {
+        let (a, b) = (inference_ms(hidden, 32), inference_ms(hidden, 64));
+        format!(
+            "{}×{} 32 rows {a:.3} ms, 64 rows {b:.3} ms",
+            hidden.len(),
+            hidden[0]
+        )
+    };
+    println!(
+        "policy inference, one forward pass: {}; {}",
+        inference(&[256, 256]),
+        inference(&[1024, 1024])
+    );
+    if threads > 1 {
+        thread_scaling(&humanoid, &clip, iterations, threads, ceiling);
+    }
     let default = stride_default();
     let five_epochs = TrainConfig {
         epochs: 5,
@@ -190,7 +285,7 @@ fn main() {
         ),
     ];
     for (name, config, iterations) in runs {
-        measure(
+        let _ = measure(
             name,
             config,
             task(&humanoid, &clip, threads),
