@@ -47,8 +47,16 @@
 -->
 <mujoco model="humanoid3d">
   <compiler angle="radian" autolimits="true"/>
-  <!-- 1/120 s: 60 Hz frames with 2 physics substeps. Euler is implicit in joint damping. -->
-  <option timestep="0.008333333333333333" integrator="Euler"/>
+  <!-- 1/120 s: 60 Hz frames with 2 physics substeps. Euler is implicit in joint damping
+       (implicitfast takes the same steps here, a little slower). PGS with at most 10
+       iterations: for a few foot contacts it makes Env::step 1.3x faster than Newton, with
+       accelerations within 0.1% of Newton's on average and the same reference tracking; fewer
+       iterations gain little more and drift further, CG and the elliptic cone are slower
+       (benches/physics_settings.rs). Island discovery off: one kinematic tree is at most one
+       island, so it is pure overhead. -->
+  <option timestep="0.008333333333333333" integrator="Euler" solver="PGS" iterations="10">
+    <flag island="disable"/>
+  </option>
 
   <default>
     <joint type="hinge" armature="0.01"/>
