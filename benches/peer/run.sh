@@ -39,14 +39,21 @@ if [ -z "${PEER_SB3_OUTPUT:-}" ] && ! { [ -x "$venv/bin/python" ] && cmp -s "$re
     fi
     pip=("$venv/bin/python" -m pip)
     torch_pin="$(grep -E '^torch==' "$requirements")"
-    echo "== installing $torch_pin (CPU-only from $cpu_index if reachable)" >&2
-    if "${pip[@]}" install --retries 0 --timeout 20 --index-url "$cpu_index" "$torch_pin"; then
-        echo "== torch from the CPU index" >&2
-    else
-        echo "== the CPU index is not reachable here: torch from PyPI instead (CUDA build, CPU kernels alike)" >&2
-        "${pip[@]}" install "$torch_pin"
+    torch_installed() {
+        "$venv/bin/python" -c 'import importlib.metadata as m, sys; sys.exit(m.version("torch").split("+")[0] != sys.argv[1])' \
+            "${torch_pin#torch==}" 2>/dev/null
+    }
+    if ! torch_installed; then
+        echo "== installing $torch_pin, CPU-only from $cpu_index if reachable" >&2
+        if "${pip[@]}" install --quiet --retries 0 --timeout 20 --index-url "$cpu_index" "$torch_pin"; then
+            echo "== torch from the CPU index" >&2
+        else
+            echo "== the CPU index is not reachable: torch from PyPI instead (a CUDA build; same CPU kernels)" >&2
+            "${pip[@]}" install --quiet "$torch_pin"
+        fi
     fi
-    "${pip[@]}" install -r "$requirements"
+    "${pip[@]}" install --quiet -r "$requirements"
+    echo "== torch $("$venv/bin/python" -c 'import importlib.metadata as m; print(m.version("torch"))') in $venv" >&2
     cp "$requirements" "$stamp"
 fi
 
