@@ -48,14 +48,16 @@
 <mujoco model="humanoid3d">
   <compiler angle="radian" autolimits="true"/>
   <!-- 1/120 s: 60 Hz frames with 2 physics substeps. Euler is implicit in joint damping
-       (implicitfast takes the same steps here, a little slower). PGS with at most 10
-       iterations: for a few foot contacts it makes Env::step 1.3x faster than Newton, with
-       accelerations within 0.1% of Newton's on average and the same reference tracking; fewer
-       iterations gain little more and drift further, CG and the elliptic cone are slower
-       (benches/physics_settings.rs). Island discovery off: one kinematic tree is at most one
-       island, so it is pure overhead. -->
-  <option timestep="0.008333333333333333" integrator="Euler" solver="PGS" iterations="10">
-    <flag island="disable"/>
+       (implicitfast takes the same steps here, a little slower). MuJoCo's Newton solver
+       converges in 1-2 iterations on these few foot contacts, so its warm start and island
+       discovery (one kinematic tree is at most one island) are overhead: off, Env::step is
+       1.16x faster and the accelerations are the same to 1e-14. PGS with 10 iterations
+       steps 1.2x faster again and tracks the clips as well over a second, but the policies
+       trained with it strayed off their clip's line twice as far from random phases (walk,
+       jog and run, docs/learning.md row 23), so it is not the default.
+       crates/sim/benches/physics_settings.rs measures each option. -->
+  <option timestep="0.008333333333333333" integrator="Euler">
+    <flag island="disable" warmstart="disable"/>
   </option>
 
   <default>

@@ -178,6 +178,10 @@ const SETTINGS: &[Setting] = &[
         apply: |o| disable(o, MjtDisableBit::mjDSBL_ISLAND),
     },
     Setting {
+        name: "warmstart on",
+        apply: |o| o.disableflags &= !(MjtDisableBit::mjDSBL_WARMSTART as i32),
+    },
+    Setting {
         name: "island on",
         apply: |o| o.disableflags &= !(MjtDisableBit::mjDSBL_ISLAND as i32),
     },
