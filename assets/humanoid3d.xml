@@ -52,9 +52,8 @@
        converges in 1-2 iterations on these few foot contacts, so its warm start and island
        discovery (one kinematic tree is at most one island) are overhead: off, Env::step is
        1.16x faster and the accelerations are the same to 1e-14. PGS with 10 iterations
-       steps 1.2x faster again and tracks the clips as well over a second, but the policies
-       trained with it strayed off their clip's line twice as far from random phases (walk,
-       jog and run, docs/learning.md row 23), so it is not the default.
+       steps 1.2x faster again and tracks the clips as well over a second; one run trained
+       with it imitates as well (docs/learning.md row 22); it is not the default until more do.
        crates/sim/benches/physics_settings.rs measures each option. -->
   <option timestep="0.008333333333333333" integrator="Euler">
     <flag island="disable" warmstart="disable"/>

@@ -57,10 +57,7 @@
 //! # Threads and determinism
 //!
 //! burn-flex runs its kernels on rayon's current pool (set the size with `RAYON_NUM_THREADS` or
-//! run inside `ThreadPool::install`); small matrix products stay on one thread. Its matrix
-//! products are built with AVX-512 kernels too (burn's `x86-v4`), chosen at run time only on a
-//! CPU that has AVX-512F and otherwise the AVX2/FMA ones, so the same seed gives the same run on
-//! one machine but not necessarily across CPUs with different vector units. The trainer
+//! run inside `ThreadPool::install`); small matrix products stay on one thread. The trainer
 //! draws every random number from its own serialisable generator seeded by the `seed` argument
 //! (initial weights, action noise, minibatch order, discriminator and reference samples) and
 //! never uses burn's process-global generator, so with one thread and a seeded environment a
