@@ -53,6 +53,12 @@ fn disable(o: &mut MjOption, bit: MjtDisableBit) {
     o.disableflags |= bit as i32;
 }
 
+/// PGS with at most `ITERATIONS` iterations and island discovery off.
+fn pgs_without_islands<const ITERATIONS: i32>(o: &mut MjOption) {
+    solver(o, MjtSolver::mjSOL_PGS, ITERATIONS);
+    disable(o, MjtDisableBit::mjDSBL_ISLAND);
+}
+
 const SETTINGS: &[Setting] = &[
     Setting {
         name: "today",
@@ -220,45 +226,27 @@ const SETTINGS: &[Setting] = &[
     },
     Setting {
         name: "pgs it10 no island",
-        apply: |o| {
-            solver(o, MjtSolver::mjSOL_PGS, 10);
-            disable(o, MjtDisableBit::mjDSBL_ISLAND);
-        },
+        apply: pgs_without_islands::<10>,
     },
     Setting {
         name: "pgs it5 no island",
-        apply: |o| {
-            solver(o, MjtSolver::mjSOL_PGS, 5);
-            disable(o, MjtDisableBit::mjDSBL_ISLAND);
-        },
+        apply: pgs_without_islands::<5>,
     },
     Setting {
         name: "pgs it3 no island",
-        apply: |o| {
-            solver(o, MjtSolver::mjSOL_PGS, 3);
-            disable(o, MjtDisableBit::mjDSBL_ISLAND);
-        },
+        apply: pgs_without_islands::<3>,
     },
     Setting {
         name: "pgs it2 no island",
-        apply: |o| {
-            solver(o, MjtSolver::mjSOL_PGS, 2);
-            disable(o, MjtDisableBit::mjDSBL_ISLAND);
-        },
+        apply: pgs_without_islands::<2>,
     },
     Setting {
         name: "pgs it1 no island",
-        apply: |o| {
-            solver(o, MjtSolver::mjSOL_PGS, 1);
-            disable(o, MjtDisableBit::mjDSBL_ISLAND);
-        },
+        apply: pgs_without_islands::<1>,
     },
     Setting {
         name: "pgs it20 no island",
-        apply: |o| {
-            solver(o, MjtSolver::mjSOL_PGS, 20);
-            disable(o, MjtDisableBit::mjDSBL_ISLAND);
-        },
+        apply: pgs_without_islands::<20>,
     },
     Setting {
         name: "pgs it10 elliptic",
