@@ -59,6 +59,19 @@ pub fn clip_global_grad_norm<M: Module>(
     norm
 }
 
+/// [`clip_global_grad_norm`] when `max_norm` is set, else only [`global_grad_norm`]: the norm
+/// before any clipping, as the trainers log it.
+pub(crate) fn clip_global_grad_norm_to<M: Module>(
+    module: &M,
+    grads: &mut GradientsParams,
+    max_norm: Option<f32>,
+) -> f32 {
+    match max_norm {
+        Some(max) => clip_global_grad_norm(module, grads, max),
+        None => global_grad_norm(module, grads),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,7 @@ use burn::tensor::activation::softplus;
 use burn::tensor::{Device, Tensor};
 use rand::Rng;
 
-use crate::clip::{clip_global_grad_norm, global_grad_norm};
+use crate::clip::clip_global_grad_norm_to;
 use crate::config::{StyleReward, TrainConfig};
 use crate::nets::{Mlp, tensor2};
 use crate::normalizer::Normalizer;
@@ -168,10 +168,7 @@ pub fn disc_step(
 
     let mut grads = parts.loss.backward();
     let mut disc_grads = GradientsParams::from_module(&mut grads, &*disc);
-    let norm = match config.max_grad_norm {
-        Some(max) => clip_global_grad_norm(&*disc, &mut disc_grads, max),
-        None => global_grad_norm(&*disc, &disc_grads),
-    };
+    let norm = clip_global_grad_norm_to(&*disc, &mut disc_grads, config.max_grad_norm);
     stats.grad_norm += f64::from(norm);
     let module = std::mem::take(disc);
     *disc = optim.step(config.disc_lr, module, disc_grads);

@@ -7,7 +7,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 use rand::Rng;
 
-use crate::clip::clip_global_grad_norm;
+use crate::clip::clip_global_grad_norm_to;
 use crate::config::TrainConfig;
 use crate::env::Done;
 use crate::nets::{Actor, Mlp, tensor2};
@@ -260,10 +260,7 @@ fn actor_step(
 
     let mut grads = loss.backward();
     let mut actor_grads = GradientsParams::from_module(&mut grads, &*actor);
-    let grad_norm = match config.max_grad_norm {
-        Some(max) => clip_global_grad_norm(&*actor, &mut actor_grads, max),
-        None => crate::clip::global_grad_norm(&*actor, &actor_grads),
-    };
+    let grad_norm = clip_global_grad_norm_to(&*actor, &mut actor_grads, config.max_grad_norm);
     *actor = optim.step(config.actor_lr, std::mem::take(actor), actor_grads);
     ActorStepStats {
         policy_loss: pg_loss.into_scalar::<f32>(),
@@ -293,10 +290,7 @@ fn critic_step(
         .mul_scalar(config.value_loss_weight)
         .backward();
     let mut critic_grads = GradientsParams::from_module(&mut grads, &*critic);
-    let grad_norm = match config.max_grad_norm {
-        Some(max) => clip_global_grad_norm(&*critic, &mut critic_grads, max),
-        None => crate::clip::global_grad_norm(&*critic, &critic_grads),
-    };
+    let grad_norm = clip_global_grad_norm_to(&*critic, &mut critic_grads, config.max_grad_norm);
     *critic = optim.step(config.critic_lr, std::mem::take(critic), critic_grads);
     (v_loss.into_scalar::<f32>(), grad_norm)
 }
