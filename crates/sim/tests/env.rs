@@ -319,6 +319,31 @@ fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
                 "{degrees}°: {turned_terms:?}"
             );
             assert!(turned_terms.pose < 1.0 && (turned_terms.root - 1.0).abs() > 1e-6);
+            assert!((turned_terms.lateral - 1.0).abs() < 1e-9, "{turned_terms:?}");
+        }
+
+        // The lateral term prices only the distance beside the clip's line of travel (its
+        // cycle's displacement): 0.3 m ahead on the line costs nothing, 0.3 m to either side
+        // exp(−2·0.09), and the yaw (above) does not enter it.
+        let travel = walk.cycle_offset();
+        let along = [travel[0], travel[1]].map(|v| v / travel[0].hypot(travel[1]));
+        let across = [-along[1], along[0]];
+        for (direction, expected) in [
+            (along, 1.0),
+            (across, (-2.0f64 * 0.09).exp()),
+            (across.map(|v| -v), (-2.0f64 * 0.09).exp()),
+        ] {
+            let mut moved = qpos.clone();
+            moved[0] += 0.3 * direction[0];
+            moved[1] += 0.3 * direction[1];
+            env.set_state(&moved, &qvel, t).unwrap();
+            let (moved_terms, _) = env.evaluate();
+            assert!(
+                (moved_terms.lateral - expected).abs() < 1e-6,
+                "{direction:?}: {moved_terms:?}"
+            );
+            assert!((moved_terms.root - 1.0).abs() > 1e-3, "{moved_terms:?}");
+            assert!((moved_terms.total - 1.0).abs() < 1e-9, "lateral weight 0 by default");
         }
 
         // Moving faster lowers the velocity and COM terms only.

@@ -876,6 +876,7 @@ impl Env {
         reward::imitation_reward(
             &self.config.reward,
             &self.joint_weights,
+            self.motions.clip(self.clip_index).cycle_offset(),
             &self.humanoid,
             &self.sim_snapshot,
             &self.sim,

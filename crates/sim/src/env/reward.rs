@@ -2,10 +2,11 @@
 //!
 //! ```text
 //! r = w_p·exp(−k_p·E_pose) + w_v·exp(−k_v·E_vel) + w_e·exp(−k_e·E_ee) + w_c·exp(−k_c·E_com)
-//!   + w_r·exp(−k_r·E_root) + w_h·exp(−k_h·E_heading)
+//!   + w_r·exp(−k_r·E_root) + w_h·exp(−k_h·E_heading) + w_l·exp(−k_l·E_lateral)
 //! ```
 //!
-//! with the paper's weights (0.65, 0.1, 0.15, 0.1, 0, 0) and scales (2, 0.1, 40, ·, 5, 10), and the
+//! with the paper's weights (0.65, 0.1, 0.15, 0.1, 0, 0, 0) and scales (2, 0.1, 40, ·, 5, 10, 2),
+//! and the
 //! error terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
 //!
 //! * `E_pose = Σ_j w_j·θ_j²`, θ_j the angle of `q̂_j⁻¹·q_j` for each joint's local rotation,
@@ -28,6 +29,12 @@
 //!   faces without being pulled back onto its path. The root's rotation in `E_pose` holds
 //!   the heading too, but at about a fifth of the pose term's weight a 15° turn costs under
 //!   3 % of it; off by default.
+//! * `E_lateral = d²`, d the root's horizontal distance from the clip's line of travel through
+//!   the reference root: sideways of the clip's direction of travel over a cycle
+//!   ([`crate::clip::Clip::cycle_offset`]; the reference root's heading for a clip that does
+//!   not move). Being ahead or behind along the line costs nothing, and neither does the
+//!   root's yaw swinging within a stride: a reward for staying on the clip's line, the one
+//!   thing `stride eval`'s drift measures; off by default.
 //!
 //! `w_j` are the character file's `DiffWeight`s (root 1, chest 0.5, neck 0.3, hips 0.5, knees
 //! 0.3, ankles 0.2, shoulders 0.3, elbows 0.2) normalised to sum to 1, as DeepMimic normalises
@@ -79,6 +86,8 @@ pub struct RewardConfig {
     pub root_weight: f64,
     /// Weight of the heading term (0: off).
     pub heading_weight: f64,
+    /// Weight of the lateral term (0: off).
+    pub lateral_weight: f64,
     /// Scale of the joint-rotation error (2).
     pub pose_scale: f64,
     /// Scale of the joint-velocity error (0.1).
@@ -91,6 +100,8 @@ pub struct RewardConfig {
     pub root_scale: f64,
     /// Scale of the heading error (10 per rad²: a 15° difference halves the term).
     pub heading_scale: f64,
+    /// Scale of the lateral error (2 per m²: 0.6 m beside the line halves the term).
+    pub lateral_scale: f64,
     /// What the centre-of-mass term compares.
     pub com_term: ComTerm,
     /// How joints are weighted in the pose and velocity errors.
@@ -106,12 +117,14 @@ impl Default for RewardConfig {
             com_weight: 0.1,
             root_weight: 0.0,
             heading_weight: 0.0,
+            lateral_weight: 0.0,
             pose_scale: 2.0,
             velocity_scale: 0.1,
             end_effector_scale: 40.0,
             com_scale: 1.0,
             root_scale: 5.0,
             heading_scale: 10.0,
+            lateral_scale: 2.0,
             com_term: ComTerm::Velocity,
             joint_weighting: JointWeighting::DeepMimic,
         }
@@ -128,12 +141,14 @@ impl RewardConfig {
             ("com_weight", self.com_weight),
             ("root_weight", self.root_weight),
             ("heading_weight", self.heading_weight),
+            ("lateral_weight", self.lateral_weight),
             ("pose_scale", self.pose_scale),
             ("velocity_scale", self.velocity_scale),
             ("end_effector_scale", self.end_effector_scale),
             ("com_scale", self.com_scale),
             ("root_scale", self.root_scale),
             ("heading_scale", self.heading_scale),
+            ("lateral_scale", self.lateral_scale),
         ]
         .into_iter()
         .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
@@ -157,6 +172,8 @@ pub struct RewardTerms {
     pub root: f64,
     /// `exp(−k_h·E_heading)`.
     pub heading: f64,
+    /// `exp(−k_l·E_lateral)`.
+    pub lateral: f64,
     /// The weighted sum, the task reward.
     pub total: f64,
 }
@@ -206,10 +223,13 @@ fn norm2(v: Vec3) -> f64 {
 }
 
 /// The imitation reward of the simulated state (`sim`, `sim_data`) against the reference
-/// (`reference`, `ref_data`); `weights` from [`joint_weights`].
+/// (`reference`, `ref_data`); `weights` from [`joint_weights`], `travel` the clip's horizontal
+/// direction of travel over a cycle (any length; zero for a clip that does not move).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn imitation_reward(
     config: &RewardConfig,
     weights: &[f64; 13],
+    travel: Vec3,
     humanoid: &Humanoid,
     sim: &Snapshot,
     sim_data: &Data,
@@ -255,6 +275,8 @@ pub(crate) fn imitation_reward(
     let root = (-config.root_scale * root_err).exp();
     let heading_err = heading_difference(reference.root_rot.heading(), sim.root_rot.heading());
     let heading = (-config.heading_scale * heading_err * heading_err).exp();
+    let lateral_err = sideways_of_line(travel, reference, sim.root_pos).powi(2);
+    let lateral = (-config.lateral_scale * lateral_err).exp();
     RewardTerms {
         pose,
         velocity,
@@ -262,13 +284,33 @@ pub(crate) fn imitation_reward(
         com,
         root,
         heading,
+        lateral,
         total: config.pose_weight * pose
             + config.velocity_weight * velocity
             + config.end_effector_weight * end_effector
             + config.com_weight * com
             + config.root_weight * root
-            + config.heading_weight * heading,
+            + config.heading_weight * heading
+            + config.lateral_weight * lateral,
     }
+}
+
+/// How far `point` lies (metres, horizontally, signed: positive to the left) from the line
+/// through the reference root along `travel`, or along the reference root's heading when
+/// `travel` has no horizontal length.
+fn sideways_of_line(travel: Vec3, reference: &Snapshot, point: Vec3) -> f64 {
+    let mut direction = [travel[0], travel[1]];
+    let mut length = direction[0].hypot(direction[1]);
+    if length < 1e-9 {
+        let heading = reference.root_rot.heading();
+        direction = [heading.cos(), heading.sin()];
+        length = 1.0;
+    }
+    let offset = [
+        point[0] - reference.root_pos[0],
+        point[1] - reference.root_pos[1],
+    ];
+    (direction[0] * offset[1] - direction[1] * offset[0]) / length
 }
 
 /// `a − b` for two headings (radians), wrapped into [−π, π].
