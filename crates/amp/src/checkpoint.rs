@@ -255,7 +255,7 @@ fn optim_bytes(
         })
 }
 
-impl<E: VecEnv + ReferenceMotion> Trainer<E> {
+impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     /// Writes a checkpoint to `path` (atomically: a temporary sibling, then a rename).
     ///
     /// # Errors

@@ -172,7 +172,7 @@ struct Running {
     extra: Vec<f64>,
 }
 
-impl<E: VecEnv + ReferenceMotion> Trainer<E> {
+impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     /// Runs `env` (which may be the training environment's twin with other settings, e.g. no
     /// random starts) with the mean action until `episodes` episodes have finished or each
     /// environment has taken `max_steps` steps. Environment `e` contributes its first

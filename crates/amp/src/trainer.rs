@@ -143,7 +143,7 @@ pub(crate) fn optimizer(config: &TrainConfig) -> ModuleOptimizer {
     AdamConfig::new().with_epsilon(config.adam_epsilon).init()
 }
 
-impl<E: VecEnv + ReferenceMotion> Trainer<E> {
+impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     /// A trainer at iteration 0: networks drawn from `seed`, environments reset.
     ///
     /// # Errors
@@ -571,8 +571,9 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
         let t = Instant::now();
         let cpu = process_cpu_seconds();
         let mut disc_rng = seeded(self.rng.next_u64());
-        let reference = self.sample_disc_reference(&amp_buf, &mut disc_rng)?;
-        let time_reference = t.elapsed().as_secs_f64();
+        let reference_count =
+            self.config.disc_updates_per_iteration * self.config.disc_minibatch_size;
+        let update_amp_normalizer = self.amp_normalizer_active();
         let Learners {
             actor,
             critic,
@@ -584,54 +585,63 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
             replay,
             ..
         } = &mut self.learners;
-        let (config, device, rng) = (&self.config, &self.device, &mut self.rng);
-        let ((ppo_stats, explained_variance, time_ppo), (disc_stats, time_disc_steps)) =
-            rayon::join(
-                || {
-                    let t = Instant::now();
-                    let (mut advantages, returns) = gae(
-                        &rewards,
-                        &values,
-                        &dones,
-                        &terminal_values,
-                        &last_values,
-                        n,
-                        config.gamma,
-                        config.lambda,
-                    );
-                    let explained_variance = explained_variance(&values, &returns);
-                    if config.normalize_advantages {
-                        normalize(&mut advantages);
-                    }
-                    let mut learner = PpoLearner {
-                        actor,
-                        critic,
-                        actor_optim,
-                        critic_optim,
-                    };
-                    let batch = PpoBatch {
-                        obs: &obs_buf,
-                        actions: &actions_buf,
-                        log_probs: &log_probs,
-                        advantages: &advantages,
-                        returns: &returns,
-                    };
-                    let stats = learner.update(&batch, config, rng, device);
-                    (stats, explained_variance, t.elapsed().as_secs_f64())
-                },
-                || {
-                    let t = Instant::now();
-                    let mut learner = DiscLearner {
-                        disc,
-                        optim: disc_optim,
-                        normalizer: amp_norm,
-                        replay,
-                    };
-                    let stats = learner.update(&amp_buf, &reference, config, &mut disc_rng, device);
-                    (stats, t.elapsed().as_secs_f64())
-                },
-            );
-        let time_disc = time_reference + time_disc_steps;
+        let (config, device, rng, env) = (&self.config, &self.device, &mut self.rng, &mut self.env);
+        let ((ppo_stats, explained_variance, time_ppo), disc_side) = rayon::join(
+            || {
+                let t = Instant::now();
+                let (mut advantages, returns) = gae(
+                    &rewards,
+                    &values,
+                    &dones,
+                    &terminal_values,
+                    &last_values,
+                    n,
+                    config.gamma,
+                    config.lambda,
+                );
+                let explained_variance = explained_variance(&values, &returns);
+                if config.normalize_advantages {
+                    normalize(&mut advantages);
+                }
+                let mut learner = PpoLearner {
+                    actor,
+                    critic,
+                    actor_optim,
+                    critic_optim,
+                };
+                let batch = PpoBatch {
+                    obs: &obs_buf,
+                    actions: &actions_buf,
+                    log_probs: &log_probs,
+                    advantages: &advantages,
+                    returns: &returns,
+                };
+                let stats = learner.update(&batch, config, rng, device);
+                (stats, explained_variance, t.elapsed().as_secs_f64())
+            },
+            // The reference draw is on this side too: it is a few milliseconds of
+            // kinematics that would otherwise leave one core idle before the join.
+            || -> Result<_, TrainError> {
+                let t = Instant::now();
+                let reference = draw_disc_reference(
+                    env,
+                    reference_count,
+                    amp_norm,
+                    update_amp_normalizer,
+                    &amp_buf,
+                    &mut disc_rng,
+                )?;
+                let mut learner = DiscLearner {
+                    disc,
+                    optim: disc_optim,
+                    normalizer: amp_norm,
+                    replay,
+                };
+                let stats = learner.update(&amp_buf, &reference, config, &mut disc_rng, device);
+                Ok((stats, t.elapsed().as_secs_f64()))
+            },
+        );
+        let (disc_stats, time_disc) = disc_side?;
         let time_update = t.elapsed().as_secs_f64();
         let cpu_update = process_cpu_seconds() - cpu;
 
@@ -724,30 +734,31 @@ impl<E: VecEnv + ReferenceMotion> Trainer<E> {
         }
         Ok(())
     }
+}
 
-    /// The reference samples for this iteration's discriminator steps (raw), drawn with
-    /// `rng`; the discriminator's normaliser then learns from them and from the rollout's
-    /// policy samples `amp_obs`.
-    fn sample_disc_reference(
-        &mut self,
-        amp_obs: &[f32],
-        rng: &mut TrainRng,
-    ) -> Result<Vec<f32>, TrainError> {
-        let count = self.config.disc_updates_per_iteration * self.config.disc_minibatch_size;
-        let mut reference = vec![0.0f32; count * self.dims.amp_obs_dim];
-        if count == 0 {
-            return Ok(reference);
-        }
-        self.env.sample_reference(count, rng, &mut reference)?;
-        // The normaliser sees policy samples as well as reference ones: a feature the clip
-        // holds constant (a joint that never moves) would otherwise be scaled by ε alone, and
-        // the discriminator would tell the policy apart by that feature's noise.
-        if self.amp_normalizer_active() {
-            self.learners.amp_norm.update(&reference);
-            self.learners.amp_norm.update(amp_obs);
-        }
-        Ok(reference)
+/// The reference samples (raw) for an iteration's `count` discriminator samples, drawn from
+/// `env` with `rng`. With `update_normalizer` the discriminator's normaliser then learns from
+/// them and from the rollout's policy samples `amp_obs`: a feature the clip holds constant (a
+/// joint that never moves) would otherwise be scaled by ε alone, and the discriminator would
+/// tell the policy apart by that feature's noise.
+fn draw_disc_reference<E: ReferenceMotion + ?Sized>(
+    env: &mut E,
+    count: usize,
+    normalizer: &mut Normalizer,
+    update_normalizer: bool,
+    amp_obs: &[f32],
+    rng: &mut TrainRng,
+) -> Result<Vec<f32>, TrainError> {
+    let mut reference = vec![0.0f32; count * normalizer.dim()];
+    if count == 0 {
+        return Ok(reference);
     }
+    env.sample_reference(count, rng, &mut reference)?;
+    if update_normalizer {
+        normalizer.update(&reference);
+        normalizer.update(amp_obs);
+    }
+    Ok(reference)
 }
 
 /// `1 − Var(R − V)/Var(R)`: 1 for perfect values, 0 for a constant guess.

@@ -319,7 +319,10 @@ fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
                 "{degrees}°: {turned_terms:?}"
             );
             assert!(turned_terms.pose < 1.0 && (turned_terms.root - 1.0).abs() > 1e-6);
-            assert!((turned_terms.lateral - 1.0).abs() < 1e-9, "{turned_terms:?}");
+            assert!(
+                (turned_terms.lateral - 1.0).abs() < 1e-9,
+                "{turned_terms:?}"
+            );
         }
 
         // The lateral term prices only the distance beside the clip's line of travel (its
@@ -343,7 +346,10 @@ fn task_reward_is_one_at_the_reference_and_lower_away_from_it() {
                 "{direction:?}: {moved_terms:?}"
             );
             assert!((moved_terms.root - 1.0).abs() > 1e-3, "{moved_terms:?}");
-            assert!((moved_terms.total - 1.0).abs() < 1e-9, "lateral weight 0 by default");
+            assert!(
+                (moved_terms.total - 1.0).abs() < 1e-9,
+                "lateral weight 0 by default"
+            );
         }
 
         // Moving faster lowers the velocity and COM terms only.
