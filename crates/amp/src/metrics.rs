@@ -83,6 +83,11 @@ pub struct IterationMetrics {
     pub cpu_update_s: f64,
     /// CPU seconds of the whole iteration; over `time_total_s`, the cores it kept busy.
     pub cpu_total_s: f64,
+    /// CPU seconds during `time_simulation_s` (not in `metrics.csv`, whose columns stay those
+    /// of [`IterationMetrics::COLUMNS`] so that older runs resume).
+    pub cpu_simulation_s: f64,
+    /// CPU seconds during `time_inference_s` (not in `metrics.csv` either).
+    pub cpu_inference_s: f64,
     /// Per-step values the environment reports (e.g. `pose_error`), averaged over the batch,
     /// under the environment's names.
     pub extra: Vec<(String, f64)>,
@@ -208,6 +213,8 @@ impl IterationMetrics {
             time_update_s: 0.0,
             cpu_update_s: 0.0,
             cpu_total_s: 0.0,
+            cpu_simulation_s: 0.0,
+            cpu_inference_s: 0.0,
             ..self.clone()
         }
     }

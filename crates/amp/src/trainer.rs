@@ -442,14 +442,18 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let inference_device = Device::flex();
         let mut time_sim = 0.0;
         let mut time_inference = 0.0;
+        let mut cpu_sim = 0.0;
+        let mut cpu_inference = 0.0;
 
         // ---- rollout (no autodiff) ----
         let t = Instant::now();
+        let cpu = process_cpu_seconds();
         let actor = self.learners.actor.mean.valid();
         let critic = self.learners.critic.valid();
         let log_std = current_log_std(&self.learners.actor, action_dim, &self.config);
         let std: Vec<f32> = log_std.iter().map(|s| s.exp()).collect();
         time_inference += t.elapsed().as_secs_f64();
+        cpu_inference += process_cpu_seconds() - cpu;
 
         let mut obs_buf = vec![0.0f32; rows * obs_dim];
         let mut actions_buf = vec![0.0f32; rows * action_dim];
@@ -469,6 +473,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
 
         for step in 0..steps {
             let t = Instant::now();
+            let cpu = process_cpu_seconds();
             let base = step * n;
             let x = &mut obs_buf[base * obs_dim..(base + n) * obs_dim];
             x.copy_from_slice(&self.obs);
@@ -490,10 +495,13 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             }
             values[base..base + n].copy_from_slice(&value);
             time_inference += t.elapsed().as_secs_f64();
+            let cpu_stepping = process_cpu_seconds();
+            cpu_inference += cpu_stepping - cpu;
 
             let t = Instant::now();
             self.env.step(actions, &mut self.step_buffers)?;
             time_sim += t.elapsed().as_secs_f64();
+            cpu_sim += process_cpu_seconds() - cpu_stepping;
             self.check_step_buffers()?;
 
             let b = &self.step_buffers;
@@ -531,6 +539,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
 
         // ---- bootstrap values and style rewards ----
         let t = Instant::now();
+        let cpu = process_cpu_seconds();
         let mut terminal_values = vec![0.0f32; rows];
         if !timeout_rows.is_empty() {
             self.learners.obs_norm.normalize_in_place(&mut timeout_obs);
@@ -550,6 +559,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         );
         let style = style_reward(&logits, self.config.style_reward);
         time_inference += t.elapsed().as_secs_f64();
+        cpu_inference += process_cpu_seconds() - cpu;
 
         // ---- the balancer: α from this iteration's rewards, then the mixed reward ----
         let t = Instant::now();
@@ -705,6 +715,8 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             time_total_s: time_total,
             time_update_s: time_update,
             cpu_update_s: cpu_update,
+            cpu_simulation_s: cpu_sim,
+            cpu_inference_s: cpu_inference,
             cpu_total_s: cpu_total,
             extra: self
                 .dims
