@@ -105,7 +105,9 @@ impl EnvError {
 
 /// A batch of `num_envs` environments that step together and reset themselves when done.
 ///
-/// The dimensions must not change over the environment's life.
+/// The dimensions must not change over the environment's life. A [`crate::Trainer`] also needs
+/// the environment to be `Send`: it draws the discriminator's reference samples on another
+/// thread while the PPO update runs.
 pub trait VecEnv {
     /// The number of environments stepped together.
     fn num_envs(&self) -> usize;

@@ -35,7 +35,7 @@
 //! # Example
 //!
 //! ```no_run
-//! # fn run<E: amp::VecEnv + amp::ReferenceMotion>(env: E) -> Result<(), Box<dyn std::error::Error>> {
+//! # fn run<E: amp::VecEnv + amp::ReferenceMotion + Send>(env: E) -> Result<(), Box<dyn std::error::Error>> {
 //! use amp::{Budget, TrainConfig, Trainer};
 //!
 //! let config = TrainConfig {
