@@ -8,8 +8,9 @@
 //! Prints, per configuration, samples per second, the split of an iteration between
 //! simulation, inference, the updates (PPO's and the discriminator's, which run side by side)
 //! and the balancer, and how many cores each phase kept busy (CPU seconds of all threads
-//! over wall seconds) with the share of the iteration's core time it left idle; then the time of one policy forward pass at the rollout's batch, and
-//! the default configuration on one thread against all of them, as a ratio. Needs the
+//! over wall seconds) with the share of the iteration's core time it left idle; then the
+//! time of one policy forward pass at the rollout's batch, and the default configuration on
+//! one thread against all of them, as a ratio. Needs the
 //! walk clip: set `STRIDE_MOTION_PATH` to a folder holding `humanoid3d_walk.txt`, or let the
 //! first use fill the cache from PyPI (see the README).
 

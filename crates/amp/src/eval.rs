@@ -85,13 +85,7 @@ impl RootPath {
     /// is no direction to be sideways of.
     pub fn sideways_offset(&self) -> Option<f64> {
         let travel = sub(self.reference_end, self.reference_start);
-        let len = length(travel);
-        if len.is_nan() || len <= MIN_TRAVEL {
-            return None;
-        }
-        let offset = sub(self.end, self.reference_start);
-        // The z component of travel × offset, over |travel|: the perpendicular distance.
-        Some((travel[0] * offset[1] - travel[1] * offset[0]) / len)
+        sim::math::left_of_line(travel, self.reference_start, self.end)
     }
 }
 

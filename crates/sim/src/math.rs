@@ -195,9 +195,40 @@ pub fn angular_velocity(from: Quat, to: Quat, dt: f64) -> Vec3 {
     scale((to * from.conjugate()).to_rotation_vector(), 1.0 / dt)
 }
 
+/// The signed horizontal distance (x, y) of `point` from the line through `origin` along
+/// `direction`, positive to the left of the direction; `None` when `direction` is no longer
+/// than 1 µm (or not finite), so there is no line to be beside.
+pub fn left_of_line(direction: [f64; 2], origin: [f64; 2], point: [f64; 2]) -> Option<f64> {
+    let length = direction[0].hypot(direction[1]);
+    if length.is_nan() || length <= 1e-6 {
+        return None;
+    }
+    let offset = [point[0] - origin[0], point[1] - origin[1]];
+    // The z component of direction × offset, over |direction|: the perpendicular distance.
+    Some((direction[0] * offset[1] - direction[1] * offset[0]) / length)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distances_from_a_line_are_signed_and_ignore_progress_along_it() {
+        let close = |a: Option<f64>, b: f64| a.is_some_and(|a| (a - b).abs() < 1e-12);
+        // A line along (3, 4) through (1, 1): 2 m ahead on it is 0, 1 m to its left +1.
+        let (direction, origin) = ([3.0, 4.0], [1.0, 1.0]);
+        assert!(close(left_of_line(direction, origin, [2.2, 2.6]), 0.0));
+        assert!(close(
+            left_of_line(direction, origin, [1.0 - 0.8, 1.0 + 0.6]),
+            1.0
+        ));
+        assert!(close(
+            left_of_line(direction, origin, [1.0 + 0.8, 1.0 - 0.6]),
+            -1.0
+        ));
+        assert_eq!(left_of_line([0.0, 0.0], origin, [5.0, 5.0]), None);
+        assert_eq!(left_of_line([f64::NAN, 1.0], origin, [5.0, 5.0]), None);
+    }
 
     fn close(a: Vec3, b: Vec3, tol: f64) -> bool {
         (0..3).all(|i| (a[i] - b[i]).abs() < tol)

@@ -6,8 +6,7 @@
 //! ```
 //!
 //! with the paper's weights (0.65, 0.1, 0.15, 0.1, 0, 0, 0) and scales (2, 0.1, 40, ·, 5, 10, 2),
-//! and the
-//! error terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
+//! and the error terms as DeepMimic's code (`cSceneImitate::CalcRewardImitate`) computes them:
 //!
 //! * `E_pose = Σ_j w_j·θ_j²`, θ_j the angle of `q̂_j⁻¹·q_j` for each joint's local rotation,
 //!   the root's world rotation included as joint 0;
@@ -299,18 +298,13 @@ pub(crate) fn imitation_reward(
 /// through the reference root along `travel`, or along the reference root's heading when
 /// `travel` has no horizontal length.
 fn sideways_of_line(travel: Vec3, reference: &Snapshot, point: Vec3) -> f64 {
-    let mut direction = [travel[0], travel[1]];
-    let mut length = direction[0].hypot(direction[1]);
-    if length < 1e-9 {
+    let origin = [reference.root_pos[0], reference.root_pos[1]];
+    let point = [point[0], point[1]];
+    math::left_of_line([travel[0], travel[1]], origin, point).unwrap_or_else(|| {
         let heading = reference.root_rot.heading();
-        direction = [heading.cos(), heading.sin()];
-        length = 1.0;
-    }
-    let offset = [
-        point[0] - reference.root_pos[0],
-        point[1] - reference.root_pos[1],
-    ];
-    (direction[0] * offset[1] - direction[1] * offset[0]) / length
+        math::left_of_line([heading.cos(), heading.sin()], origin, point)
+            .expect("a unit heading vector is a line")
+    })
 }
 
 /// `a − b` for two headings (radians), wrapped into [−π, π].
