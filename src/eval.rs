@@ -85,6 +85,31 @@ struct EvalFile {
     sideways_drift_m: Option<f64>,
     /// `sideways_drift_m / distance_m × 10`: drift per 10 m travelled.
     drift_per_10m: Option<f64>,
+    /// Each counted episode's path, in the order they finished: the means above hide whether
+    /// one episode strayed far or all strayed a little.
+    paths: Vec<EpisodePath>,
+}
+
+/// One episode's figures in `eval.json`.
+#[derive(Debug, Serialize)]
+struct EpisodePath {
+    /// Horizontal displacement of the character's root (metres).
+    distance_m: f64,
+    /// Horizontal displacement of the reference root over the same time.
+    clip_distance_m: f64,
+    /// Signed offset of the final root from the reference's path, positive to the left of
+    /// its direction of travel; `null` where the reference did not move.
+    sideways_offset_m: Option<f64>,
+}
+
+impl From<&amp::RootPath> for EpisodePath {
+    fn from(path: &amp::RootPath) -> Self {
+        EpisodePath {
+            distance_m: path.distance(),
+            clip_distance_m: path.clip_distance(),
+            sideways_offset_m: path.sideways_offset(),
+        }
+    }
 }
 
 /// Environments stepped together at most; more episodes than this run in rounds.
@@ -155,6 +180,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         speed_ratio: paths.and_then(|p| p.speed_ratio()),
         sideways_drift_m: paths.and_then(|p| p.sideways_drift),
         drift_per_10m: paths.and_then(|p| p.drift_per_10m()),
+        paths: report.paths.iter().map(EpisodePath::from).collect(),
     };
     // Short of the episodes asked for, say so: the means cover fewer episodes than expected.
     let shortfall = if result.truncated {

@@ -160,6 +160,25 @@ fn train_resume_and_eval_make_a_complete_run() {
     }
     assert!(eval["falls"].as_u64().unwrap() <= 2);
     assert!(eval["clip_distance_m"].as_f64().unwrap() > 0.0);
+    // One path per episode, whose figures the means are made of.
+    let paths = eval["paths"].as_array().unwrap();
+    assert_eq!(paths.len(), 2, "{eval}");
+    let mean_of = |name: &str, f: fn(f64) -> f64| {
+        paths
+            .iter()
+            .map(|p| f(p[name].as_f64().unwrap()))
+            .sum::<f64>()
+            / 2.0
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+    assert!(close(
+        mean_of("distance_m", |d| d),
+        eval["distance_m"].as_f64().unwrap()
+    ));
+    assert!(close(
+        mean_of("sideways_offset_m", f64::abs),
+        eval["sideways_drift_m"].as_f64().unwrap()
+    ));
 
     // Random starts go to their own files and leave the clip-start ones alone.
     let start_eval = std::fs::read(run.join("eval.json")).unwrap();
