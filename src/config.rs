@@ -56,8 +56,9 @@ pub struct EnvSection {
     /// End an episode when a body other than the feet touches the ground.
     pub early_termination: bool,
     /// End an episode as a fall when the root strays farther than this (metres, horizontal)
-    /// from the reference root; unset never does.
-    pub max_root_distance: Option<f64>,
+    /// from the reference root; `inf` never does. Training only: evaluation measures the
+    /// stray instead.
+    pub max_root_distance: f64,
     /// What the policy's actions are added to: `none` (the actions are the PD targets) or
     /// `reference` (the clip's pose at the end of the step).
     pub action_offset: sim::ActionOffset,
@@ -68,13 +69,18 @@ pub struct EnvSection {
     pub reward: sim::RewardConfig,
 }
 
+/// Training episodes end when the root is farther than this (metres) from the clip's: the
+/// policy, which sees where the clip's root is, learns to stay on its line (without it, two
+/// of three walk seeds ended 1.1–1.9 m off per 10 m; docs/learning.md row 28).
+const DEFAULT_MAX_ROOT_DISTANCE: f64 = 1.0;
+
 impl Default for EnvSection {
     fn default() -> Self {
         let env = sim::EnvConfig::default();
         EnvSection {
             episode_seconds: env.episode_seconds,
             early_termination: env.early_termination,
-            max_root_distance: env.max_root_distance,
+            max_root_distance: DEFAULT_MAX_ROOT_DISTANCE,
             action_offset: sim::ActionOffset::Reference,
             torque_limit: env.torque_limit,
             reward: env.reward,
@@ -95,7 +101,9 @@ impl EnvSection {
             episode_seconds: self.episode_seconds,
             early_termination: self.early_termination,
             // Evaluation measures how far the character strays; it does not cut it short.
-            max_root_distance: self.max_root_distance.filter(|_| !evaluation),
+            // Any other value than `inf`, NaN included, goes to the simulator's check.
+            max_root_distance: Some(self.max_root_distance)
+                .filter(|&d| !evaluation && d != f64::INFINITY),
             action_offset: self.action_offset,
             torque_limit: self.torque_limit,
             reward: self.reward,
@@ -314,7 +322,9 @@ impl RunConfig {
     /// A run directory's `config.toml`. Every key of the run's own version is in it; a key
     /// added since takes the value that reproduces what that version did, not today's
     /// default: runs written before `env.action_offset` existed trained on absolute targets,
-    /// and runs written before `env.torque_limit` existed with the proportional limit.
+    /// runs written before `env.torque_limit` existed with the proportional limit, and runs
+    /// that do not state `env.max_root_distance` (older versions left it out when unset)
+    /// never ended an episode for straying.
     pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
@@ -326,6 +336,8 @@ impl RunConfig {
                 .or_insert_with(|| toml::Value::String("none".into()));
             env.entry("torque_limit")
                 .or_insert_with(|| toml::Value::String("proportional".into()));
+            env.entry("max_root_distance")
+                .or_insert(toml::Value::Float(f64::INFINITY));
         }
         RunConfig::from_toml(&toml::to_string(&table)?, &source)
     }
@@ -475,15 +487,20 @@ mod tests {
         let env = legacy["env"].as_table_mut().unwrap();
         env.remove("action_offset");
         env.remove("torque_limit");
+        env.remove("max_root_distance");
         std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
         let old = RunConfig::from_run_file(&path).unwrap().env;
         assert_eq!(old.action_offset, sim::ActionOffset::None);
         assert_eq!(old.torque_limit, sim::TorqueLimit::Proportional);
-        // A run that states its offset and limit keeps them.
+        assert_eq!(old.env_config(false).max_root_distance, None);
+        // A run that states its offset and limits keeps them.
         std::fs::write(&path, RunConfig::default().to_toml()).unwrap();
         let new = RunConfig::from_run_file(&path).unwrap().env;
         assert_eq!(new.action_offset, sim::ActionOffset::Reference);
         assert_eq!(new.torque_limit, sim::TorqueLimit::Total);
+        assert_eq!(new.env_config(false).max_root_distance, Some(1.0));
+        // Evaluation never cuts an episode short for straying.
+        assert_eq!(new.env_config(true).max_root_distance, None);
         let _ = std::fs::remove_dir_all(dir);
     }
 
@@ -530,6 +547,9 @@ mod tests {
             ("[train]\nscheme = \"basic\"\n", "set `scheme` in [run]"),
             ("[env]\nepisode_seconds = -1.0\n", "episode_seconds"),
             ("[env.reward]\npose_scale = -1.0\n", "pose_scale"),
+            ("[env]\nmax_root_distance = -1.0\n", "max_root_distance"),
+            ("[env]\nmax_root_distance = nan\n", "max_root_distance"),
+            ("[env]\nmax_root_distance = -inf\n", "max_root_distance"),
             ("[env.reward]\npose_scal = 1.0\n", "pose_scal"),
             ("not toml at all", "x.toml"),
         ] {
@@ -562,6 +582,12 @@ mod tests {
         config.train.budget = amp::Budget::Samples(12345);
         let back = RunConfig::from_toml(&config.to_toml(), "config.toml").unwrap();
         assert_eq!(back, config);
+        // `inf` (never end an episode for straying) is written and read back as such.
+        config.env.max_root_distance = f64::INFINITY;
+        let text = config.to_toml();
+        assert!(text.contains("max_root_distance = inf"), "{text}");
+        let back = RunConfig::from_toml(&text, "config.toml").unwrap();
+        assert_eq!(back.env.env_config(false).max_root_distance, None);
     }
 
     #[test]
