@@ -267,6 +267,21 @@ pub struct RunConfig {
 /// second (the rate early in training, when episodes are shortest).
 pub const DEFAULT_SAMPLES: u64 = 6_000_000;
 
+/// Samples a walk run trains for when no budget is given: where walk met its targets, about
+/// 4½ minutes on two cores (docs/learning.md, row 28).
+pub const WALK_SAMPLES: u64 = 1_600_000;
+
+/// The budget `stride train` gives a run of `motion` (a name or a clip path) when neither its
+/// configuration file nor a flag sets one: walk learns in a quarter of jog's and run's samples.
+pub fn default_budget(motion: &str) -> amp::Budget {
+    let samples = if motion == "walk" {
+        WALK_SAMPLES
+    } else {
+        DEFAULT_SAMPLES
+    };
+    amp::Budget::Samples(samples)
+}
+
 impl Default for RunConfig {
     /// What learns best on a 2-core CPU (see `configs/default.toml`, which lists the same
     /// values with their documentation).
@@ -306,17 +321,17 @@ impl RunConfig {
         RunConfig::from_toml(&text, &path.display().to_string())
     }
 
-    /// Whether the configuration file sets `[run] scheme` (read after [`RunConfig::from_file`]
-    /// has accepted it).
-    pub fn file_sets_scheme(path: &Path) -> anyhow::Result<bool> {
+    /// Whether the configuration file sets `key` in `[section]` (read after
+    /// [`RunConfig::from_file`] has accepted it), e.g. `("run", "scheme")`.
+    pub fn file_sets(path: &Path, section: &str, key: &str) -> anyhow::Result<bool> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
         let table: toml::Table =
             toml::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
         Ok(table
-            .get("run")
+            .get(section)
             .and_then(toml::Value::as_table)
-            .is_some_and(|run| run.contains_key("scheme")))
+            .is_some_and(|values| values.contains_key(key)))
     }
 
     /// A run directory's `config.toml`. Every key of the run's own version is in it; a key

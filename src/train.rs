@@ -42,16 +42,20 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
 /// The configuration of a new run: defaults, then `--config`, then flags; and whether the
 /// scheme was chosen (by a flag or the file) rather than left at its default.
 fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
-    let (mut config, file_sets_scheme) = match &args.config {
+    let (mut config, file_sets_scheme, file_sets_budget) = match &args.config {
         Some(path) => (
             RunConfig::from_file(path)?,
-            RunConfig::file_sets_scheme(path)?,
+            RunConfig::file_sets(path, "run", "scheme")?,
+            RunConfig::file_sets(path, "train", "budget")?,
         ),
-        None => (RunConfig::default(), false),
+        None => (RunConfig::default(), false, false),
     };
     let scheme_chosen = file_sets_scheme || args.scheme.is_some();
     if let Some(motion) = &args.motion {
         config.run.motion = motion.clone();
+    }
+    if !file_sets_budget {
+        config.train.budget = crate::config::default_budget(&config.run.motion);
     }
     // A clip or dataset file is recorded by its absolute path, so that `--resume`, `eval` and
     // Slurm's tasks find it from any working directory.
@@ -629,6 +633,53 @@ mod tests {
             stamp.starts_with("20") && stamp.as_bytes()[8] == b'-',
             "{stamp}"
         );
+    }
+
+    fn configured(argv: &[&str]) -> RunConfig {
+        use clap::Parser as _;
+        let cli = crate::cli::Cli::try_parse_from(argv).unwrap();
+        match cli.command {
+            crate::cli::Command::Train(args) => configure(&args).unwrap().0,
+            _ => panic!("not parsed as `train`"),
+        }
+    }
+
+    #[test]
+    fn the_budget_without_one_given_is_the_motions() {
+        use amp::Budget;
+        let budget = |argv: &[&str]| configured(argv).train.budget;
+        assert_eq!(
+            budget(&["stride", "train", "--motion", "walk"]),
+            Budget::Samples(1_600_000)
+        );
+        assert_eq!(
+            budget(&["stride", "train", "--motion", "run"]),
+            Budget::Samples(6_000_000)
+        );
+        // A flag wins.
+        assert_eq!(
+            budget(&["stride", "train", "--motion", "walk", "--iterations", "7"]),
+            Budget::Iterations(7)
+        );
+        // So does a budget in the configuration file, whatever the motion.
+        let dir = std::env::temp_dir().join(format!("stride-budget-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("budget.toml");
+        std::fs::write(&file, "[train]\nbudget = { samples = 12345 }\n").unwrap();
+        let file = file.to_str().unwrap();
+        assert_eq!(
+            budget(&["stride", "train", "--motion", "walk", "--config", file]),
+            Budget::Samples(12345)
+        );
+        // A file that sets other things leaves the motion's budget.
+        std::fs::write(dir.join("other.toml"), "[run]\nseed = 3\n").unwrap();
+        let other = dir.join("other.toml");
+        assert_eq!(
+            budget(&["stride", "train", "--config", other.to_str().unwrap()]),
+            Budget::Samples(1_600_000),
+            "the default motion is walk"
+        );
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]
