@@ -70,8 +70,8 @@ pub struct EnvSection {
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
-/// policy, which sees where the clip's root is, learns to stay on its line (without it, two
-/// of three walk seeds ended 1.1–1.9 m off per 10 m; docs/learning.md row 28).
+/// policy, which sees where the clip's root is, learns to stay on its line (without it, three
+/// of four walk seeds and both run seeds drifted 1.1–1.9 m per 10 m; docs/learning.md row 28).
 const DEFAULT_MAX_ROOT_DISTANCE: f64 = 1.0;
 
 impl Default for EnvSection {

@@ -739,8 +739,8 @@ fn bad_input_is_refused_with_exit_2_and_leaves_runs_alone() {
 /// from 31.9 to 54.7 policy steps between iterations 1–20 and 281–300, falls per iteration
 /// (strays from the clip's root included) went from 31.2 to 18.6 and the task reward from
 /// 0.681 to 0.781, with the pose error at 0.14 rad (the actions are corrections to the
-/// clip). With learning broken (e.g. a policy
-/// that does not change), episodes stay near 32 steps.
+/// clip). With learning broken (e.g. a policy that does not change), episodes stay near 32
+/// steps.
 #[test]
 fn the_default_configuration_learns_to_walk() {
     let root = scratch("learn");
