@@ -170,8 +170,10 @@ fn measure(
 }
 
 /// Milliseconds of one forward pass of the policy network (`OBS_DIM → hidden → ACTION_DIM`)
-/// over `rows` observations, host to host as the rollout runs it: median of 200.
-fn inference_ms(hidden: &[usize], rows: usize) -> f64 {
+/// over `rows` observations, host to host: median of 200. `rollout` runs it as the rollout
+/// does (`InferenceMlp`, weight rows padded); otherwise it is `Mlp::forward` on the weights as
+/// trained.
+fn inference_ms(hidden: &[usize], rows: usize, rollout: bool) -> f64 {
     use burn::tensor::{Device, Tensor, TensorData};
     let device = Device::flex();
     let mut rng = amp::rng::seeded(1);
@@ -183,20 +185,23 @@ fn inference_ms(hidden: &[usize], rows: usize) -> f64 {
         &mut rng,
         &device,
     );
+    let padded = amp::nets::InferenceMlp::new(&net);
     let input: Vec<f32> = (0..rows * sim::env::OBS_DIM)
         .map(|i| (i % 13) as f32 * 0.1 - 0.6)
         .collect();
     let mut times: Vec<f64> = (0..200)
         .map(|_| {
             let start = Instant::now();
-            let x: Tensor<2> = Tensor::from_data(
-                TensorData::new(input.clone(), [rows, sim::env::OBS_DIM]),
-                &device,
-            );
-            let out = net.forward(x).into_data();
-            let elapsed = start.elapsed().as_secs_f64();
-            std::hint::black_box(out);
-            elapsed
+            if rollout {
+                std::hint::black_box(padded.forward_host(&input, rows));
+            } else {
+                let x: Tensor<2> = Tensor::from_data(
+                    TensorData::new(input.clone(), [rows, sim::env::OBS_DIM]),
+                    &device,
+                );
+                std::hint::black_box(net.forward(x).into_data());
+            }
+            start.elapsed().as_secs_f64()
         })
         .collect();
     times.sort_by(f64::total_cmp);
@@ -257,18 +262,28 @@ fn main() {
     println!(
         "burn-flex matmul ceiling: [1024, 1024]×[1024, 1024] {matmul_1024:.1} GFLOP/s, [256, 1024]×[1024, 1024] {matmul_256:.1} GFLOP/s"
     );
-    let inference = |hidden: &[usize]| {
-        let (a, b) = (inference_ms(hidden, 32), inference_ms(hidden, 64));
-        format!(
-            "{}×{} 32 rows {a:.3} ms, 64 rows {b:.3} ms",
-            hidden.len(),
-            hidden[0]
-        )
+    // [net][rollout?][32 rows, 64 rows]
+    let nets: [&[usize]; 2] = [&[256, 256], &[1024, 1024]];
+    let ms = nets.map(|hidden| {
+        [false, true].map(|rollout| [32, 64].map(|rows| inference_ms(hidden, rows, rollout)))
+    });
+    let line = |rollout: usize| {
+        let [small, big] = [0, 1].map(|net| {
+            let [a, b] = ms[net][rollout];
+            format!(
+                "{}×{} 32 rows {a:.3} ms, 64 rows {b:.3} ms",
+                nets[net].len(),
+                nets[net][0]
+            )
+        });
+        format!("{small}; {big}")
     };
+    println!("policy inference, one forward pass: {}", line(1));
     println!(
-        "policy inference, one forward pass: {}; {}",
-        inference(&[256, 256]),
-        inference(&[1024, 1024])
+        "  on the weights as trained (rows unpadded): {}; padded rows are {:.2}× and {:.2}× as fast at 32 rows",
+        line(0),
+        ms[0][0][0] / ms[0][1][0],
+        ms[1][0][0] / ms[1][1][0]
     );
     if threads > 1 {
         thread_scaling(&humanoid, &clip, iterations, threads, ceiling);

@@ -3,12 +3,9 @@
 //! positions ([`VecEnv::root_positions`]), by how far each episode travelled and how far it
 //! strayed sideways from the reference's path ([`RootPath`], [`PathFigures`]).
 
-use burn::module::Module;
-use burn::tensor::Device;
-
 use crate::disc::style_reward;
 use crate::env::{Done, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
-use crate::nets::forward_host;
+use crate::nets::InferenceMlp;
 use crate::trainer::{Dims, TrainError, Trainer};
 
 /// The outcome of [`Trainer::evaluate`]. Per-step means are over the steps of the counted
@@ -199,9 +196,8 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         }
         let n = dims.num_envs;
         let n_extra = dims.extra_metrics.len();
-        let device = Device::flex();
-        let actor = self.learners.actor.mean.valid();
-        let disc = self.learners.disc.valid();
+        let actor = InferenceMlp::new(&self.learners.actor.mean);
+        let disc = InferenceMlp::new(&self.learners.disc);
         let mut obs = vec![0.0f32; n * dims.obs_dim];
         env.reset(&mut obs)?;
         let mut buffers = StepBuffers::new(env);
@@ -239,13 +235,10 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         while report.episodes < episodes && step < max_steps {
             step += 1;
             let x = self.learners.obs_norm.normalize(&obs);
-            let actions = forward_host(&actor, &x, n, &device);
+            let actions = actor.forward_host(&x, n);
             env.step(&actions, &mut buffers)?;
             let amp = self.learners.amp_norm.normalize(&buffers.amp_obs);
-            let style = style_reward(
-                &forward_host(&disc, &amp, n, &device),
-                self.config.style_reward,
-            );
+            let style = style_reward(&disc.forward_host(&amp, n), self.config.style_reward);
             for e in 0..n {
                 let r = &mut running[e];
                 r.steps += 1;

@@ -6,6 +6,7 @@
 use burn::module::{Module, Param};
 use burn::nn::Linear;
 use burn::tensor::activation::relu;
+use burn::tensor::module;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, RngExt};
 
@@ -187,22 +188,88 @@ pub(crate) fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device)
     Tensor::from_data(TensorData::new(data, [rows, cols]), device)
 }
 
-/// Runs `net` on `rows` host rows of `input` in chunks, without autodiff.
-pub(crate) fn forward_host(net: &Mlp, input: &[f32], rows: usize, device: &Device) -> Vec<f32> {
-    const CHUNK: usize = 4096;
-    let cols = net.input_dim();
-    let mut out = Vec::with_capacity(rows * net.output_dim());
-    let mut start = 0;
-    while start < rows {
-        let end = (start + CHUNK).min(rows);
-        let x = tensor2(
-            input[start * cols..end * cols].to_vec(),
-            end - start,
-            cols,
-            device,
-        );
-        out.extend(to_vec(net.forward(x)));
-        start = end;
+/// Floats of padding at the end of each weight row in [`InferenceMlp`]: one cache line.
+const ROW_PADDING: usize = 16;
+
+/// The narrowest layer whose weight rows [`InferenceMlp`] pads. Narrower rows gain nothing
+/// (an output of 28 runs at the same rate either way), and a one-wide output takes gemm's
+/// matrix–vector path, which rounds differently on a strided view.
+const PADDED_MIN_WIDTH: usize = 256;
+
+/// A network's weights for inference on host rows: without autodiff, and with the rows of its
+/// wide layers padded by one cache line.
+///
+/// A `[in, out]` weight with rows of 1,024 floats puts its rows 4 KiB apart, so a column's
+/// elements all fall in the same L1 cache set, and gemm 0.19 multiplies 32 rows by it 1.6×
+/// (AVX-512) to 2.8× (AVX2) slower than by the same weight with padded rows; rows of 256
+/// floats gain about 6 %. `cargo bench --bench training` prints both. The rollout multiplies
+/// small batches by fixed weights for a whole iteration, so it makes the padded copy once.
+/// The weights are a strided view of the same values, and the products are bit for bit those
+/// of [`Mlp::forward`] (`tests/matmul.rs`).
+pub struct InferenceMlp {
+    /// `(weight [in, out], bias [out])` per layer; wide weights are views with a row stride
+    /// of `out + ROW_PADDING`.
+    layers: Vec<(Tensor<2>, Option<Tensor<1>>)>,
+    device: Device,
+}
+
+impl InferenceMlp {
+    /// A copy of `net`'s current weights.
+    pub fn new(net: &Mlp) -> Self {
+        let device = Device::flex();
+        let layers = net
+            .valid()
+            .layers
+            .iter()
+            .map(|layer| {
+                let weight = layer.weight.val();
+                let [d_in, d_out] = weight.dims();
+                let weight = if d_out >= PADDED_MIN_WIDTH {
+                    let padding = Tensor::zeros([d_in, ROW_PADDING], &device);
+                    Tensor::cat(vec![weight, padding], 1).slice([0..d_in, 0..d_out])
+                } else {
+                    weight
+                };
+                (weight, layer.bias.as_ref().map(|b| b.val()))
+            })
+            .collect();
+        Self { layers, device }
     }
-    out
+
+    /// Width of the input.
+    pub fn input_dim(&self) -> usize {
+        self.layers.first().map_or(0, |(w, _)| w.dims()[0])
+    }
+
+    /// Width of the output.
+    pub fn output_dim(&self) -> usize {
+        self.layers.last().map_or(0, |(w, _)| w.dims()[1])
+    }
+
+    /// The network on `rows` host rows of `input` (`[rows, input]`), in chunks.
+    pub fn forward_host(&self, input: &[f32], rows: usize) -> Vec<f32> {
+        const CHUNK: usize = 4096;
+        let cols = self.input_dim();
+        let last = self.layers.len() - 1;
+        let mut out = Vec::with_capacity(rows * self.output_dim());
+        let mut start = 0;
+        while start < rows {
+            let end = (start + CHUNK).min(rows);
+            let mut h = tensor2(
+                input[start * cols..end * cols].to_vec(),
+                end - start,
+                cols,
+                &self.device,
+            );
+            for (i, (weight, bias)) in self.layers.iter().enumerate() {
+                h = module::linear(h, weight.clone(), bias.clone());
+                if i < last {
+                    h = relu(h);
+                }
+            }
+            out.extend(to_vec(h));
+            start = end;
+        }
+        out
+    }
 }

@@ -4,7 +4,6 @@
 use std::time::Instant;
 
 use balancer::{Balancer, IterationRewards, mix};
-use burn::module::Module;
 use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::Device;
 use rand::Rng;
@@ -15,7 +14,7 @@ use crate::cpu_time::process_cpu_seconds;
 use crate::disc::{DiscLearner, Replay, style_reward};
 use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
 use crate::metrics::IterationMetrics;
-use crate::nets::{Actor, Mlp, forward_host};
+use crate::nets::{Actor, InferenceMlp, Mlp};
 use crate::normalizer::Normalizer;
 use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae, log_prob_of_noise};
 use crate::rng::{TrainRng, fill_standard_normal, seeded};
@@ -336,21 +335,21 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     pub fn mean_actions(&self, obs: &[f32]) -> Vec<f32> {
         let rows = obs.len() / self.dims.obs_dim;
         let x = self.learners.obs_norm.normalize(obs);
-        forward_host(&self.learners.actor.mean.valid(), &x, rows, &Device::flex())
+        InferenceMlp::new(&self.learners.actor.mean).forward_host(&x, rows)
     }
 
     /// The value function on raw observations.
     pub fn values(&self, obs: &[f32]) -> Vec<f32> {
         let rows = obs.len() / self.dims.obs_dim;
         let x = self.learners.obs_norm.normalize(obs);
-        forward_host(&self.learners.critic.valid(), &x, rows, &Device::flex())
+        InferenceMlp::new(&self.learners.critic).forward_host(&x, rows)
     }
 
     /// Discriminator logits of raw AMP observations (`[rows, amp_obs_dim]`).
     pub fn disc_logits(&self, amp_obs: &[f32]) -> Vec<f32> {
         let rows = amp_obs.len() / self.dims.amp_obs_dim;
         let x = self.learners.amp_norm.normalize(amp_obs);
-        forward_host(&self.learners.disc.valid(), &x, rows, &Device::flex())
+        InferenceMlp::new(&self.learners.disc).forward_host(&x, rows)
     }
 
     /// Style rewards of raw AMP observations.
@@ -439,7 +438,6 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let steps = self.config.steps_per_env;
         let rows = n * steps;
         let progress = self.progress();
-        let inference_device = Device::flex();
         let mut time_sim = 0.0;
         let mut time_inference = 0.0;
         let mut cpu_sim = 0.0;
@@ -448,8 +446,8 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         // ---- rollout (no autodiff) ----
         let t = Instant::now();
         let cpu = process_cpu_seconds();
-        let actor = self.learners.actor.mean.valid();
-        let critic = self.learners.critic.valid();
+        let actor = InferenceMlp::new(&self.learners.actor.mean);
+        let critic = InferenceMlp::new(&self.learners.critic);
         let log_std = current_log_std(&self.learners.actor, action_dim, &self.config);
         let std: Vec<f32> = log_std.iter().map(|s| s.exp()).collect();
         time_inference += t.elapsed().as_secs_f64();
@@ -480,10 +478,8 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             self.learners.obs_norm.normalize_in_place(x);
             // Actor and critic side by side: at this batch each pass runs on one thread.
             let x: &[f32] = x;
-            let (mean, value) = rayon::join(
-                || forward_host(&actor, x, n, &inference_device),
-                || forward_host(&critic, x, n, &inference_device),
-            );
+            let (mean, value) =
+                rayon::join(|| actor.forward_host(x, n), || critic.forward_host(x, n));
             fill_standard_normal(&mut self.rng, &mut noise);
             let actions = &mut actions_buf[base * action_dim..(base + n) * action_dim];
             for e in 0..n {
@@ -543,20 +539,15 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let mut terminal_values = vec![0.0f32; rows];
         if !timeout_rows.is_empty() {
             self.learners.obs_norm.normalize_in_place(&mut timeout_obs);
-            let v = forward_host(&critic, &timeout_obs, timeout_rows.len(), &inference_device);
+            let v = critic.forward_host(&timeout_obs, timeout_rows.len());
             for (&row, value) in timeout_rows.iter().zip(v) {
                 terminal_values[row] = value;
             }
         }
         let last_obs = self.learners.obs_norm.normalize(&self.obs);
-        let last_values = forward_host(&critic, &last_obs, n, &inference_device);
+        let last_values = critic.forward_host(&last_obs, n);
         let amp_normalized = self.learners.amp_norm.normalize(&amp_buf);
-        let logits = forward_host(
-            &self.learners.disc.valid(),
-            &amp_normalized,
-            rows,
-            &inference_device,
-        );
+        let logits = InferenceMlp::new(&self.learners.disc).forward_host(&amp_normalized, rows);
         let style = style_reward(&logits, self.config.style_reward);
         time_inference += t.elapsed().as_secs_f64();
         cpu_inference += process_cpu_seconds() - cpu;

@@ -3,7 +3,10 @@
 //! and `xᵀ·g`, through transposed views), at the rollout's, the minibatches' and odd row
 //! counts (kernel tails). It checks whichever kernels this build dispatches to (gemm's AVX2
 //! and FMA ones, or its AVX-512 ones with burn's `x86-v4` feature on a CPU that has them).
+//! The rollout's inference on padded weight rows is checked against the plain network.
 
+use amp::nets::{InferenceMlp, Mlp};
+use amp::rng::seeded;
 use burn::tensor::{Device, Tensor, TensorData};
 
 /// `len` numbers in [−1, 1) from a fixed linear congruential sequence.
@@ -130,4 +133,42 @@ fn the_reference_catches_a_wrong_product() {
     assert!(worst_error(&product, &exact) > 5e-5);
     product[40] = f32::NAN;
     assert!(worst_error(&product, &exact).is_infinite());
+}
+
+#[test]
+fn inference_on_padded_weight_rows_repeats_the_network_bit_for_bit() {
+    // The rollout runs its networks through `InferenceMlp`, whose weights are strided views
+    // with padded rows. Its outputs must be exactly `Mlp::forward`'s, or a seeded run would
+    // change with it: the rollout's batch, the bootstrap's odd row counts, and more rows than
+    // one of its chunks.
+    let device = Device::flex();
+    for (hidden, output) in [
+        (vec![256, 256], 28),
+        (vec![1024, 1024], 28),
+        (vec![1024, 512], 1),
+    ] {
+        let net = Mlp::new(229, &hidden, output, 0.5, &mut seeded(3), &device);
+        let padded = InferenceMlp::new(&net);
+        assert_eq!((padded.input_dim(), padded.output_dim()), (229, output));
+        let rows_to_check: &[usize] = if hidden[0] == 1024 {
+            &[1, 32, 33]
+        } else {
+            &[1, 7, 32, 4100]
+        };
+        for &rows in rows_to_check {
+            let x = values(rows * 229, rows as u64);
+            let plain = host(net.forward(tensor(&x, rows, 229, &device)));
+            let fast = padded.forward_host(&x, rows);
+            assert_eq!(fast.len(), rows * output);
+            let differing = plain
+                .iter()
+                .zip(&fast)
+                .filter(|(a, b)| a.to_bits() != b.to_bits())
+                .count();
+            assert_eq!(
+                differing, 0,
+                "{hidden:?}, {rows} rows: {differing} outputs differ"
+            );
+        }
+    }
 }
