@@ -91,9 +91,15 @@ fn matrix_products_match_an_f64_reference_on_the_training_shapes() {
     let row_counts = [1, 7, 16, 32, 33, 255, 256, 1024];
     // f32 sums of k terms: the worst case grows like k·ε; these shapes sum at most 1024.
     const TOLERANCE: f64 = 1e-5;
+    // The largest product checked, in multiply-adds. CI also runs this test under an emulated
+    // CPU without AVX-512, where a smaller limit keeps it to a minute.
+    let max_work: usize = std::env::var("STRIDE_MATMUL_MAX_WORK")
+        .ok()
+        .map(|v| v.parse().expect("STRIDE_MATMUL_MAX_WORK: a number of multiply-adds"))
+        .unwrap_or(64 << 20);
     for &(k, n) in &layers {
         for &m in &row_counts {
-            if m * k * n > 64 << 20 {
+            if m * k * n > max_work {
                 continue;
             }
             let x = values(m * k, (m * 7 + k) as u64);

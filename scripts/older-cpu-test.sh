@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# stride's kernels pick their instruction set at run time (burn-flex's elementwise kernels
+# through macerator, the matrix products through gemm), so one binary built on any x86_64
+# machine must run on CPUs without AVX-512, or without AVX2, too. This runs the matmul test
+# and a short training run under QEMU's user-mode emulation of two such CPUs: Haswell (AVX2
+# and FMA, no AVX-512) and Nehalem (SSE4.2 only). An instruction the emulated CPU lacks stops
+# the program with SIGILL.
+# Usage: scripts/older-cpu-test.sh [path/to/stride]   (default target/release/stride)
+# Installs qemu-user with apt if it is missing (run as root). Skips on other architectures.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ "$(uname -m)" != x86_64 ]; then
+  echo "older-cpu-test: not an x86_64 machine, skipped"
+  exit 0
+fi
+stride="$(realpath "${1:-target/release/stride}")"
+[ -x "$stride" ] || { echo "older-cpu-test: no stride binary at $stride (cargo build --release)" >&2; exit 1; }
+if ! command -v qemu-x86_64 >/dev/null; then
+  echo "installing qemu-user"
+  apt-get update -qq && apt-get install -y -qq qemu-user >/dev/null
+fi
+
+# The test binary cargo built for `cargo test --release` (built again if it is missing).
+matmul="$(cargo test --release --locked -p amp --test matmul --no-run --message-format=json 2>/dev/null |
+  python3 -c 'import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "matmul" and m.get("executable"):
+        print(m["executable"])')"
+[ -x "$matmul" ] || { echo "older-cpu-test: cargo did not report the matmul test binary" >&2; exit 1; }
+
+# QEMU warns about each feature of the CPU model that it cannot emulate and that nothing here
+# uses (pcid, x2apic, …); those lines are dropped.
+emulate() {
+  local cpu="$1"
+  shift
+  qemu-x86_64 -cpu "$cpu" "$@" 2> >(grep -v "TCG doesn't support requested feature" >&2)
+}
+
+work="$(mktemp -d /tmp/stride-older-cpu.XXXXXX)"
+trap 'rm -rf "$work"' EXIT
+for cpu in Haswell Nehalem; do
+  echo "older-cpu-test: matrix products on an emulated $cpu"
+  # Products up to 1M multiply-adds: every layout and kernel tail, in seconds under emulation.
+  STRIDE_MATMUL_MAX_WORK=1000000 emulate "$cpu" "$matmul" --exact \
+    matrix_products_match_an_f64_reference_on_the_training_shapes
+done
+echo "older-cpu-test: two training iterations on an emulated Haswell"
+LD_LIBRARY_PATH="$(pwd)/target/mujoco/lib" emulate Haswell "$stride" train --motion jog \
+  --config configs/quick.toml --iterations 2 --quiet --out "$work/run"
+[ -f "$work/run/checkpoint.ckpt" ] || { echo "older-cpu-test: the emulated run wrote no checkpoint" >&2; exit 1; }
+echo "older-cpu-test: passed"
