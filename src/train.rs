@@ -324,40 +324,46 @@ impl Setup {
         let mut failure = None;
         let started = Instant::now();
         let mut bounds_chosen = trainer.balancer().bounds_chosen();
-        trainer
-            .train(|trainer, m| {
-                let iteration = trainer.iterations_done();
-                let last = trainer.is_done();
-                if !bounds_chosen && trainer.balancer().bounds_chosen() {
-                    bounds_chosen = true;
-                    let bounds = trainer.balancer().bounds();
-                    eprintln!(
-                        "stride: α's bounds chosen at iteration {iteration}: [{:.3}, {:.3}]",
-                        bounds.min, bounds.max
-                    );
+        let mut writer = CheckpointWriter::default();
+        let trained = trainer.train(|trainer, m| {
+            let iteration = trainer.iterations_done();
+            let last = trainer.is_done();
+            if !bounds_chosen && trainer.balancer().bounds_chosen() {
+                bounds_chosen = true;
+                let bounds = trainer.balancer().bounds();
+                eprintln!(
+                    "stride: α's bounds chosen at iteration {iteration}: [{:.3}, {:.3}]",
+                    bounds.min, bounds.max
+                );
+            }
+            if iteration % self.config.run.log_every == 0 || last {
+                if let Err(e) = metrics.append(m) {
+                    failure = Some(e);
+                    return false;
                 }
-                if iteration % self.config.run.log_every == 0 || last {
-                    if let Err(e) = metrics.append(m) {
-                        failure = Some(e);
-                        return false;
-                    }
-                    progress.log(trainer, m);
+                progress.log(trainer, m);
+            }
+            progress.tick(trainer, m);
+            if iteration % self.config.run.checkpoint_every == 0 && !last {
+                let written = trainer
+                    .checkpoint()
+                    .and_then(|taken| writer.start(taken, &checkpoint));
+                if let Err(e) = written {
+                    failure = Some(e.into());
+                    return false;
                 }
-                progress.tick(trainer, m);
-                if iteration % self.config.run.checkpoint_every == 0 && !last {
-                    if let Err(e) = trainer.save_checkpoint(&checkpoint) {
-                        failure = Some(e.into());
-                        return false;
-                    }
-                    redraw_curves(dir);
-                }
-                !INTERRUPTED.load(Ordering::SeqCst)
-            })
-            .context("training")?;
+                redraw_curves(dir);
+            }
+            !INTERRUPTED.load(Ordering::SeqCst)
+        });
+        // The last periodic checkpoint is on disk before anything else happens.
+        let written = writer.finish();
+        trained.context("training")?;
         progress.finish();
         if let Some(e) = failure {
             return Err(e);
         }
+        written.context("writing a checkpoint")?;
         trainer
             .save_checkpoint(&checkpoint)
             .context("writing the final checkpoint")?;
@@ -380,6 +386,38 @@ impl Setup {
                 dir.display()
             );
             Ok(Outcome::Interrupted)
+        }
+    }
+}
+
+/// Writes periodic checkpoints on a thread of their own, one at a time, so that training goes
+/// on while the file reaches the disk (most of a default run's is its 84 MB replay buffer). A
+/// failed write is reported when the next one starts or at [`CheckpointWriter::finish`].
+#[derive(Default)]
+struct CheckpointWriter {
+    pending: Option<std::thread::JoinHandle<Result<(), amp::CheckpointError>>>,
+}
+
+impl CheckpointWriter {
+    /// Waits for the previous write, then starts writing `checkpoint` to `path`.
+    fn start(
+        &mut self,
+        checkpoint: amp::Checkpoint,
+        path: &Path,
+    ) -> Result<(), amp::CheckpointError> {
+        self.finish()?;
+        let path = path.to_owned();
+        self.pending = Some(std::thread::spawn(move || checkpoint.write(path)));
+        Ok(())
+    }
+
+    /// Waits for the write in progress, if any, and returns how it went.
+    fn finish(&mut self) -> Result<(), amp::CheckpointError> {
+        match self.pending.take() {
+            Some(write) => write
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+            None => Ok(()),
         }
     }
 }

@@ -93,8 +93,10 @@ struct State {
     env_snapshot: bool,
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+/// FNV-1a 64's starting value; [`fnv1a`] continues a hash over the next bytes.
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+fn fnv1a(mut hash: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         hash ^= u64::from(b);
         hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
@@ -115,20 +117,29 @@ fn bytes_f32(bytes: &[u8]) -> Option<Vec<f32>> {
     })
 }
 
-/// Writes `sections` as one checkpoint file, atomically.
+/// Writes `sections` as one checkpoint file, atomically. The pieces go to the file as they
+/// are, the checksum computed on the way, so no copy of the whole file is made.
 fn write_file(path: &Path, sections: &[(&str, Vec<u8>)]) -> Result<(), CheckpointError> {
-    let mut out = Vec::new();
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&(sections.len() as u32).to_le_bytes());
-    for (name, data) in sections {
-        out.extend_from_slice(&(name.len() as u32).to_le_bytes());
-        out.extend_from_slice(name.as_bytes());
-        out.extend_from_slice(&(data.len() as u64).to_le_bytes());
-        out.extend_from_slice(data);
+    let version = FORMAT_VERSION.to_le_bytes();
+    let count = (sections.len() as u32).to_le_bytes();
+    let lengths: Vec<([u8; 4], [u8; 8])> = sections
+        .iter()
+        .map(|(name, data)| {
+            (
+                (name.len() as u32).to_le_bytes(),
+                (data.len() as u64).to_le_bytes(),
+            )
+        })
+        .collect();
+    let mut pieces: Vec<&[u8]> = vec![MAGIC, &version, &count];
+    for ((name, data), (name_len, data_len)) in sections.iter().zip(&lengths) {
+        pieces.extend([&name_len[..], name.as_bytes(), &data_len[..], data]);
     }
-    let checksum = fnv1a(&out);
-    out.extend_from_slice(&checksum.to_le_bytes());
+    let checksum = pieces
+        .iter()
+        .fold(FNV_OFFSET, |hash, piece| fnv1a(hash, piece))
+        .to_le_bytes();
+    pieces.push(&checksum);
 
     let io = |source| CheckpointError::Io {
         path: path.to_owned(),
@@ -140,8 +151,11 @@ fn write_file(path: &Path, sections: &[(&str, Vec<u8>)]) -> Result<(), Checkpoin
         .unwrap_or_else(|| "checkpoint".into());
     let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
     let result = (|| {
-        let mut file = fs::File::create(&tmp)?;
-        file.write_all(&out)?;
+        let mut file = std::io::BufWriter::new(fs::File::create(&tmp)?);
+        for piece in &pieces {
+            file.write_all(piece)?;
+        }
+        let file = file.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
         fs::rename(&tmp, path)
     })();
@@ -182,7 +196,7 @@ fn read_file(path: &Path) -> Result<Vec<(String, Vec<u8>)>, CheckpointError> {
     }
     let (body, tail) = bytes.split_at(bytes.len() - 8);
     let stored = u64::from_le_bytes(tail.try_into().map_err(|_| corrupted("no checksum"))?);
-    if fnv1a(body) != stored {
+    if fnv1a(FNV_OFFSET, body) != stored {
         return Err(corrupted("checksum mismatch (truncated or damaged file)"));
     }
     let mut cursor = Cursor {
@@ -255,14 +269,44 @@ fn optim_bytes(
         })
 }
 
+/// A trainer's state taken by [`Trainer::checkpoint`], to be written to a file.
+///
+/// Taking it is quick (copies in memory); writing it is the slow part (a default run's holds
+/// its replay buffer, 84 MB once full, and `cargo bench --bench training` times both), so a
+/// caller can write it on another thread while training goes on.
+pub struct Checkpoint {
+    sections: Vec<(&'static str, Vec<u8>)>,
+}
+
+impl Checkpoint {
+    /// Writes the checkpoint to `path`, atomically (a temporary sibling, flushed to disk, then
+    /// renamed into place).
+    ///
+    /// # Errors
+    ///
+    /// The file cannot be written.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<(), CheckpointError> {
+        write_file(path.as_ref(), &self.sections)
+    }
+}
+
 impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
-    /// Writes a checkpoint to `path` (atomically: a temporary sibling, then a rename).
+    /// Writes a checkpoint to `path` (atomically: a temporary sibling, then a rename):
+    /// [`Trainer::checkpoint`], then [`Checkpoint::write`].
     ///
     /// # Errors
     ///
     /// The file cannot be written, or a network or optimiser cannot be serialised.
     pub fn save_checkpoint(&self, path: impl AsRef<Path>) -> Result<(), CheckpointError> {
-        let path = path.as_ref();
+        self.checkpoint()?.write(path)
+    }
+
+    /// Everything a resumed run needs, in memory.
+    ///
+    /// # Errors
+    ///
+    /// A network or optimiser cannot be serialised.
+    pub fn checkpoint(&self) -> Result<Checkpoint, CheckpointError> {
         let l = &self.learners;
         let snapshot = self.env.snapshot();
         let (replay_data, replay_head) = l.replay.parts();
@@ -282,7 +326,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             what: "trainer state",
             message: e.to_string(),
         })?;
-        let mut sections: Vec<(&str, Vec<u8>)> = vec![
+        let mut sections: Vec<(&'static str, Vec<u8>)> = vec![
             ("state", state_json),
             ("obs", f32_bytes(&self.obs)),
             ("replay", f32_bytes(replay_data)),
@@ -305,7 +349,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         if let Some(snapshot) = snapshot {
             sections.push(("env", snapshot));
         }
-        write_file(path, &sections)
+        Ok(Checkpoint { sections })
     }
 
     /// Rebuilds a trainer from a checkpoint written by [`Trainer::save_checkpoint`], around

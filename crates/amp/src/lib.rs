@@ -81,7 +81,7 @@ pub mod ppo;
 pub mod rng;
 pub mod trainer;
 
-pub use checkpoint::CheckpointError;
+pub use checkpoint::{Checkpoint, CheckpointError};
 pub use clip::{clip_global_grad_norm, global_grad_norm};
 pub use config::{Budget, ConfigError, StyleReward, TrainConfig};
 pub use env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv};

@@ -95,7 +95,10 @@ fn matrix_products_match_an_f64_reference_on_the_training_shapes() {
     // CPU without AVX-512, where a smaller limit keeps it to a minute.
     let max_work: usize = std::env::var("STRIDE_MATMUL_MAX_WORK")
         .ok()
-        .map(|v| v.parse().expect("STRIDE_MATMUL_MAX_WORK: a number of multiply-adds"))
+        .map(|v| {
+            v.parse()
+                .expect("STRIDE_MATMUL_MAX_WORK: a number of multiply-adds")
+        })
         .unwrap_or(64 << 20);
     for &(k, n) in &layers {
         for &m in &row_counts {
