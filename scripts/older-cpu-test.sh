@@ -5,8 +5,10 @@
 # and a short training run under QEMU's user-mode emulation of two such CPUs: Haswell (AVX2
 # and FMA, no AVX-512) and Nehalem (SSE4.2 only). An instruction the emulated CPU lacks stops
 # the program with SIGILL.
-# Usage: scripts/older-cpu-test.sh [path/to/stride]   (default target/release/stride)
-# Installs qemu-user with apt if it is missing (run as root). Skips on other architectures.
+# With `--features avx512` it checks the build with gemm's AVX-512 products compiled in.
+# Usage: scripts/older-cpu-test.sh [--features avx512]
+# Builds what it runs (cargo build --release). Installs qemu-user with apt if it is missing
+# (run as root). Skips on other architectures.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,21 +16,34 @@ if [ "$(uname -m)" != x86_64 ]; then
   echo "older-cpu-test: not an x86_64 machine, skipped"
   exit 0
 fi
-stride="$(realpath "${1:-target/release/stride}")"
-[ -x "$stride" ] || { echo "older-cpu-test: no stride binary at $stride (cargo build --release)" >&2; exit 1; }
+features=()
+case "${1:-}" in
+  "") ;;
+  --features) features=(--features "${2:?--features needs a list}") ;;
+  *) echo "usage: $0 [--features LIST]" >&2; exit 2 ;;
+esac
 if ! command -v qemu-x86_64 >/dev/null; then
   echo "installing qemu-user"
   apt-get update -qq && apt-get install -y -qq qemu-user >/dev/null
 fi
 
-# The test binary cargo built for `cargo test --release` (built again if it is missing).
-matmul="$(cargo test --release --locked -p amp --test matmul --no-run --message-format=json 2>/dev/null |
-  python3 -c 'import json, sys
+# The binaries of this build, as cargo reports them.
+executable() { # target name, then cargo's arguments
+  local name="$1"
+  shift
+  cargo "$@" --release --locked "${features[@]}" --message-format=json |
+    python3 -c 'import json, sys
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "matmul" and m.get("executable"):
-        print(m["executable"])')"
-[ -x "$matmul" ] || { echo "older-cpu-test: cargo did not report the matmul test binary" >&2; exit 1; }
+    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == sys.argv[1] and m.get("executable"):
+        print(m["executable"])' "$name"
+}
+echo "older-cpu-test: building${features[*]:+ with ${features[*]}}"
+stride="$(executable stride build --bin stride)"
+matmul="$(executable matmul test -p amp --test matmul --no-run)"
+for binary in "$stride" "$matmul"; do
+  [ -x "$binary" ] || { echo "older-cpu-test: cargo did not report both binaries" >&2; exit 1; }
+done
 
 # QEMU warns about each feature of the CPU model that it cannot emulate and that nothing here
 # uses (pcid, x2apic, …); those lines are dropped.
@@ -40,6 +55,8 @@ emulate() {
 
 work="$(mktemp -d /tmp/stride-older-cpu.XXXXXX)"
 trap 'rm -rf "$work"' EXIT
+echo "older-cpu-test: matrix products on this CPU"
+"$matmul" --exact matrix_products_match_an_f64_reference_on_the_training_shapes
 for cpu in Haswell Nehalem; do
   echo "older-cpu-test: matrix products on an emulated $cpu"
   # Products up to 1M multiply-adds: every layout and kernel tail, in seconds under emulation.

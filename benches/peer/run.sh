@@ -10,6 +10,7 @@
 #     PEER_SB3_ITERATIONS=N    timed SB3 iterations after the warm-up (default 3)
 #     PEER_SB3_OUTPUT=FILE     reuse a saved benches/peer/sb3.py output instead of running it
 #     PEER_STRIDE_OUTPUT=FILE  reuse a saved `cargo bench --bench training` output
+#     PEER_FEATURES=LIST       build stride's side with these cargo features (e.g. avx512)
 #
 # Both outputs are kept in target/peer/ (sb3.txt, stride.txt). Ratios hold for the machine
 # and the load they were measured under only.
@@ -74,8 +75,10 @@ if [ -n "${PEER_STRIDE_OUTPUT:-}" ]; then
     echo "== stride: reusing $stride_out" >&2
 else
     stride_out="$out/stride.txt"
-    echo "== cargo bench --bench training -- $iterations" >&2
-    (cd "$root" && cargo bench --bench training -- "$iterations") 2>&1 | tee "$stride_out"
+    features=()
+    [ -n "${PEER_FEATURES:-}" ] && features=(--features "$PEER_FEATURES")
+    echo "== cargo bench --bench training ${features[*]} -- $iterations" >&2
+    (cd "$root" && cargo bench --bench training "${features[@]}" -- "$iterations") 2>&1 | tee "$stride_out"
 fi
 
 # --- The table.
@@ -130,6 +133,11 @@ for shape in flex:
     row(f"matmul {shape}, GFLOP/s", flex[shape], peer.get(("gemm", shape)), "GFLOP/s")
 torch_gemm = [peer[("gemm", s)] for s in flex if ("gemm", s) in peer]
 row("matmul best of both shapes", max(flex.values()), max(torch_gemm) if torch_gemm else None, "GFLOP/s")
+# The PPO update's rate against the machine's best matrix product, burn-flex's or torch's.
+update = one(
+    rf"^2×1024, 5 epochs of 256, 4 disc\s.*\n.*ppo update ≈ {NUM} GFLOP/s", stride, "2×1024 update rate"
+)
+row("2×1024 PPO update vs best matmul", float(update.group(1)), max([*flex.values(), *torch_gemm]), "GFLOP/s")
 
 inference = one(
     rf"^policy inference, one forward pass: 2×256 32 rows {NUM} ms, 64 rows {NUM} ms; 2×1024 32 rows {NUM} ms, 64 rows {NUM} ms",
