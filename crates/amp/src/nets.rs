@@ -191,21 +191,21 @@ pub(crate) fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device)
 /// Floats of padding at the end of each weight row in [`InferenceMlp`]: one cache line.
 const ROW_PADDING: usize = 16;
 
-/// The narrowest layer whose weight rows [`InferenceMlp`] pads. Narrower rows gain nothing
-/// (an output of 28 runs at the same rate either way), and a one-wide output takes gemm's
+/// The narrowest layer whose weight rows [`InferenceMlp`] pads: rows of 4 KiB. Narrower rows
+/// gain nothing (256-wide layers ran at 0.87–1.01× padded), and a one-wide output takes gemm's
 /// matrix–vector path, which rounds differently on a strided view.
-const PADDED_MIN_WIDTH: usize = 256;
+const PADDED_MIN_WIDTH: usize = 1024;
 
 /// A network's weights for inference on host rows: without autodiff, and with the rows of its
 /// wide layers padded by one cache line.
 ///
 /// A `[in, out]` weight with rows of 1,024 floats puts its rows 4 KiB apart, so a column's
-/// elements all fall in the same L1 cache set, and gemm 0.19 multiplies 32 rows by it 1.6×
-/// (AVX-512) to 2.8× (AVX2) slower than by the same weight with padded rows; rows of 256
-/// floats gain about 6 %. `cargo bench --bench training` prints both. The rollout multiplies
-/// small batches by fixed weights for a whole iteration, so it makes the padded copy once.
-/// The weights are a strided view of the same values, and the products are bit for bit those
-/// of [`Mlp::forward`] (`tests/matmul.rs`).
+/// elements all fall in the same L1 cache set, and gemm 0.19 multiplies 32 rows by it 1.6–1.9×
+/// (AVX-512) and 2.8–3.8× (AVX2 and FMA) slower than by the same weight with padded rows; a
+/// whole 2×1024 policy runs 1.3–1.4× faster padded (`cargo bench --bench training` prints
+/// it). The rollout multiplies small batches by fixed weights for a whole iteration, so it
+/// makes the padded copy once. The weights are a strided view of the same values, and the products are bit for
+/// bit those of [`Mlp::forward`] (`tests/matmul.rs`).
 pub struct InferenceMlp {
     /// `(weight [in, out], bias [out])` per layer; wide weights are views with a row stride
     /// of `out + ROW_PADDING`.
