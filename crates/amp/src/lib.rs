@@ -29,7 +29,9 @@
 //!
 //! Observations are normalised with running statistics ([`normalizer::Normalizer`]; the
 //! discriminator's over reference and policy samples alike) saved in
-//! checkpoints with everything else ([`Trainer::save_checkpoint`], [`Trainer::load_checkpoint`]).
+//! checkpoints with everything else ([`Trainer::save_checkpoint`], [`Trainer::load_checkpoint`];
+//! [`Trainer::checkpoint`] takes one in memory, to be written on another thread). The rollout
+//! runs the networks through [`nets::InferenceMlp`], a copy laid out for small batches.
 //! [`Trainer::evaluate`] runs episodes with the mean action.
 //!
 //! # Example
