@@ -27,20 +27,29 @@ if ! command -v qemu-x86_64 >/dev/null; then
   apt-get update -qq && apt-get install -y -qq qemu-user >/dev/null
 fi
 
-# The binaries of this build, as cargo reports them.
-executable() { # target name, then cargo's arguments
-  local name="$1"
-  shift
-  cargo "$@" --release --locked "${features[@]}" --message-format=json |
+# The binaries of this build, as cargo reports them: the `stride` program and the matmul test.
+# Without features they are the ones `cargo test --workspace --release` built (nothing
+# rebuilds); with features cargo builds both.
+binaries() {
+  cargo "$@" --release --locked --message-format=json |
     python3 -c 'import json, sys
+found = {}
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == sys.argv[1] and m.get("executable"):
-        print(m["executable"])' "$name"
+    if m.get("reason") != "compiler-artifact" or not m.get("executable"):
+        continue
+    name, test = m["target"]["name"], m["profile"]["test"]
+    if (name, test) in (("stride", False), ("matmul", True)):
+        found[name] = m["executable"]
+print(found.get("stride", ""), found.get("matmul", ""))'
 }
 echo "older-cpu-test: building${features[*]:+ with ${features[*]}}"
-stride="$(executable stride build --bin stride)"
-matmul="$(executable matmul test -p amp --test matmul --no-run)"
+if [ ${#features[@]} -eq 0 ]; then
+  read -r stride matmul < <(binaries test --workspace --no-run)
+else
+  read -r stride _ < <(binaries build --bin stride "${features[@]}")
+  read -r _ matmul < <(binaries test -p amp --test matmul --no-run "${features[@]}")
+fi
 for binary in "$stride" "$matmul"; do
   [ -x "$binary" ] || { echo "older-cpu-test: cargo did not report both binaries" >&2; exit 1; }
 done
