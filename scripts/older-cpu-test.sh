@@ -29,7 +29,8 @@ fi
 
 # The binaries of this build, as cargo reports them: the `stride` program and the matmul test.
 # Without features they are the ones `cargo test --workspace --release` built (nothing
-# rebuilds); with features cargo builds both.
+# rebuilds); with features cargo builds both, for the same two packages so that their
+# dependencies build once.
 binaries() {
   cargo "$@" --release --locked --message-format=json |
     python3 -c 'import json, sys
@@ -47,8 +48,8 @@ echo "older-cpu-test: building${features[*]:+ with ${features[*]}}"
 if [ ${#features[@]} -eq 0 ]; then
   read -r stride matmul < <(binaries test --workspace --no-run)
 else
-  read -r stride _ < <(binaries build --bin stride "${features[@]}")
-  read -r _ matmul < <(binaries test -p amp --test matmul --no-run "${features[@]}")
+  read -r stride _ < <(binaries build -p stride -p amp --bin stride "${features[@]}")
+  read -r _ matmul < <(binaries test -p stride -p amp --test matmul --no-run "${features[@]}")
 fi
 for binary in "$stride" "$matmul"; do
   [ -x "$binary" ] || { echo "older-cpu-test: cargo did not report both binaries" >&2; exit 1; }
