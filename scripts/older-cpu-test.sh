@@ -29,28 +29,28 @@ fi
 
 # The binaries of this build, as cargo reports them: the `stride` program and the matmul test.
 # Without features they are the ones `cargo test --workspace --release` built (nothing
-# rebuilds); with features cargo builds both, for the same two packages so that their
-# dependencies build once.
-binaries() {
+# rebuilds); with features one test build makes both (the `train` tests need the program).
+binary() { # target name, its kind (bin or test), then cargo's arguments
+  local name="$1" kind="$2"
+  shift 2
   cargo "$@" --release --locked --message-format=json |
     python3 -c 'import json, sys
-found = {}
+name, kind = sys.argv[1:3]
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") != "compiler-artifact" or not m.get("executable"):
-        continue
-    name, test = m["target"]["name"], m["profile"]["test"]
-    if (name, test) in (("stride", False), ("matmul", True)):
-        found[name] = m["executable"]
-print(found.get("stride", ""), found.get("matmul", ""))'
+    if (m.get("reason") == "compiler-artifact" and m.get("executable")
+            and m["target"]["name"] == name and kind in m["target"]["kind"]
+            and m["profile"]["test"] == (kind == "test")):
+        print(m["executable"])' "$name" "$kind"
 }
 echo "older-cpu-test: building${features[*]:+ with ${features[*]}}"
 if [ ${#features[@]} -eq 0 ]; then
-  read -r stride matmul < <(binaries test --workspace --no-run)
+  build=(test --workspace --no-run)
 else
-  read -r stride _ < <(binaries build -p stride -p amp --bin stride "${features[@]}")
-  read -r _ matmul < <(binaries test -p stride -p amp --test matmul --no-run "${features[@]}")
+  build=(test -p stride -p amp --test matmul --test train --no-run "${features[@]}")
 fi
+stride="$(binary stride bin "${build[@]}")"
+matmul="$(binary matmul test "${build[@]}")"
 for binary in "$stride" "$matmul"; do
   [ -x "$binary" ] || { echo "older-cpu-test: cargo did not report both binaries" >&2; exit 1; }
 done
