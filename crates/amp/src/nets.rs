@@ -6,7 +6,6 @@
 use burn::module::{Module, Param};
 use burn::nn::Linear;
 use burn::tensor::activation::relu;
-use burn::tensor::module;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, RngExt};
 
@@ -204,70 +203,56 @@ const PADDED_MIN_WIDTH: usize = 1024;
 /// (AVX-512) and 2.8–3.8× (AVX2 and FMA) slower than by the same weight with padded rows; a
 /// whole 2×1024 policy runs 1.3–1.4× faster padded (`cargo bench --bench training` prints
 /// it). The rollout multiplies small batches by fixed weights for a whole iteration, so it
-/// makes the padded copy once. The weights are a strided view of the same values, and the products are bit for
-/// bit those of [`Mlp::forward`] (`tests/matmul.rs`).
+/// makes the padded copy once. The weights are strided views of the same values, and the
+/// products are bit for bit those of [`Mlp::forward`] (`tests/matmul.rs`).
 pub struct InferenceMlp {
-    /// `(weight [in, out], bias [out])` per layer; wide weights are views with a row stride
-    /// of `out + ROW_PADDING`.
-    layers: Vec<(Tensor<2>, Option<Tensor<1>>)>,
-    device: Device,
+    /// The network, its wide weights views with a row stride of `out + ROW_PADDING`.
+    net: Mlp,
 }
 
 impl InferenceMlp {
     /// A copy of `net`'s current weights.
     pub fn new(net: &Mlp) -> Self {
         let device = Device::flex();
-        let layers = net
-            .valid()
-            .layers
-            .iter()
-            .map(|layer| {
-                let weight = layer.weight.val();
-                let [d_in, d_out] = weight.dims();
-                let weight = if d_out >= PADDED_MIN_WIDTH {
-                    let padding = Tensor::zeros([d_in, ROW_PADDING], &device);
-                    Tensor::cat(vec![weight, padding], 1).slice([0..d_in, 0..d_out])
-                } else {
-                    weight
-                };
-                (weight, layer.bias.as_ref().map(|b| b.val()))
-            })
-            .collect();
-        Self { layers, device }
+        let mut net = net.valid();
+        for layer in &mut net.layers {
+            let weight = layer.weight.val();
+            let [d_in, d_out] = weight.dims();
+            if d_out >= PADDED_MIN_WIDTH {
+                let padding = Tensor::zeros([d_in, ROW_PADDING], &device);
+                let padded = Tensor::cat(vec![weight, padding], 1).slice([0..d_in, 0..d_out]);
+                layer.weight = Param::from_tensor(padded);
+            }
+        }
+        Self { net }
     }
 
     /// Width of the input.
     pub fn input_dim(&self) -> usize {
-        self.layers.first().map_or(0, |(w, _)| w.dims()[0])
+        self.net.input_dim()
     }
 
     /// Width of the output.
     pub fn output_dim(&self) -> usize {
-        self.layers.last().map_or(0, |(w, _)| w.dims()[1])
+        self.net.output_dim()
     }
 
     /// The network on `rows` host rows of `input` (`[rows, input]`), in chunks.
     pub fn forward_host(&self, input: &[f32], rows: usize) -> Vec<f32> {
         const CHUNK: usize = 4096;
         let cols = self.input_dim();
-        let last = self.layers.len() - 1;
+        let device = Device::flex();
         let mut out = Vec::with_capacity(rows * self.output_dim());
         let mut start = 0;
         while start < rows {
             let end = (start + CHUNK).min(rows);
-            let mut h = tensor2(
+            let x = tensor2(
                 input[start * cols..end * cols].to_vec(),
                 end - start,
                 cols,
-                &self.device,
+                &device,
             );
-            for (i, (weight, bias)) in self.layers.iter().enumerate() {
-                h = module::linear(h, weight.clone(), bias.clone());
-                if i < last {
-                    h = relu(h);
-                }
-            }
-            out.extend(to_vec(h));
+            out.extend(to_vec(self.net.forward(x)));
             start = end;
         }
         out
