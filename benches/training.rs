@@ -9,7 +9,8 @@
 //! simulation, inference, the updates (PPO's and the discriminator's, which run side by side)
 //! and the balancer, and how many cores each phase kept busy (CPU seconds of all threads
 //! over wall seconds) with the share of the iteration's core time it left idle; then the
-//! time of one policy forward pass at the rollout's batch, and the default configuration on
+//! time of one policy forward pass at the rollout's batch, one Adam step (burn's and stride's),
+//! the default configuration on
 //! one thread against all of them, as a ratio, and the time a checkpoint takes to take and to
 //! write. Needs the
 //! walk clip: set `STRIDE_MOTION_PATH` to a folder holding `humanoid3d_walk.txt`, or let the
@@ -209,6 +210,60 @@ fn inference_ms(hidden: &[usize], rows: usize, rollout: bool) -> f64 {
     1e3 * times[times.len() / 2]
 }
 
+/// Milliseconds per optimiser step of a 2×1024 policy on one thread: burn's Adam and stride's
+/// one-pass Adam (the same parameters bit for bit, `crates/amp/tests/adam.rs`), median of 25
+/// steps each on gradients of the same minibatch.
+fn adam_step_ms() -> (f64, f64) {
+    use burn::optim::{AdamConfig, GradientsParams};
+    use burn::tensor::{Device, Tensor, TensorData};
+    let device = Device::flex().autodiff();
+    let config = TrainConfig {
+        actor_hidden: vec![1024, 1024],
+        ..TrainConfig::default()
+    };
+    let obs_dim = sim::env::OBS_DIM;
+    let actor = amp::nets::Actor::new(
+        obs_dim,
+        ACTION_DIM,
+        &config,
+        &mut amp::rng::seeded(1),
+        &device,
+    );
+    let x: Vec<f32> = (0..256 * obs_dim)
+        .map(|i| (i % 11) as f32 * 0.1 - 0.5)
+        .collect();
+    let grads = |actor: &amp::nets::Actor| {
+        let x = Tensor::<2>::from_data(TensorData::new(x.clone(), [256, obs_dim]), &device);
+        GradientsParams::from_grads(actor.forward(x).powi_scalar(2).sum().backward(), actor)
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    one.install(|| {
+        let (mut theirs, mut ours) = (actor.clone(), actor);
+        let mut burn_adam = AdamConfig::new().with_epsilon(config.adam_epsilon).init();
+        let mut adam = amp::Adam::new(config.adam_epsilon);
+        let (mut t_burn, mut t_ours) = (Vec::new(), Vec::new());
+        for _ in 0..30 {
+            let g = grads(&theirs);
+            let start = Instant::now();
+            theirs = burn_adam.step(config.actor_lr, theirs, g);
+            t_burn.push(start.elapsed().as_secs_f64());
+            let g = grads(&ours);
+            let start = Instant::now();
+            ours = adam.step(config.actor_lr as f32, ours, g, 1.0);
+            t_ours.push(start.elapsed().as_secs_f64());
+        }
+        let median = |mut t: Vec<f64>| {
+            t.drain(..5); // the first steps allocate the moments
+            t.sort_by(f64::total_cmp);
+            1e3 * t[t.len() / 2]
+        };
+        (median(t_burn), median(t_ours))
+    })
+}
+
 /// The default configuration trained on one thread (environments and kernels) and on
 /// `threads`, in the same run: how well an iteration uses the second core.
 fn thread_scaling(
@@ -285,6 +340,11 @@ fn main() {
         line(0),
         ms[0][0][0] / ms[0][1][0],
         ms[1][0][0] / ms[1][1][0]
+    );
+    let (burn_ms, ours_ms) = adam_step_ms();
+    println!(
+        "Adam step of the 2×1024 policy on one thread: burn's {burn_ms:.2} ms, one pass {ours_ms:.2} ms: {:.1}× as fast",
+        burn_ms / ours_ms
     );
     if threads > 1 {
         thread_scaling(&humanoid, &clip, iterations, threads, ceiling);

@@ -3,9 +3,9 @@
 //! current observations and (when the environment supports it) the environment's state.
 //!
 //! Layout: a 16-byte magic, a format version (u32 LE), named sections (name length u32, name,
-//! data length u64, data), and an FNV-1a 64 checksum of everything before it. The networks and
-//! optimisers are burnpack records (burn's own format, which keeps the parameter ids the
-//! optimiser state is keyed by); the rest is JSON or raw little-endian `f32`. Files are written
+//! data length u64, data), and an FNV-1a 64 checksum of everything before it. The networks are
+//! burnpack records (burn's own format); the optimisers are their moments
+//! ([`crate::adam::Adam::to_bytes`]); the rest is JSON or raw little-endian `f32`. Files are written
 //! to a temporary sibling and renamed into place, so a crash never leaves a half-written
 //! checkpoint under the real name.
 
@@ -19,17 +19,19 @@ use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
 
+use crate::adam::Adam;
 use crate::config::TrainConfig;
 use crate::disc::Replay;
 use crate::env::{EnvError, ReferenceMotion, VecEnv};
 use crate::nets::{Actor, Mlp};
 use crate::normalizer::Normalizer;
 use crate::rng::TrainRng;
-use crate::trainer::{Dims, Learners, Progress, Trainer, optimizer};
+use crate::trainer::{Dims, Learners, Progress, Trainer};
 
 const MAGIC: &[u8; 16] = b"stride-amp-ckpt\n";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes and reads. Version 1 stored the optimisers as burn
+/// records.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Why a checkpoint could not be written or read. Loading never panics on a bad file.
 #[derive(Debug, thiserror::Error)]
@@ -256,19 +258,6 @@ fn module_bytes<M: Module>(module: &M, what: &'static str) -> Result<Vec<u8>, Ch
         })
 }
 
-fn optim_bytes(
-    optim: &burn::optim::ModuleOptimizer,
-    what: &'static str,
-) -> Result<Vec<u8>, CheckpointError> {
-    optim
-        .into_bytes()
-        .map(|b| b.to_vec())
-        .map_err(|e| CheckpointError::Serialize {
-            what,
-            message: e.to_string(),
-        })
-}
-
 /// A trainer's state taken by [`Trainer::checkpoint`], to be written to a file.
 ///
 /// Taking it is quick (copies in memory); writing it is the slow part (a default run's holds
@@ -333,18 +322,9 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             ("actor", module_bytes(&l.actor, "the policy")?),
             ("critic", module_bytes(&l.critic, "the value function")?),
             ("disc", module_bytes(&l.disc, "the discriminator")?),
-            (
-                "actor_optim",
-                optim_bytes(&l.actor_optim, "the policy optimiser")?,
-            ),
-            (
-                "critic_optim",
-                optim_bytes(&l.critic_optim, "the value optimiser")?,
-            ),
-            (
-                "disc_optim",
-                optim_bytes(&l.disc_optim, "the discriminator optimiser")?,
-            ),
+            ("actor_optim", l.actor_optim.to_bytes()),
+            ("critic_optim", l.critic_optim.to_bytes()),
+            ("disc_optim", l.disc_optim.to_bytes()),
         ];
         if let Some(snapshot) = snapshot {
             sections.push(("env", snapshot));
@@ -441,7 +421,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         .ok_or_else(|| bad("replay", "rows do not fit the buffer".into()))?;
 
         // Networks: build the architecture the config describes (values are overwritten), then
-        // load the records, which also restore the parameter ids the optimiser state uses.
+        // load the records.
         let device = Device::flex().autodiff();
         let mut scratch = crate::rng::seeded(0);
         let c = &state.config;
@@ -451,10 +431,13 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let actor = load_module(actor, find("actor")?).map_err(|m| bad("actor", m))?;
         let critic = load_module(critic, find("critic")?).map_err(|m| bad("critic", m))?;
         let disc = load_module(disc, find("disc")?).map_err(|m| bad("disc", m))?;
-        let actor_optim = load_optim(c, find("actor_optim")?).map_err(|m| bad("actor_optim", m))?;
-        let critic_optim =
-            load_optim(c, find("critic_optim")?).map_err(|m| bad("critic_optim", m))?;
-        let disc_optim = load_optim(c, find("disc_optim")?).map_err(|m| bad("disc_optim", m))?;
+        let eps = c.adam_epsilon;
+        let actor_optim = Adam::from_bytes(eps, find("actor_optim")?, &actor)
+            .map_err(|m| bad("actor_optim", m))?;
+        let critic_optim = Adam::from_bytes(eps, find("critic_optim")?, &critic)
+            .map_err(|m| bad("critic_optim", m))?;
+        let disc_optim =
+            Adam::from_bytes(eps, find("disc_optim")?, &disc).map_err(|m| bad("disc_optim", m))?;
 
         // The environment: restored when the checkpoint has its state, else reset.
         let obs = if state.env_snapshot {
@@ -522,15 +505,6 @@ fn load_module<M: Module>(module: M, bytes: &[u8]) -> Result<M, String> {
         let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
             .map_err(|e| e.to_string())?;
         module.try_load_record(record).map_err(|e| e.to_string())
-    }))
-    .unwrap_or_else(|_| Err("the record could not be decoded".into()))
-}
-
-fn load_optim(config: &TrainConfig, bytes: &[u8]) -> Result<burn::optim::ModuleOptimizer, String> {
-    catch_unwind(AssertUnwindSafe(|| {
-        optimizer(config)
-            .from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
-            .map_err(|e| e.to_string())
     }))
     .unwrap_or_else(|_| Err("the record could not be decoded".into()))
 }

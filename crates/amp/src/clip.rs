@@ -50,8 +50,7 @@ pub fn clip_global_grad_norm<M: Module>(
     max_norm: f32,
 ) -> f32 {
     let norm = global_grad_norm(module, grads);
-    // The same small guard as torch, so a zero gradient stays zero instead of NaN.
-    let factor = max_norm / (norm + 1e-6);
+    let factor = clip_factor(norm, max_norm);
     if factor < 1.0 {
         let mut visitor = Scale { grads, factor };
         module.visit(&mut visitor);
@@ -59,17 +58,23 @@ pub fn clip_global_grad_norm<M: Module>(
     norm
 }
 
-/// [`clip_global_grad_norm`] when `max_norm` is set, else only [`global_grad_norm`]: the norm
-/// before any clipping, as the trainers log it.
-pub(crate) fn clip_global_grad_norm_to<M: Module>(
+/// What the gradients are multiplied by to bring their global norm `norm` to at most
+/// `max_norm`: 1 when it already is.
+fn clip_factor(norm: f32, max_norm: f32) -> f32 {
+    // The same small guard as torch, so a zero gradient stays zero instead of NaN.
+    let factor = max_norm / (norm + 1e-6);
+    factor.min(1.0)
+}
+
+/// The global norm of `module`'s gradients (as the trainers log it) and the factor that clips
+/// them to `max_norm` (1 without a limit), for [`crate::adam::Adam::step`] to apply.
+pub(crate) fn grad_norm_and_clip_factor<M: Module>(
     module: &M,
-    grads: &mut GradientsParams,
+    grads: &GradientsParams,
     max_norm: Option<f32>,
-) -> f32 {
-    match max_norm {
-        Some(max) => clip_global_grad_norm(module, grads, max),
-        None => global_grad_norm(module, grads),
-    }
+) -> (f32, f32) {
+    let norm = global_grad_norm(module, grads);
+    (norm, max_norm.map_or(1.0, |max| clip_factor(norm, max)))
 }
 
 #[cfg(test)]

@@ -2,12 +2,13 @@
 //! regularisation, weight decay), the style reward it gives the policy, and the replay buffer
 //! of policy samples it trains against.
 
-use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::optim::GradientsParams;
 use burn::tensor::activation::softplus;
 use burn::tensor::{Device, Tensor};
 use rand::Rng;
 
-use crate::clip::clip_global_grad_norm_to;
+use crate::adam::Adam;
+use crate::clip::grad_norm_and_clip_factor;
 use crate::config::{StyleReward, TrainConfig};
 use crate::nets::{Mlp, tensor2};
 use crate::normalizer::Normalizer;
@@ -138,7 +139,7 @@ impl DiscStats {
 /// adds to `stats` (call [`DiscStats::finish`] to average).
 pub fn disc_step(
     disc: &mut Mlp,
-    optim: &mut ModuleOptimizer,
+    optim: &mut Adam,
     reference: Tensor<2>,
     policy: Tensor<2>,
     config: &TrainConfig,
@@ -167,11 +168,11 @@ pub fn disc_step(
     stats.loss += f64::from(parts.loss.clone().inner().into_scalar::<f32>());
 
     let mut grads = parts.loss.backward();
-    let mut disc_grads = GradientsParams::from_module(&mut grads, &*disc);
-    let norm = clip_global_grad_norm_to(&*disc, &mut disc_grads, config.max_grad_norm);
+    let disc_grads = GradientsParams::from_module(&mut grads, &*disc);
+    let (norm, clip) = grad_norm_and_clip_factor(&*disc, &disc_grads, config.max_grad_norm);
     stats.grad_norm += f64::from(norm);
     let module = std::mem::take(disc);
-    *disc = optim.step(config.disc_lr, module, disc_grads);
+    *disc = optim.step(config.disc_lr as f32, module, disc_grads, clip);
     stats.steps += 1;
 }
 
@@ -179,7 +180,7 @@ pub fn disc_step(
 /// two updates can run side by side.
 pub(crate) struct DiscLearner<'a> {
     pub disc: &'a mut Mlp,
-    pub optim: &'a mut ModuleOptimizer,
+    pub optim: &'a mut Adam,
     pub normalizer: &'a Normalizer,
     pub replay: &'a mut Replay,
 }

@@ -22,7 +22,8 @@
 //!    fraction of the budget done as progress) and returns α; the rewards are mixed with it.
 //! 4. GAE(λ) (bootstrapped at time-outs from the terminal observation's value, not at failures),
 //!    then epochs of minibatch PPO steps: clipped surrogate, value loss, action-bound penalty,
-//!    global gradient-norm clipping, Adam with separate learning rates.
+//!    global gradient-norm clipping, Adam with separate learning rates ([`adam::Adam`], one pass
+//!    per parameter).
 //! 5. Discriminator steps: reference samples against policy samples from this rollout and the
 //!    replay buffer; gradient penalty on reference samples (computed as an explicit forward
 //!    expression, since burn has no second-order autodiff), logit regularisation, weight decay.
@@ -67,6 +68,7 @@
 //! bit for bit when the environment implements [`VecEnv::snapshot`]. Denormal flushing
 //! ([`denormals`]) is left to the caller.
 
+pub mod adam;
 pub mod checkpoint;
 mod clip;
 pub mod config;
@@ -83,6 +85,7 @@ pub mod ppo;
 pub mod rng;
 pub mod trainer;
 
+pub use adam::Adam;
 pub use checkpoint::{Checkpoint, CheckpointError};
 pub use clip::{clip_global_grad_norm, global_grad_norm};
 pub use config::{Budget, ConfigError, StyleReward, TrainConfig};

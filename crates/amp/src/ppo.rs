@@ -2,12 +2,13 @@
 //! epochs of minibatch steps on the clipped surrogate, the value loss and the action-bound
 //! penalty.
 
-use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::optim::GradientsParams;
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 use rand::Rng;
 
-use crate::clip::clip_global_grad_norm_to;
+use crate::adam::Adam;
+use crate::clip::grad_norm_and_clip_factor;
 use crate::config::TrainConfig;
 use crate::env::Done;
 use crate::nets::{Actor, Mlp, tensor2};
@@ -145,8 +146,8 @@ fn gather(src: &[f32], dim: usize, idx: &[usize]) -> Vec<f32> {
 pub(crate) struct PpoLearner<'a> {
     pub actor: &'a mut Actor,
     pub critic: &'a mut Mlp,
-    pub actor_optim: &'a mut ModuleOptimizer,
-    pub critic_optim: &'a mut ModuleOptimizer,
+    pub actor_optim: &'a mut Adam,
+    pub critic_optim: &'a mut Adam,
 }
 
 impl PpoLearner<'_> {
@@ -218,7 +219,7 @@ impl PpoBatch<'_> {
 /// One minibatch step of the actor on the clipped surrogate and the action-bound penalty.
 fn actor_step(
     actor: &mut Actor,
-    optim: &mut ModuleOptimizer,
+    optim: &mut Adam,
     batch: &PpoBatch<'_>,
     idx: &[usize],
     config: &TrainConfig,
@@ -259,9 +260,14 @@ fn actor_step(
         .into_scalar::<f32>();
 
     let mut grads = loss.backward();
-    let mut actor_grads = GradientsParams::from_module(&mut grads, &*actor);
-    let grad_norm = clip_global_grad_norm_to(&*actor, &mut actor_grads, config.max_grad_norm);
-    *actor = optim.step(config.actor_lr, std::mem::take(actor), actor_grads);
+    let actor_grads = GradientsParams::from_module(&mut grads, &*actor);
+    let (grad_norm, clip) = grad_norm_and_clip_factor(&*actor, &actor_grads, config.max_grad_norm);
+    *actor = optim.step(
+        config.actor_lr as f32,
+        std::mem::take(actor),
+        actor_grads,
+        clip,
+    );
     ActorStepStats {
         policy_loss: pg_loss.into_scalar::<f32>(),
         action_bound_loss: bound_loss.into_scalar::<f32>(),
@@ -275,7 +281,7 @@ fn actor_step(
 /// and the gradient norm.
 fn critic_step(
     critic: &mut Mlp,
-    optim: &mut ModuleOptimizer,
+    optim: &mut Adam,
     batch: &PpoBatch<'_>,
     idx: &[usize],
     config: &TrainConfig,
@@ -289,9 +295,15 @@ fn critic_step(
         .clone()
         .mul_scalar(config.value_loss_weight)
         .backward();
-    let mut critic_grads = GradientsParams::from_module(&mut grads, &*critic);
-    let grad_norm = clip_global_grad_norm_to(&*critic, &mut critic_grads, config.max_grad_norm);
-    *critic = optim.step(config.critic_lr, std::mem::take(critic), critic_grads);
+    let critic_grads = GradientsParams::from_module(&mut grads, &*critic);
+    let (grad_norm, clip) =
+        grad_norm_and_clip_factor(&*critic, &critic_grads, config.max_grad_norm);
+    *critic = optim.step(
+        config.critic_lr as f32,
+        std::mem::take(critic),
+        critic_grads,
+        clip,
+    );
     (v_loss.into_scalar::<f32>(), grad_norm)
 }
 

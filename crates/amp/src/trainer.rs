@@ -4,11 +4,11 @@
 use std::time::Instant;
 
 use balancer::{Balancer, IterationRewards, mix};
-use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::Device;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::adam::Adam;
 use crate::config::{Budget, ConfigError, TrainConfig};
 use crate::cpu_time::process_cpu_seconds;
 use crate::disc::{DiscLearner, Replay, style_reward};
@@ -96,9 +96,9 @@ pub(crate) struct Learners {
     pub actor: Actor,
     pub critic: Mlp,
     pub disc: Mlp,
-    pub actor_optim: ModuleOptimizer,
-    pub critic_optim: ModuleOptimizer,
-    pub disc_optim: ModuleOptimizer,
+    pub actor_optim: Adam,
+    pub critic_optim: Adam,
+    pub disc_optim: Adam,
     pub obs_norm: Normalizer,
     pub amp_norm: Normalizer,
     pub replay: Replay,
@@ -138,8 +138,8 @@ pub struct Trainer<E> {
     step_buffers: StepBuffers,
 }
 
-pub(crate) fn optimizer(config: &TrainConfig) -> ModuleOptimizer {
-    AdamConfig::new().with_epsilon(config.adam_epsilon).init()
+pub(crate) fn optimizer(config: &TrainConfig) -> Adam {
+    Adam::new(config.adam_epsilon)
 }
 
 impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {

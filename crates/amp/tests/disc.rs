@@ -3,11 +3,11 @@
 
 mod common;
 
+use amp::adam::Adam;
 use amp::disc::{DiscStats, disc_loss, disc_step, gradient_penalty};
 use amp::nets::Mlp;
 use amp::rng::{fill_standard_normal, seeded};
 use amp::{StyleReward, TrainConfig};
-use burn::optim::AdamConfig;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::RngExt;
 
@@ -199,7 +199,7 @@ fn discriminator_separates_reference_from_mismatched_transitions() {
         let device = Device::flex().autodiff();
         let mut rng = seeded(2);
         let mut disc = Mlp::new(8, &[64, 64], 1, 0.01, &mut rng, &device);
-        let mut optim = AdamConfig::new().init();
+        let mut optim = Adam::new(1e-5);
         let config = TrainConfig {
             style_reward: form,
             ..TrainConfig::default()
