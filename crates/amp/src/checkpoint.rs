@@ -47,7 +47,8 @@ pub enum CheckpointError {
     NotACheckpoint { path: PathBuf },
     /// The file is a checkpoint of another format version.
     #[error(
-        "{}: checkpoint format version {found}, this build reads version {FORMAT_VERSION}",
+        "{}: checkpoint format version {found}, this build reads version {FORMAT_VERSION}: \
+         resume it with the stride that wrote it, or start a new run",
         path.display()
     )]
     UnsupportedVersion { path: PathBuf, found: u32 },
