@@ -24,18 +24,19 @@ use sim::env::{ACTION_DIM, VecEnvConfig};
 
 const NUM_ENVS: usize = 32;
 
-fn task(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>, threads: usize) -> HumanoidTask {
+/// The environments, stepped on the caller's rayon pool, as `stride train` steps them.
+fn task(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>) -> HumanoidTask {
     let config = VecEnvConfig {
         env: sim::EnvConfig::default(),
         num_envs: NUM_ENVS,
         seed: 1,
-        threads,
+        threads: 0,
     };
     HumanoidTask::new(Arc::clone(humanoid), Arc::clone(clip), config).expect("environments")
 }
 
 /// Environment steps per second with zero actions: what training could reach at most.
-fn env_only(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>, threads: usize) -> f64 {
+fn env_only(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>) -> f64 {
     let mut envs = sim::VecEnv::new(
         Arc::clone(humanoid),
         Arc::clone(clip),
@@ -43,17 +44,21 @@ fn env_only(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>, threads: usize
             env: sim::EnvConfig::default(),
             num_envs: NUM_ENVS,
             seed: 1,
-            threads,
+            threads: 0,
         },
     )
     .expect("environments");
     let actions = vec![0.0f32; NUM_ENVS * ACTION_DIM];
     let steps = 200;
-    let start = Instant::now();
-    for _ in 0..steps {
-        envs.step(&actions).expect("step");
-    }
-    (steps * NUM_ENVS) as f64 / start.elapsed().as_secs_f64()
+    // On a worker of the pool, like the training runs it is the ceiling of.
+    let seconds = rayon::scope(|_| {
+        let start = Instant::now();
+        for _ in 0..steps {
+            envs.step(&actions).expect("step");
+        }
+        start.elapsed().as_secs_f64()
+    });
+    (steps * NUM_ENVS) as f64 / seconds
 }
 
 /// Multiply-adds of one forward pass through an MLP `input → hidden… → output`.
@@ -107,13 +112,18 @@ fn measure(
     };
     let samples_per_iteration = (config.steps_per_env * NUM_ENVS) as f64;
     let ppo_flops_per_iteration = ppo_flops_per_sample(&config) * samples_per_iteration;
-    let mut trainer = Trainer::new(config, env, 1).expect("trainer");
-    // The first iteration warms up allocations and caches; it is not counted.
-    trainer.iteration().expect("iteration");
-    let mut all: Vec<IterationMetrics> = Vec::new();
-    while !trainer.is_done() {
-        all.push(trainer.iteration().expect("iteration"));
-    }
+    // On a worker of the current pool, as `stride train` runs (`stride::train::on_global_pool`):
+    // kernels and environment steps start there rather than being handed over each time.
+    let all = rayon::scope(|_| {
+        let mut trainer = Trainer::new(config, env, 1).expect("trainer");
+        // The first iteration warms up allocations and caches; it is not counted.
+        trainer.iteration().expect("iteration");
+        let mut all: Vec<IterationMetrics> = Vec::new();
+        while !trainer.is_done() {
+            all.push(trainer.iteration().expect("iteration"));
+        }
+        all
+    });
     let sum = |f: fn(&IterationMetrics) -> f64| all.iter().map(f).sum::<f64>();
     let total = sum(|m| m.time_total_s);
     let per_s = all.len() as f64 * samples_per_iteration / total;
@@ -281,7 +291,7 @@ fn thread_scaling(
         measure(
             "default, 1 thread",
             stride_default(),
-            task(humanoid, clip, 1),
+            task(humanoid, clip),
             iterations,
             ceiling,
         )
@@ -289,7 +299,7 @@ fn thread_scaling(
     let on_all = measure(
         &format!("default, {threads} threads"),
         stride_default(),
-        task(humanoid, clip, threads),
+        task(humanoid, clip),
         iterations,
         ceiling,
     );
@@ -311,7 +321,7 @@ fn main() {
         .expect("the walk clip (set STRIDE_MOTION_PATH or allow the first-use download)");
     let humanoid = Arc::new(sim::Humanoid::new().expect("model"));
     let clip = Arc::new(motion.clip);
-    let ceiling = env_only(&humanoid, &clip, threads);
+    let ceiling = env_only(&humanoid, &clip);
     println!("stepping {NUM_ENVS} environments alone on {threads} threads: {ceiling:.0} steps/s");
     let matmul_1024 = matmul_gflops(1024, 1024, 1024);
     let matmul_256 = matmul_gflops(256, 1024, 1024);
@@ -389,15 +399,9 @@ fn main() {
             1,
         ),
     ];
-    checkpoint_timing(&humanoid, &clip, threads, iterations);
+    checkpoint_timing(&humanoid, &clip, iterations);
     for (name, config, iterations) in runs {
-        let _ = measure(
-            name,
-            config,
-            task(&humanoid, &clip, threads),
-            iterations,
-            ceiling,
-        );
+        let _ = measure(name, config, task(&humanoid, &clip), iterations, ceiling);
     }
     let needed = 2000.0 * ppo_flops_per_sample(&paper_nets) / 1e9;
     println!(
@@ -410,17 +414,12 @@ fn main() {
 /// against writing it to the temporary directory and flushing it to disk (which `stride train`
 /// does on another thread). The replay buffer grows by 1,024 samples an iteration up to 100,000;
 /// it is most of the file.
-fn checkpoint_timing(
-    humanoid: &Arc<sim::Humanoid>,
-    clip: &Arc<sim::Clip>,
-    threads: usize,
-    iterations: u64,
-) {
+fn checkpoint_timing(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>, iterations: u64) {
     let config = TrainConfig {
         budget: Budget::Iterations(iterations),
         ..stride_default()
     };
-    let mut trainer = Trainer::new(config, task(humanoid, clip, threads), 1).expect("trainer");
+    let mut trainer = Trainer::new(config, task(humanoid, clip), 1).expect("trainer");
     while !trainer.is_done() {
         trainer.iteration().expect("iteration");
     }

@@ -222,6 +222,14 @@ fn remove_stray_temporaries(dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Runs `work` on a thread of rayon's global pool (`rayon::scope` runs its body on a worker of
+/// the pool, unlike `rayon::in_place_scope`). burn's kernels and the environments' steps then
+/// start on the pool instead of being handed to it, and back, from this thread every time: one
+/// training thread saves two wake-ups per environment step and per kernel.
+pub fn on_global_pool<R: Send>(work: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| work())
+}
+
 /// The bits every run needs, resolved once.
 pub struct Setup {
     pub config: RunConfig,
@@ -285,7 +293,9 @@ impl Setup {
             env: self.config.env.env_config(evaluation),
             num_envs,
             seed: self.config.run.seed,
-            threads: self.config.run.threads,
+            // The global pool, sized to the run's threads in `Setup::new`: stepping on the
+            // pool the trainer's kernels use saves two thread hand-offs per step.
+            threads: 0,
         };
         HumanoidTask::with_motions(
             Arc::clone(&self.humanoid),
@@ -325,36 +335,40 @@ impl Setup {
         let started = Instant::now();
         let mut bounds_chosen = trainer.balancer().bounds_chosen();
         let mut writer = CheckpointWriter::default();
-        let trained = trainer.train(|trainer, m| {
-            let iteration = trainer.iterations_done();
-            let last = trainer.is_done();
-            if !bounds_chosen && trainer.balancer().bounds_chosen() {
-                bounds_chosen = true;
-                let bounds = trainer.balancer().bounds();
-                eprintln!(
-                    "stride: α's bounds chosen at iteration {iteration}: [{:.3}, {:.3}]",
-                    bounds.min, bounds.max
-                );
-            }
-            if iteration % self.config.run.log_every == 0 || last {
-                if let Err(e) = metrics.append(m) {
-                    failure = Some(e);
-                    return false;
+        let (log_every, checkpoint_every) =
+            (self.config.run.log_every, self.config.run.checkpoint_every);
+        let trained = on_global_pool(|| {
+            trainer.train(|trainer, m| {
+                let iteration = trainer.iterations_done();
+                let last = trainer.is_done();
+                if !bounds_chosen && trainer.balancer().bounds_chosen() {
+                    bounds_chosen = true;
+                    let bounds = trainer.balancer().bounds();
+                    eprintln!(
+                        "stride: α's bounds chosen at iteration {iteration}: [{:.3}, {:.3}]",
+                        bounds.min, bounds.max
+                    );
                 }
-                progress.log(trainer, m);
-            }
-            progress.tick(trainer, m);
-            if iteration % self.config.run.checkpoint_every == 0 && !last {
-                let written = trainer
-                    .checkpoint()
-                    .and_then(|taken| writer.start(taken, &checkpoint));
-                if let Err(e) = written {
-                    failure = Some(e.into());
-                    return false;
+                if iteration % log_every == 0 || last {
+                    if let Err(e) = metrics.append(m) {
+                        failure = Some(e);
+                        return false;
+                    }
+                    progress.log(trainer, m);
                 }
-                redraw_curves(dir);
-            }
-            !INTERRUPTED.load(Ordering::SeqCst)
+                progress.tick(trainer, m);
+                if iteration % checkpoint_every == 0 && !last {
+                    let written = trainer
+                        .checkpoint()
+                        .and_then(|taken| writer.start(taken, &checkpoint));
+                    if let Err(e) = written {
+                        failure = Some(e.into());
+                        return false;
+                    }
+                    redraw_curves(dir);
+                }
+                !INTERRUPTED.load(Ordering::SeqCst)
+            })
         });
         // The last periodic checkpoint is on disk before anything else happens.
         let written = writer.finish();

@@ -18,7 +18,8 @@ pub struct HumanoidTask {
 }
 
 impl HumanoidTask {
-    /// `config.num_envs` environments of `clip`, stepped on `config.threads` threads.
+    /// `config.num_envs` environments of `clip`, stepped on `config.threads` threads of their
+    /// own, or on the caller's rayon pool with 0 (what a trainer should use).
     ///
     /// # Errors
     ///

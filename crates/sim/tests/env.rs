@@ -483,7 +483,13 @@ fn run_vec_env(clip: &Arc<Clip>, seed: u64, threads: usize, steps: usize) -> Vec
         },
     )
     .unwrap();
-    assert_eq!(vec_env.threads(), threads);
+    // 0: the caller's pool, rayon's global one here.
+    let expected_threads = if threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        threads
+    };
+    assert_eq!(vec_env.threads(), expected_threads);
     let mut actions = vec![0.0f32; 5 * ACTION_DIM];
     let mut out = vec![vec_env.observations().to_vec()];
     let mut noise = 0x9e37_79b9_7f4a_7c15u64;
@@ -518,9 +524,18 @@ fn vector_runs_repeat_exactly_for_a_seed_with_any_thread_count() {
     let again = run_vec_env(&walk, 11, 1, steps);
     let two = run_vec_env(&walk, 11, 2, steps);
     let three = run_vec_env(&walk, 11, 3, steps);
+    let callers = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| run_vec_env(&walk, 11, 0, steps));
     assert!(one == again, "two runs with one thread differ");
     assert!(one == two, "one thread and two threads differ");
     assert!(one == three, "one thread and three threads differ");
+    assert!(
+        one == callers,
+        "one thread and the caller's two-thread pool differ"
+    );
     // The run did reset (failures and time-outs) and the seed matters.
     let resets: f32 = one[1..]
         .chunks(7)

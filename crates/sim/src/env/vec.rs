@@ -25,7 +25,13 @@ pub struct VecEnvConfig {
     pub num_envs: usize,
     /// Seed of the run: environment `i` draws from [`env_rng`]`(seed, i)`.
     pub seed: u64,
-    /// Worker threads; 0 uses one per core. Results do not depend on it.
+    /// Worker threads of a pool of the vector's own; 0 steps on the caller's rayon pool
+    /// instead (rayon's global pool, one thread per core unless sized, or the pool the caller
+    /// runs in). Results do not depend on it.
+    ///
+    /// A caller that runs its own work on a rayon pool between steps (a trainer's inference
+    /// and updates) should use 0: handing each step to another pool's threads and back costs
+    /// a wake-up on both sides, which made a one-thread training run 1.2–1.4× slower.
     pub threads: usize,
 }
 
@@ -69,7 +75,8 @@ const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
 /// number of threads or on scheduling.
 pub struct VecEnv {
     envs: Vec<Env>,
-    pool: rayon::ThreadPool,
+    /// The vector's own pool; `None` steps on the caller's.
+    pool: Option<rayon::ThreadPool>,
     obs: Vec<f32>,
     terminal_obs: Vec<f32>,
     amp_obs: Vec<f32>,
@@ -87,8 +94,16 @@ impl std::fmt::Debug for VecEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("VecEnv")
             .field("num_envs", &self.envs.len())
-            .field("threads", &self.pool.current_num_threads())
+            .field("threads", &self.threads())
             .finish_non_exhaustive()
+    }
+}
+
+/// Runs `work` on `pool`, or on the caller's pool without one.
+fn on_pool<R: Send>(pool: Option<&rayon::ThreadPool>, work: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
     }
 }
 
@@ -130,11 +145,16 @@ impl VecEnv {
                 message: "is 0, expected at least 1".into(),
             });
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(config.threads)
-            .thread_name(|i| format!("stride-env-{i}"))
-            .build()
-            .map_err(|e| EnvError::ThreadPool(e.to_string()))?;
+        let pool = match config.threads {
+            0 => None,
+            threads => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("stride-env-{i}"))
+                    .build()
+                    .map_err(|e| EnvError::ThreadPool(e.to_string()))?,
+            ),
+        };
         let envs = (0..config.num_envs)
             .map(|i| {
                 Env::with_motions(
@@ -285,8 +305,9 @@ impl VecEnv {
 
     /// Resets every environment (by its configured mode); returns the observations.
     pub fn reset(&mut self) -> &[f32] {
-        self.pool.install(|| {
-            self.envs.par_iter_mut().for_each(|env| {
+        let envs = &mut self.envs;
+        on_pool(self.pool.as_ref(), || {
+            envs.par_iter_mut().for_each(|env| {
                 env.reset();
             })
         });
@@ -334,7 +355,7 @@ impl VecEnv {
                     .par_chunks_exact_mut(ROOT_POS_DIM),
             ),
         );
-        self.pool.install(|| {
+        on_pool(self.pool.as_ref(), || {
             parts.into_par_iter().for_each(
                 |(
                     env,
@@ -375,9 +396,12 @@ impl VecEnv {
         self.envs.len()
     }
 
-    /// Worker threads in use.
+    /// Worker threads in use: the vector's own pool's, or the caller's current pool's.
     pub fn threads(&self) -> usize {
-        self.pool.current_num_threads()
+        self.pool.as_ref().map_or_else(
+            rayon::current_num_threads,
+            rayon::ThreadPool::current_num_threads,
+        )
     }
 
     /// The environments.
