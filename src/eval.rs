@@ -16,7 +16,7 @@ use crate::motion::{qpos_columns, resolve_motions};
 use crate::output::write_atomically;
 use crate::render::{Format, Frames};
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE};
-use crate::train::Setup;
+use crate::train::{Setup, on_global_pool};
 
 /// Where evaluation episodes start (`--phase`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -152,8 +152,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         args.episodes,
         args.episodes_from.phase.describe(args.episodes_from.seed)
     );
-    let report = trainer
-        .evaluate(&mut env, args.episodes, max_steps)
+    let report = on_global_pool(|| trainer.evaluate(&mut env, args.episodes, max_steps))
         .map_err(|e| anyhow::anyhow!("evaluation: {e}"))?;
     let pose_error = report
         .extra
@@ -318,9 +317,8 @@ pub fn rollout(
 ) -> anyhow::Result<(Frames, String)> {
     let loaded = load(path, clip)?;
     let mut env = eval_task(&loaded.setup, 1, phase, seed, loaded.clip.index)?;
-    let report = loaded
-        .trainer
-        .evaluate(&mut env, 1, steps)
+    let trainer = &loaded.trainer;
+    let report = on_global_pool(|| trainer.evaluate(&mut env, 1, steps))
         .map_err(|e| anyhow::anyhow!("evaluation: {e}"))?;
     let frames = Frames::from_trajectory(&report.trajectory, loaded.setup.humanoid.nq());
     let ended = if frames.poses.len() + 1 < steps {
