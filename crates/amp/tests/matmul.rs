@@ -181,3 +181,36 @@ fn inference_on_padded_weight_rows_repeats_the_network_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn inference_on_halves_of_a_batch_repeats_the_whole_batch_bit_for_bit() {
+    // The rollout's two workers each run the networks on their half of the environments; the
+    // rows must come out as they do from one pass over the whole batch, or a run would depend
+    // on the number of threads.
+    let device = Device::flex();
+    for (hidden, output) in [
+        (vec![256, 256], 28),
+        (vec![256, 256], 1),
+        (vec![1024, 1024], 28),
+        (vec![1024, 1024], 1),
+    ] {
+        let net = Mlp::new(197, &hidden, output, 0.5, &mut seeded(5), &device);
+        let net = InferenceMlp::new(&net);
+        for rows in [32, 33, 64, 16, 8, 4] {
+            let x = values(rows * 197, 7 + rows as u64);
+            let whole = net.forward_host(&x, rows);
+            let mid = rows / 2;
+            let mut halves = net.forward_host(&x[..mid * 197], mid);
+            halves.extend(net.forward_host(&x[mid * 197..], rows - mid));
+            let differing = whole
+                .iter()
+                .zip(&halves)
+                .filter(|(a, b)| a.to_bits() != b.to_bits())
+                .count();
+            assert_eq!(
+                differing, 0,
+                "{hidden:?} → {output}, {rows} rows: {differing} differ"
+            );
+        }
+    }
+}

@@ -869,3 +869,50 @@ fn a_set_of_clips_starts_episodes_by_weight_and_samples_references_from_each() {
         "{even} between {walk_only} and {run_only}"
     );
 }
+
+#[test]
+fn two_parts_step_as_the_whole_vector_does() {
+    let Some(walk) = load("walk") else { return };
+    let config = VecEnvConfig {
+        env: EnvConfig {
+            episode_seconds: 1.0,
+            ..EnvConfig::default()
+        },
+        num_envs: 5,
+        seed: 3,
+        threads: 1,
+    };
+    let mut whole = VecEnv::new(humanoid(), walk.clone(), config).unwrap();
+    let mut split = VecEnv::new(humanoid(), walk, config).unwrap();
+    let mut actions = vec![0.0f32; 5 * ACTION_DIM];
+    let mut ended = 0;
+    for step in 0..60 {
+        for (i, row) in actions.chunks_exact_mut(ACTION_DIM).enumerate() {
+            let env = &whole.envs()[i];
+            env.reference_targets(env.motion_time() + env.policy_dt(), row);
+            row[i % ACTION_DIM] += if step % 2 == 0 { 0.8 } else { -0.8 };
+        }
+        whole.step(&actions).unwrap();
+        {
+            let (mut a, mut b) = split.split_at_mut(2);
+            assert_eq!((a.num_envs(), b.num_envs()), (2, 3));
+            a.step(&actions[..2 * ACTION_DIM]).unwrap();
+            b.step(&actions[2 * ACTION_DIM..]).unwrap();
+            assert_eq!(b.rewards(), &whole.rewards()[2..]);
+            assert!(b.dones() == &whole.dones()[2..]);
+        }
+        assert!(split.observations() == whole.observations(), "step {step}");
+        assert!(split.terminal_observations() == whole.terminal_observations());
+        assert!(split.amp_observations() == whole.amp_observations());
+        assert!(split.rewards() == whole.rewards());
+        assert!(split.dones() == whole.dones());
+        assert!(split.pose_errors() == whole.pose_errors());
+        assert!(split.episode_lengths() == whole.episode_lengths());
+        assert!(split.terminal_root_positions() == whole.terminal_root_positions());
+        ended += whole.dones().iter().filter(|d| d.is_done()).count();
+    }
+    assert!(ended >= 2, "only {ended} episodes ended");
+    // A part refuses actions of another length, as the vector does.
+    let (mut a, _) = split.split_at_mut(2);
+    assert!(a.step(&actions).is_err());
+}

@@ -63,7 +63,7 @@ pub use features::{
 };
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
-pub use vec::{VecEnv, VecEnvConfig};
+pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 
 use features::Snapshot;
 

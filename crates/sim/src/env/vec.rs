@@ -324,16 +324,7 @@ impl VecEnv {
     /// Steps every environment with its row of `actions` (`[num_envs, ACTION_DIM]`,
     /// row-major), resetting those whose episode ended. On an error nothing is stepped.
     pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
-        let n = self.envs.len();
-        if actions.len() != n * ACTION_DIM {
-            return Err(EnvError::ActionLength {
-                expected: n * ACTION_DIM,
-                got: actions.len(),
-            });
-        }
-        for (i, action) in actions.chunks_exact(ACTION_DIM).enumerate() {
-            check_action(action, i * ACTION_DIM)?;
-        }
+        check_actions(actions, self.envs.len())?;
         // A tuple of parallel iterators zips them (rayon's `MultiZip`): no per-step
         // allocation, one task per environment.
         let parts = (
@@ -484,6 +475,159 @@ fn write_root_positions(env: &Env, root: &mut [f64], reference: &mut [f64]) {
 }
 
 /// Steps one environment and fills its rows, resetting it if its episode ended.
+/// Refuses `actions` that are not `n` rows of [`ACTION_DIM`] finite values.
+fn check_actions(actions: &[f32], n: usize) -> Result<(), EnvError> {
+    if actions.len() != n * ACTION_DIM {
+        return Err(EnvError::ActionLength {
+            expected: n * ACTION_DIM,
+            got: actions.len(),
+        });
+    }
+    for (i, action) in actions.chunks_exact(ACTION_DIM).enumerate() {
+        check_action(action, i * ACTION_DIM)?;
+    }
+    Ok(())
+}
+
+/// A contiguous range of a [`VecEnv`]'s environments with their rows of its buffers, stepped
+/// on the calling thread ([`VecEnv::split_at_mut`]): two of them step side by side on two
+/// threads without handing each step to a pool. The rows are the vector's own, so after the
+/// parts are dropped the vector's buffers hold what they stepped.
+pub struct VecEnvPart<'a> {
+    envs: &'a mut [Env],
+    obs: &'a mut [f32],
+    terminal_obs: &'a mut [f32],
+    amp_obs: &'a mut [f32],
+    rewards: &'a mut [f32],
+    dones: &'a mut [Done],
+    terminated: &'a mut [f32],
+    truncated: &'a mut [f32],
+    pose_errors: &'a mut [f32],
+    episode_lengths: &'a mut [u32],
+    terminal_root_pos: &'a mut [f64],
+    terminal_ref_root_pos: &'a mut [f64],
+}
+
+impl VecEnv {
+    /// Environments `[0, mid)` and `[mid, num_envs)` as two parts that can be stepped at the
+    /// same time on two threads, with the same results as [`VecEnv::step`].
+    ///
+    /// # Panics
+    ///
+    /// If `mid > num_envs`.
+    pub fn split_at_mut(&mut self, mid: usize) -> (VecEnvPart<'_>, VecEnvPart<'_>) {
+        let (envs_a, envs_b) = self.envs.split_at_mut(mid);
+        let (obs_a, obs_b) = self.obs.split_at_mut(mid * OBS_DIM);
+        let (term_a, term_b) = self.terminal_obs.split_at_mut(mid * OBS_DIM);
+        let (amp_a, amp_b) = self.amp_obs.split_at_mut(mid * AMP_OBS_DIM);
+        let (rewards_a, rewards_b) = self.rewards.split_at_mut(mid);
+        let (dones_a, dones_b) = self.dones.split_at_mut(mid);
+        let (terminated_a, terminated_b) = self.terminated.split_at_mut(mid);
+        let (truncated_a, truncated_b) = self.truncated.split_at_mut(mid);
+        let (pose_a, pose_b) = self.pose_errors.split_at_mut(mid);
+        let (len_a, len_b) = self.episode_lengths.split_at_mut(mid);
+        let (root_a, root_b) = self.terminal_root_pos.split_at_mut(mid * ROOT_POS_DIM);
+        let (ref_a, ref_b) = self.terminal_ref_root_pos.split_at_mut(mid * ROOT_POS_DIM);
+        (
+            VecEnvPart {
+                envs: envs_a,
+                obs: obs_a,
+                terminal_obs: term_a,
+                amp_obs: amp_a,
+                rewards: rewards_a,
+                dones: dones_a,
+                terminated: terminated_a,
+                truncated: truncated_a,
+                pose_errors: pose_a,
+                episode_lengths: len_a,
+                terminal_root_pos: root_a,
+                terminal_ref_root_pos: ref_a,
+            },
+            VecEnvPart {
+                envs: envs_b,
+                obs: obs_b,
+                terminal_obs: term_b,
+                amp_obs: amp_b,
+                rewards: rewards_b,
+                dones: dones_b,
+                terminated: terminated_b,
+                truncated: truncated_b,
+                pose_errors: pose_b,
+                episode_lengths: len_b,
+                terminal_root_pos: root_b,
+                terminal_ref_root_pos: ref_b,
+            },
+        )
+    }
+}
+
+impl VecEnvPart<'_> {
+    /// Number of environments in the part.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// [`VecEnv::step`] for the part's environments, one after another on this thread, with
+    /// their rows of `actions` (`[num_envs, ACTION_DIM]`).
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
+        check_actions(actions, self.envs.len())?;
+        for (i, (env, action)) in self
+            .envs
+            .iter_mut()
+            .zip(actions.chunks_exact(ACTION_DIM))
+            .enumerate()
+        {
+            let rows = Rows {
+                obs: &mut self.obs[i * OBS_DIM..(i + 1) * OBS_DIM],
+                terminal_obs: &mut self.terminal_obs[i * OBS_DIM..(i + 1) * OBS_DIM],
+                amp_obs: &mut self.amp_obs[i * AMP_OBS_DIM..(i + 1) * AMP_OBS_DIM],
+                reward: &mut self.rewards[i],
+                done: &mut self.dones[i],
+                terminated: &mut self.terminated[i],
+                truncated: &mut self.truncated[i],
+                pose_error: &mut self.pose_errors[i],
+                episode_length: &mut self.episode_lengths[i],
+                terminal_root_pos: &mut self.terminal_root_pos
+                    [i * ROOT_POS_DIM..(i + 1) * ROOT_POS_DIM],
+                terminal_ref_root_pos: &mut self.terminal_ref_root_pos
+                    [i * ROOT_POS_DIM..(i + 1) * ROOT_POS_DIM],
+            };
+            step_one(env, action, rows);
+        }
+        Ok(())
+    }
+
+    /// The part's rows of [`VecEnv::observations`].
+    pub fn observations(&self) -> &[f32] {
+        self.obs
+    }
+
+    /// The part's rows of [`VecEnv::terminal_observations`].
+    pub fn terminal_observations(&self) -> &[f32] {
+        self.terminal_obs
+    }
+
+    /// The part's rows of [`VecEnv::amp_observations`].
+    pub fn amp_observations(&self) -> &[f32] {
+        self.amp_obs
+    }
+
+    /// The part's rows of [`VecEnv::rewards`].
+    pub fn rewards(&self) -> &[f32] {
+        self.rewards
+    }
+
+    /// The part's rows of [`VecEnv::dones`].
+    pub fn dones(&self) -> &[Done] {
+        self.dones
+    }
+
+    /// The part's rows of [`VecEnv::pose_errors`].
+    pub fn pose_errors(&self) -> &[f32] {
+        self.pose_errors
+    }
+}
+
 fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
     let outcome = env.step_checked(action);
     *rows.reward = outcome.reward;
