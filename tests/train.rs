@@ -264,7 +264,14 @@ fn a_resumed_run_repeats_the_unbroken_one() {
         "1",
     ])
     .unwrap());
-    let header: Vec<String> = std::fs::read_to_string(whole.join("metrics.csv"))
+    assert_same_rows(&whole, &parts);
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+/// Every column of two runs' `metrics.csv` but the clock readings (wall and CPU seconds,
+/// samples/s), which differ between any two runs, holds the same values.
+fn assert_same_rows(a: &Path, b: &Path) {
+    let header: Vec<String> = std::fs::read_to_string(a.join("metrics.csv"))
         .unwrap()
         .lines()
         .next()
@@ -275,13 +282,40 @@ fn a_resumed_run_repeats_the_unbroken_one() {
     let mut compared = 0;
     for name in header
         .iter()
-        // Clock readings (wall and CPU seconds, samples/s) differ between any two runs.
         .filter(|n| !n.starts_with("time_") && !n.starts_with("cpu_") && *n != "samples_per_s")
     {
-        assert_eq!(cells(&whole, name), cells(&parts, name), "column {name}");
+        assert_eq!(cells(a, name), cells(b, name), "column {name}");
         compared += 1;
     }
     assert!(compared > 20);
+}
+
+/// Two threads roll out with two workers, each stepping half of the environments; one thread
+/// steps them all. The rows must not tell them apart.
+#[test]
+fn a_run_on_two_threads_repeats_the_one_thread_run() {
+    let root = scratch("threads");
+    let dirs = [root.join("one"), root.join("two")];
+    for (threads, dir) in ["1", "2"].iter().zip(&dirs) {
+        let args = [
+            "train",
+            "--motion",
+            "walk",
+            "--config",
+            QUICK,
+            "--threads",
+            threads,
+            "--seed",
+            "3",
+            "--iterations",
+            "3",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        let Some(out) = stride(&args) else { return };
+        ok(&out);
+    }
+    assert_same_rows(&dirs[0], &dirs[1]);
     std::fs::remove_dir_all(root).unwrap();
 }
 

@@ -54,14 +54,18 @@ pub struct StepBuffers {
 impl StepBuffers {
     /// Buffers of the right sizes for `env`, zero-filled.
     pub fn new<E: VecEnv + ?Sized>(env: &E) -> Self {
-        let n = env.num_envs();
+        Self::with_rows(env, env.num_envs())
+    }
+
+    /// Buffers for `rows` of `env`'s environments (a [`VecEnvPart`]'s), zero-filled.
+    pub fn with_rows<E: VecEnv + ?Sized>(env: &E, rows: usize) -> Self {
         Self {
-            obs: vec![0.0; n * env.obs_dim()],
-            terminal_obs: vec![0.0; n * env.obs_dim()],
-            task_reward: vec![0.0; n],
-            done: vec![Done::Running; n],
-            amp_obs: vec![0.0; n * env.amp_obs_dim()],
-            extra: vec![0.0; n * env.extra_metric_names().len()],
+            obs: vec![0.0; rows * env.obs_dim()],
+            terminal_obs: vec![0.0; rows * env.obs_dim()],
+            task_reward: vec![0.0; rows],
+            done: vec![Done::Running; rows],
+            amp_obs: vec![0.0; rows * env.amp_obs_dim()],
+            extra: vec![0.0; rows * env.extra_metric_names().len()],
         }
     }
 }
@@ -158,6 +162,15 @@ pub trait VecEnv {
         Err(EnvError::SnapshotUnsupported)
     }
 
+    /// Environments `[0, mid)` and `[mid, num_envs)` as two parts that step side by side on
+    /// two threads, with the results [`VecEnv::step`] would give; `None` (the default) when the
+    /// environment cannot split, and the trainer steps it whole. The trainer splits only when
+    /// it has two threads and each half at least two environments.
+    fn split_at_mut(&mut self, mid: usize) -> Option<[Box<dyn VecEnvPart + '_>; 2]> {
+        let _ = mid;
+        None
+    }
+
     /// One frame of environment `env`'s current state for a recorded trajectory (for example
     /// the simulator's generalised coordinates), or `None` (the default) when the environment
     /// records nothing. Evaluation calls it after the reset and after each step of the first
@@ -192,4 +205,19 @@ pub trait ReferenceMotion {
         rng: &mut dyn rand::Rng,
         out: &mut [f32],
     ) -> Result<(), EnvError>;
+}
+
+/// A contiguous range of a [`VecEnv`]'s environments that steps on its own thread
+/// ([`VecEnv::split_at_mut`]).
+pub trait VecEnvPart: Send {
+    /// Number of environments in the part.
+    fn num_envs(&self) -> usize;
+
+    /// [`VecEnv::step`] for the part's environments: their rows of the actions, and buffers of
+    /// the part's size ([`StepBuffers::with_rows`]).
+    ///
+    /// # Errors
+    ///
+    /// Whatever the environment cannot do; the trainer passes it on.
+    fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError>;
 }

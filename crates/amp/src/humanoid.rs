@@ -6,7 +6,7 @@ use std::sync::Arc;
 use sim::env::{ACTION_DIM, AMP_OBS_DIM, OBS_DIM, ReferenceSampler, VecEnvConfig};
 use sim::{Clip, Humanoid, MotionSet, ResetMode};
 
-use crate::env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
+use crate::env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart};
 
 /// Names of the per-step values the humanoid reports besides rewards.
 pub const EXTRA_METRICS: [&str; 1] = ["pose_error"];
@@ -80,6 +80,57 @@ impl HumanoidTask {
     }
 }
 
+/// What `sim` leaves in its buffers after a step, for [`StepBuffers`].
+struct SimRows<'a> {
+    obs: &'a [f32],
+    terminal_obs: &'a [f32],
+    rewards: &'a [f32],
+    amp_obs: &'a [f32],
+    pose_errors: &'a [f32],
+    dones: &'a [sim::Done],
+}
+
+impl SimRows<'_> {
+    fn copy_into(&self, out: &mut StepBuffers) {
+        out.obs.copy_from_slice(self.obs);
+        out.terminal_obs.copy_from_slice(self.terminal_obs);
+        out.task_reward.copy_from_slice(self.rewards);
+        out.amp_obs.copy_from_slice(self.amp_obs);
+        out.extra.copy_from_slice(self.pose_errors);
+        for (done, env_done) in out.done.iter_mut().zip(self.dones) {
+            *done = match env_done {
+                sim::Done::No => Done::Running,
+                sim::Done::Failure => Done::Failure,
+                sim::Done::TimeLimit => Done::TimeOut,
+            };
+        }
+    }
+}
+
+/// Half of a [`HumanoidTask`]'s environments, stepped on a thread of its own.
+struct HumanoidPart<'a>(sim::env::VecEnvPart<'a>);
+
+impl VecEnvPart for HumanoidPart<'_> {
+    fn num_envs(&self) -> usize {
+        self.0.num_envs()
+    }
+
+    fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
+        self.0.step(actions).map_err(EnvError::other)?;
+        let p = &self.0;
+        let rows = SimRows {
+            obs: p.observations(),
+            terminal_obs: p.terminal_observations(),
+            rewards: p.rewards(),
+            amp_obs: p.amp_observations(),
+            pose_errors: p.pose_errors(),
+            dones: p.dones(),
+        };
+        rows.copy_into(out);
+        Ok(())
+    }
+}
+
 /// The horizontal part (x, y) of row `env` of a `[num_envs, 3]` buffer of positions.
 fn horizontal(positions: &[f64], env: usize) -> [f64; 2] {
     [positions[3 * env], positions[3 * env + 1]]
@@ -113,20 +164,22 @@ impl VecEnv for HumanoidTask {
 
     fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
         self.envs.step(actions).map_err(EnvError::other)?;
-        out.obs.copy_from_slice(self.envs.observations());
-        out.terminal_obs
-            .copy_from_slice(self.envs.terminal_observations());
-        out.task_reward.copy_from_slice(self.envs.rewards());
-        out.amp_obs.copy_from_slice(self.envs.amp_observations());
-        out.extra.copy_from_slice(self.envs.pose_errors());
-        for (done, env_done) in out.done.iter_mut().zip(self.envs.dones()) {
-            *done = match env_done {
-                sim::Done::No => Done::Running,
-                sim::Done::Failure => Done::Failure,
-                sim::Done::TimeLimit => Done::TimeOut,
-            };
-        }
+        let e = &self.envs;
+        let rows = SimRows {
+            obs: e.observations(),
+            terminal_obs: e.terminal_observations(),
+            rewards: e.rewards(),
+            amp_obs: e.amp_observations(),
+            pose_errors: e.pose_errors(),
+            dones: e.dones(),
+        };
+        rows.copy_into(out);
         Ok(())
+    }
+
+    fn split_at_mut(&mut self, mid: usize) -> Option<[Box<dyn VecEnvPart + '_>; 2]> {
+        let (a, b) = self.envs.split_at_mut(mid);
+        Some([Box::new(HumanoidPart(a)), Box::new(HumanoidPart(b))])
     }
 
     fn snapshot(&self) -> Option<Vec<u8>> {

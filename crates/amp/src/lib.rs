@@ -16,6 +16,9 @@
 //!
 //! 1. Rollout: `steps_per_env` steps of every environment with one batched forward pass of the
 //!    policy and value function per step; actions `μ + σ·ε` with the noise drawn on the host.
+//!    With two threads and an environment that splits ([`VecEnv::split_at_mut`]), two workers
+//!    each act for and step half of the environments, meeting twice a step for the
+//!    observation normaliser; the rollout is the same bit for bit.
 //! 2. Style rewards of the rollout's AMP observations: LSGAN `2·max(0, 1 − 0.25·(d − 1)²)` or
 //!    the log form `−log(max(1 − σ(d), 1e-4))` ([`StyleReward`]).
 //! 3. The balancer gets the batch means ([`balancer::IterationRewards::from_batch`], with the
@@ -83,13 +86,14 @@ pub mod nets;
 pub mod normalizer;
 pub mod ppo;
 pub mod rng;
+mod rollout;
 pub mod trainer;
 
 pub use adam::Adam;
 pub use checkpoint::{Checkpoint, CheckpointError};
 pub use clip::{clip_global_grad_norm, global_grad_norm};
 pub use config::{Budget, ConfigError, StyleReward, TrainConfig};
-pub use env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
+pub use env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart};
 pub use eval::{EvalReport, PathFigures, RootPath};
 pub use humanoid::HumanoidTask;
 pub use metrics::IterationMetrics;

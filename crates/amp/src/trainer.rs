@@ -16,8 +16,9 @@ use crate::env::{Done, EnvError, ReferenceMotion, StepBuffers, VecEnv};
 use crate::metrics::IterationMetrics;
 use crate::nets::{Actor, InferenceMlp, Mlp};
 use crate::normalizer::Normalizer;
-use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae, log_prob_of_noise};
+use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae};
 use crate::rng::{TrainRng, fill_standard_normal, seeded};
+use crate::rollout::{Carry, Policy, Rollout, rollout};
 
 /// Why training cannot go on.
 #[derive(Debug, thiserror::Error)]
@@ -138,6 +139,75 @@ pub struct Trainer<E> {
     step_buffers: StepBuffers,
 }
 
+/// Refuses step buffers of the wrong sizes (for `rows` environments) or with non-finite
+/// values; `first_env` is the index of their first environment, for the message.
+pub(crate) fn check_step_buffers(
+    b: &StepBuffers,
+    dims: &Dims,
+    rows: usize,
+    first_env: usize,
+) -> Result<(), TrainError> {
+    let n = rows;
+    for (what, got, expected) in [
+        ("obs buffer", b.obs.len(), n * dims.obs_dim),
+        (
+            "terminal_obs buffer",
+            b.terminal_obs.len(),
+            n * dims.obs_dim,
+        ),
+        ("task_reward buffer", b.task_reward.len(), n),
+        ("done buffer", b.done.len(), n),
+        ("amp_obs buffer", b.amp_obs.len(), n * dims.amp_obs_dim),
+        ("extra buffer", b.extra.len(), n * dims.extra_metrics.len()),
+    ] {
+        if got != expected {
+            return Err(TrainError::Shape {
+                what,
+                expected: format!("{expected} values"),
+                got: format!("{got} values"),
+            });
+        }
+    }
+    let first_bad = |what: &'static str, xs: &[f32], dim: usize| {
+        xs.iter()
+            .position(|x| !x.is_finite())
+            .map(|i| TrainError::NonFinite {
+                what,
+                env: first_env + i / dim.max(1),
+                value: xs[i],
+            })
+    };
+    let checks = [
+        first_bad("observation", &b.obs, dims.obs_dim),
+        first_bad("task reward", &b.task_reward, 1),
+        first_bad("AMP observation", &b.amp_obs, dims.amp_obs_dim),
+    ];
+    if let Some(e) = checks.into_iter().flatten().next() {
+        return Err(e);
+    }
+    for (e, done) in b.done.iter().enumerate() {
+        let terminal = &b.terminal_obs[e * dims.obs_dim..(e + 1) * dims.obs_dim];
+        if *done == Done::TimeOut
+            && let Some(&value) = terminal.iter().find(|x| !x.is_finite())
+        {
+            return Err(TrainError::NonFinite {
+                what: "terminal observation",
+                env: first_env + e,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Folds newly arrived observations into the running statistics (until `max_samples`), before
+/// the policy sees them, so stored observations and the log-probs taken with them agree.
+pub(crate) fn observe(norm: &mut Normalizer, max_samples: Option<u64>, obs: &[f32]) {
+    if max_samples.is_none_or(|max| norm.count() < max as f64) {
+        norm.update(obs);
+    }
+}
+
 pub(crate) fn optimizer(config: &TrainConfig) -> Adam {
     Adam::new(config.adam_epsilon)
 }
@@ -188,7 +258,8 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let mut obs = vec![0.0; dims.num_envs * dims.obs_dim];
         env.reset(&mut obs)?;
         let mut trainer = Self::assemble(config, env, dims, device, learners, rng, seed, obs);
-        trainer.observe(&trainer.obs.clone());
+        let max_samples = trainer.config.normalizer_max_samples;
+        observe(&mut trainer.learners.obs_norm, max_samples, &trainer.obs);
         Ok(trainer)
     }
 
@@ -221,19 +292,6 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             obs,
             progress,
             step_buffers,
-        }
-    }
-
-    /// Folds newly arrived observations into the running statistics (until the configured
-    /// sample limit), before the policy sees them, so stored observations and the log-probs
-    /// taken with them agree.
-    fn observe(&mut self, obs: &[f32]) {
-        let active = self
-            .config
-            .normalizer_max_samples
-            .is_none_or(|max| self.learners.obs_norm.count() < max as f64);
-        if active {
-            self.learners.obs_norm.update(obs);
         }
     }
 
@@ -357,65 +415,6 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         style_reward(&self.disc_logits(amp_obs), self.config.style_reward)
     }
 
-    fn check_step_buffers(&self) -> Result<(), TrainError> {
-        let n = self.dims.num_envs;
-        let b = &self.step_buffers;
-        for (what, got, expected) in [
-            ("obs buffer", b.obs.len(), n * self.dims.obs_dim),
-            (
-                "terminal_obs buffer",
-                b.terminal_obs.len(),
-                n * self.dims.obs_dim,
-            ),
-            ("task_reward buffer", b.task_reward.len(), n),
-            ("done buffer", b.done.len(), n),
-            ("amp_obs buffer", b.amp_obs.len(), n * self.dims.amp_obs_dim),
-            (
-                "extra buffer",
-                b.extra.len(),
-                n * self.dims.extra_metrics.len(),
-            ),
-        ] {
-            if got != expected {
-                return Err(TrainError::Shape {
-                    what,
-                    expected: format!("{expected} values"),
-                    got: format!("{got} values"),
-                });
-            }
-        }
-        let first_bad = |what: &'static str, xs: &[f32], dim: usize| {
-            xs.iter()
-                .position(|x| !x.is_finite())
-                .map(|i| TrainError::NonFinite {
-                    what,
-                    env: i / dim.max(1),
-                    value: xs[i],
-                })
-        };
-        let checks = [
-            first_bad("observation", &b.obs, self.dims.obs_dim),
-            first_bad("task reward", &b.task_reward, 1),
-            first_bad("AMP observation", &b.amp_obs, self.dims.amp_obs_dim),
-        ];
-        if let Some(e) = checks.into_iter().flatten().next() {
-            return Err(e);
-        }
-        for (e, done) in b.done.iter().enumerate() {
-            let terminal = &b.terminal_obs[e * self.dims.obs_dim..(e + 1) * self.dims.obs_dim];
-            if *done == Done::TimeOut
-                && let Some(&value) = terminal.iter().find(|x| !x.is_finite())
-            {
-                return Err(TrainError::NonFinite {
-                    what: "terminal observation",
-                    env: e,
-                    value,
-                });
-            }
-        }
-        Ok(())
-    }
-
     /// Runs one iteration: a rollout of `steps_per_env` steps in every environment, the style
     /// rewards, the balancer update and reward mixing, the PPO update and the discriminator
     /// update.
@@ -429,9 +428,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let cpu_start = process_cpu_seconds();
         let Dims {
             num_envs: n,
-            obs_dim,
             action_dim,
-            amp_obs_dim,
             ..
         } = self.dims;
         let n_extra = self.dims.extra_metrics.len();
@@ -453,84 +450,68 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         time_inference += t.elapsed().as_secs_f64();
         cpu_inference += process_cpu_seconds() - cpu;
 
-        let mut obs_buf = vec![0.0f32; rows * obs_dim];
-        let mut actions_buf = vec![0.0f32; rows * action_dim];
-        let mut log_probs = vec![0.0f32; rows];
-        let mut values = vec![0.0f32; rows];
-        let mut task = vec![0.0f32; rows];
-        let mut dones = vec![Done::Running; rows];
-        let mut amp_buf = vec![0.0f32; rows * amp_obs_dim];
+        // The action noise of every step, drawn as the steps would draw it, so the rollout is
+        // the same on one thread or two.
+        let mut noise = vec![0.0f32; rows * action_dim];
+        for step_noise in noise.chunks_exact_mut(n * action_dim) {
+            fill_standard_normal(&mut self.rng, step_noise);
+        }
+        let policy = Policy {
+            actor: &actor,
+            critic: &critic,
+            std: &std,
+            log_std: &log_std,
+        };
+        let carry = Carry {
+            obs: &mut self.obs,
+            obs_norm: &mut self.learners.obs_norm,
+            normalizer_max_samples: self.config.normalizer_max_samples,
+            step_buffers: &mut self.step_buffers,
+        };
+        let rolled = rollout(&mut self.env, &policy, &noise, carry, &self.dims, steps)?;
+        time_sim += rolled.time_sim;
+        time_inference += rolled.time_inference;
+        cpu_sim += rolled.cpu_sim;
+        cpu_inference += rolled.cpu_inference;
+        let Rollout {
+            obs: obs_buf,
+            actions: actions_buf,
+            log_probs,
+            values,
+            task,
+            dones,
+            amp_obs: amp_buf,
+            extra,
+            timeouts,
+            ..
+        } = rolled;
+
+        // Episode bookkeeping, in step order.
         let mut extra_sum = vec![0.0f64; n_extra];
-        // Time-outs: (row, normalised terminal observation) for one batched value pass.
-        let mut timeout_rows = Vec::new();
-        let mut timeout_obs = Vec::new();
-        let mut noise = vec![0.0f32; n * action_dim];
+        for step_extra in extra.chunks(n * n_extra.max(1)) {
+            for (i, v) in step_extra.iter().enumerate() {
+                extra_sum[i % n_extra.max(1)] += f64::from(*v);
+            }
+        }
         let mut completed_len = Vec::new();
         let mut completed_return = Vec::new();
         let mut falls = 0u64;
-
-        for step in 0..steps {
-            let t = Instant::now();
-            let cpu = process_cpu_seconds();
-            let base = step * n;
-            let x = &mut obs_buf[base * obs_dim..(base + n) * obs_dim];
-            x.copy_from_slice(&self.obs);
-            self.learners.obs_norm.normalize_in_place(x);
-            // Actor and critic side by side: at this batch each pass runs on one thread.
-            let x: &[f32] = x;
-            let (mean, value) =
-                rayon::join(|| actor.forward_host(x, n), || critic.forward_host(x, n));
-            fill_standard_normal(&mut self.rng, &mut noise);
-            let actions = &mut actions_buf[base * action_dim..(base + n) * action_dim];
-            for e in 0..n {
-                let row = e * action_dim..(e + 1) * action_dim;
-                for (j, i) in row.clone().enumerate() {
-                    actions[i] = mean[i] + std[j] * noise[i];
-                }
-                log_probs[base + e] = log_prob_of_noise(&noise[row], &log_std);
+        for (row, (&reward, &done)) in task.iter().zip(&dones).enumerate() {
+            let e = row % n;
+            self.progress.episode_len[e] += 1;
+            self.progress.episode_return[e] += f64::from(reward);
+            if done.is_done() {
+                completed_len.push(self.progress.episode_len[e] as f64);
+                completed_return.push(self.progress.episode_return[e]);
+                self.progress.episode_len[e] = 0;
+                self.progress.episode_return[e] = 0.0;
             }
-            values[base..base + n].copy_from_slice(&value);
-            time_inference += t.elapsed().as_secs_f64();
-            let cpu_stepping = process_cpu_seconds();
-            cpu_inference += cpu_stepping - cpu;
-
-            let t = Instant::now();
-            self.env.step(actions, &mut self.step_buffers)?;
-            time_sim += t.elapsed().as_secs_f64();
-            cpu_sim += process_cpu_seconds() - cpu_stepping;
-            self.check_step_buffers()?;
-
-            let b = &self.step_buffers;
-            task[base..base + n].copy_from_slice(&b.task_reward);
-            dones[base..base + n].copy_from_slice(&b.done);
-            amp_buf[base * amp_obs_dim..(base + n) * amp_obs_dim].copy_from_slice(&b.amp_obs);
-            for (i, v) in b.extra.iter().enumerate() {
-                extra_sum[i % n_extra.max(1)] += f64::from(*v);
+            if done == Done::Failure {
+                falls += 1;
             }
-            for e in 0..n {
-                self.progress.episode_len[e] += 1;
-                self.progress.episode_return[e] += f64::from(b.task_reward[e]);
-                let done = b.done[e];
-                if done.is_done() {
-                    completed_len.push(self.progress.episode_len[e] as f64);
-                    completed_return.push(self.progress.episode_return[e]);
-                    self.progress.episode_len[e] = 0;
-                    self.progress.episode_return[e] = 0.0;
-                }
-                match done {
-                    Done::Failure => falls += 1,
-                    Done::TimeOut => {
-                        timeout_rows.push(base + e);
-                        timeout_obs
-                            .extend_from_slice(&b.terminal_obs[e * obs_dim..(e + 1) * obs_dim]);
-                    }
-                    Done::Running => {}
-                }
-            }
-            self.obs.copy_from_slice(&self.step_buffers.obs);
-            let arrived = self.obs.clone();
-            self.observe(&arrived);
         }
+        let timeout_rows: Vec<usize> = timeouts.iter().map(|(row, _)| *row).collect();
+        let mut timeout_obs: Vec<f32> = timeouts.into_iter().flat_map(|(_, o)| o).collect();
         self.progress.samples += rows as u64;
 
         // ---- bootstrap values and style rewards ----

@@ -1,0 +1,665 @@
+//! The rollout: `steps_per_env` steps of every environment with the policy's actions.
+//!
+//! With two threads and an environment that splits ([`VecEnv::split_at_mut`]), two workers
+//! each run the policy on their half of the environments and step it, for the whole rollout.
+//! Handing every step to a pool and every small product to a join wakes a sleeping thread each
+//! time, which left the second core idle for much of the rollout. The workers meet twice a
+//! step at a spinning barrier, for the one thing that couples the halves: the observation
+//! normaliser takes every environment's new observation before the policy sees the next ones.
+//! The policy's rows do not depend on the batch they are computed in (from two rows a half,
+//! `tests/matmul.rs`), the action noise is drawn up front in the order one thread draws it,
+//! and the episode bookkeeping is done afterwards in step order, so both ways give the same
+//! rollout bit for bit.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use crate::cpu_time::process_cpu_seconds;
+use crate::env::{Done, StepBuffers, VecEnv, VecEnvPart};
+use crate::nets::InferenceMlp;
+use crate::normalizer::Normalizer;
+use crate::ppo::log_prob_of_noise;
+use crate::trainer::{Dims, TrainError, check_step_buffers, observe};
+
+/// The networks and the action distribution the rollout acts with.
+pub(crate) struct Policy<'a> {
+    pub actor: &'a InferenceMlp,
+    pub critic: &'a InferenceMlp,
+    pub std: &'a [f32],
+    pub log_std: &'a [f32],
+}
+
+/// What the rollout leaves, time-major (`[steps, num_envs]` rows).
+pub(crate) struct Rollout {
+    /// `[rows, obs_dim]`, normalised as the policy saw them.
+    pub obs: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub log_probs: Vec<f32>,
+    pub values: Vec<f32>,
+    pub task: Vec<f32>,
+    pub dones: Vec<Done>,
+    pub amp_obs: Vec<f32>,
+    /// `[rows, extra_metrics]`.
+    pub extra: Vec<f32>,
+    /// Time-outs in row order: the row and its raw terminal observation.
+    pub timeouts: Vec<(usize, Vec<f32>)>,
+    pub time_sim: f64,
+    pub time_inference: f64,
+    pub cpu_sim: f64,
+    pub cpu_inference: f64,
+}
+
+impl Rollout {
+    fn new(dims: &Dims, steps: usize) -> Self {
+        let rows = dims.num_envs * steps;
+        Rollout {
+            obs: vec![0.0; rows * dims.obs_dim],
+            actions: vec![0.0; rows * dims.action_dim],
+            log_probs: vec![0.0; rows],
+            values: vec![0.0; rows],
+            task: vec![0.0; rows],
+            dones: vec![Done::Running; rows],
+            amp_obs: vec![0.0; rows * dims.amp_obs_dim],
+            extra: vec![0.0; rows * dims.extra_metrics.len()],
+            timeouts: Vec::new(),
+            time_sim: 0.0,
+            time_inference: 0.0,
+            cpu_sim: 0.0,
+            cpu_inference: 0.0,
+        }
+    }
+}
+
+/// One worker's rows of one step of every time-major buffer.
+struct StepRows<'a> {
+    obs: &'a mut [f32],
+    actions: &'a mut [f32],
+    log_probs: &'a mut [f32],
+    values: &'a mut [f32],
+    task: &'a mut [f32],
+    dones: &'a mut [Done],
+    amp_obs: &'a mut [f32],
+    extra: &'a mut [f32],
+}
+
+/// Every step of `buf` (`width` values a row, `n` rows a step) split at row `mid`.
+fn split_steps<T>(buf: &mut [T], n: usize, width: usize, mid: usize) -> [Vec<&mut [T]>; 2] {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    if width > 0 {
+        for step in buf.chunks_exact_mut(n * width) {
+            let (lo, hi) = step.split_at_mut(mid * width);
+            a.push(lo);
+            b.push(hi);
+        }
+    }
+    [a, b]
+}
+
+/// One worker's rows of every step, buffer by buffer, into rows step by step.
+#[allow(clippy::too_many_arguments)]
+fn assemble<'a>(
+    obs: Vec<&'a mut [f32]>,
+    actions: Vec<&'a mut [f32]>,
+    log_probs: Vec<&'a mut [f32]>,
+    values: Vec<&'a mut [f32]>,
+    task: Vec<&'a mut [f32]>,
+    dones: Vec<&'a mut [Done]>,
+    amp: Vec<&'a mut [f32]>,
+    extra: Vec<&'a mut [f32]>,
+) -> Vec<StepRows<'a>> {
+    let mut extra = extra.into_iter();
+    obs.into_iter()
+        .zip(actions)
+        .zip(log_probs)
+        .zip(values)
+        .zip(task)
+        .zip(dones)
+        .zip(amp)
+        .map(
+            |((((((obs, actions), log_probs), values), task), dones), amp_obs)| StepRows {
+                obs,
+                actions,
+                log_probs,
+                values,
+                task,
+                dones,
+                amp_obs,
+                extra: extra.next().unwrap_or_default(),
+            },
+        )
+        .collect()
+}
+
+impl Rollout {
+    /// Each step's rows `[0, mid)` and `[mid, num_envs)`, in step order.
+    fn rows(&mut self, dims: &Dims, steps: usize, mid: usize) -> [Vec<StepRows<'_>>; 2] {
+        let n = dims.num_envs;
+        let [obs_a, obs_b] = split_steps(&mut self.obs, n, dims.obs_dim, mid);
+        let [act_a, act_b] = split_steps(&mut self.actions, n, dims.action_dim, mid);
+        let [lp_a, lp_b] = split_steps(&mut self.log_probs, n, 1, mid);
+        let [val_a, val_b] = split_steps(&mut self.values, n, 1, mid);
+        let [task_a, task_b] = split_steps(&mut self.task, n, 1, mid);
+        let [done_a, done_b] = split_steps(&mut self.dones, n, 1, mid);
+        let [amp_a, amp_b] = split_steps(&mut self.amp_obs, n, dims.amp_obs_dim, mid);
+        let [ext_a, ext_b] = split_steps(&mut self.extra, n, dims.extra_metrics.len(), mid);
+        let a = assemble(obs_a, act_a, lp_a, val_a, task_a, done_a, amp_a, ext_a);
+        let b = assemble(obs_b, act_b, lp_b, val_b, task_b, done_b, amp_b, ext_b);
+        debug_assert_eq!(a.len(), steps);
+        [a, b]
+    }
+}
+
+/// The policy on `x` (normalised rows): the actions `μ + σ·noise`, their log-densities and the
+/// values, into `rows`.
+fn act(policy: &Policy<'_>, x: &[f32], noise: &[f32], rows: &mut StepRows<'_>) {
+    let m = rows.values.len();
+    let mean = policy.actor.forward_host(x, m);
+    let value = policy.critic.forward_host(x, m);
+    let action_dim = policy.std.len();
+    for e in 0..m {
+        let row = e * action_dim..(e + 1) * action_dim;
+        for (j, i) in row.clone().enumerate() {
+            rows.actions[i] = mean[i] + policy.std[j] * noise[i];
+        }
+        rows.log_probs[e] = log_prob_of_noise(&noise[row], policy.log_std);
+    }
+    rows.values.copy_from_slice(&value);
+}
+
+/// Copies a step's outputs into the worker's rows and notes its time-outs (`first_row`: the
+/// time-major row of the step's first environment here).
+fn collect(
+    b: &StepBuffers,
+    rows: &mut StepRows<'_>,
+    first_row: usize,
+    out: &mut Vec<(usize, Vec<f32>)>,
+) {
+    rows.task.copy_from_slice(&b.task_reward);
+    rows.dones.copy_from_slice(&b.done);
+    rows.amp_obs.copy_from_slice(&b.amp_obs);
+    rows.extra.copy_from_slice(&b.extra);
+    let obs_dim = b.obs.len() / b.done.len().max(1);
+    for (e, done) in b.done.iter().enumerate() {
+        if *done == Done::TimeOut {
+            out.push((
+                first_row + e,
+                b.terminal_obs[e * obs_dim..(e + 1) * obs_dim].to_vec(),
+            ));
+        }
+    }
+}
+
+/// The environments' state the rollout carries from step to step.
+pub(crate) struct Carry<'a> {
+    /// The current raw observations, `[num_envs, obs_dim]`.
+    pub obs: &'a mut Vec<f32>,
+    pub obs_norm: &'a mut Normalizer,
+    pub normalizer_max_samples: Option<u64>,
+    /// Buffers of the whole environment, for the one-thread path.
+    pub step_buffers: &'a mut StepBuffers,
+}
+
+/// Runs the rollout on one thread or, when the environment splits and two threads are there,
+/// on two.
+pub(crate) fn rollout<E: VecEnv>(
+    env: &mut E,
+    policy: &Policy<'_>,
+    noise: &[f32],
+    carry: Carry<'_>,
+    dims: &Dims,
+    steps: usize,
+) -> Result<Rollout, TrainError> {
+    let n = dims.num_envs;
+    let mut out = Rollout::new(dims, steps);
+    if rayon::current_num_threads() >= 2 && n >= 4 {
+        let mid = n / 2;
+        if let Some(parts) = env.split_at_mut(mid) {
+            two_workers(parts, policy, noise, carry, dims, &mut out, mid)?;
+            out.timeouts.sort_by_key(|(row, _)| *row);
+            return Ok(out);
+        }
+    }
+    one_thread(env, policy, noise, carry, dims, &mut out)?;
+    Ok(out)
+}
+
+fn one_thread<E: VecEnv>(
+    env: &mut E,
+    policy: &Policy<'_>,
+    noise: &[f32],
+    carry: Carry<'_>,
+    dims: &Dims,
+    out: &mut Rollout,
+) -> Result<(), TrainError> {
+    let n = dims.num_envs;
+    let action_dim = dims.action_dim;
+    let mut timeouts = Vec::new();
+    let mut x = vec![0.0f32; n * dims.obs_dim];
+    let (mut time_sim, mut time_inference, mut cpu_sim, mut cpu_inference) = (0.0, 0.0, 0.0, 0.0);
+    let steps = out.log_probs.len() / n;
+    let [rows, _] = out.rows(dims, steps, n);
+    for (step, mut rows) in rows.into_iter().enumerate() {
+        let t = Instant::now();
+        let cpu = process_cpu_seconds();
+        x.copy_from_slice(carry.obs);
+        carry.obs_norm.normalize_in_place(&mut x);
+        rows.obs.copy_from_slice(&x);
+        let noise = &noise[step * n * action_dim..(step + 1) * n * action_dim];
+        act(policy, &x, noise, &mut rows);
+        time_inference += t.elapsed().as_secs_f64();
+        let cpu_stepping = process_cpu_seconds();
+        cpu_inference += cpu_stepping - cpu;
+
+        let t = Instant::now();
+        env.step(rows.actions, carry.step_buffers)?;
+        time_sim += t.elapsed().as_secs_f64();
+        cpu_sim += process_cpu_seconds() - cpu_stepping;
+        check_step_buffers(carry.step_buffers, dims, n, 0)?;
+        collect(carry.step_buffers, &mut rows, step * n, &mut timeouts);
+        carry.obs.copy_from_slice(&carry.step_buffers.obs);
+        observe(carry.obs_norm, carry.normalizer_max_samples, carry.obs);
+    }
+    out.timeouts = timeouts;
+    (
+        out.time_sim,
+        out.time_inference,
+        out.cpu_sim,
+        out.cpu_inference,
+    ) = (time_sim, time_inference, cpu_sim, cpu_inference);
+    Ok(())
+}
+
+/// A barrier for two threads that spins instead of sleeping (the waits are short, and waking
+/// a sleeping thread is what the two workers are there to avoid); either side can call the
+/// meeting off, and then every wait returns `false`.
+struct SpinBarrier {
+    arrived: AtomicUsize,
+    generation: AtomicUsize,
+    aborted: AtomicBool,
+}
+
+impl SpinBarrier {
+    fn new() -> Self {
+        SpinBarrier {
+            arrived: AtomicUsize::new(0),
+            generation: AtomicUsize::new(0),
+            aborted: AtomicBool::new(false),
+        }
+    }
+
+    /// Waits for the other side; `false` when the meeting was called off.
+    fn wait(&self) -> bool {
+        let generation = self.generation.load(Ordering::Acquire);
+        if self.arrived.fetch_add(1, Ordering::AcqRel) == 1 {
+            self.arrived.store(0, Ordering::Release);
+            self.generation.fetch_add(1, Ordering::AcqRel);
+            return !self.aborted.load(Ordering::Acquire);
+        }
+        while self.generation.load(Ordering::Acquire) == generation {
+            if self.aborted.load(Ordering::Acquire) {
+                return false;
+            }
+            std::hint::spin_loop();
+        }
+        !self.aborted.load(Ordering::Acquire)
+    }
+
+    fn abort(&self) {
+        self.aborted.store(true, Ordering::Release);
+    }
+}
+
+/// What the workers share between their barriers: every environment's current raw
+/// observation and the normaliser.
+struct Shared<'a> {
+    obs: &'a mut Vec<f32>,
+    obs_norm: &'a mut Normalizer,
+}
+
+fn two_workers(
+    parts: [Box<dyn VecEnvPart + '_>; 2],
+    policy: &Policy<'_>,
+    noise: &[f32],
+    carry: Carry<'_>,
+    dims: &Dims,
+    out: &mut Rollout,
+    mid: usize,
+) -> Result<(), TrainError> {
+    let n = dims.num_envs;
+    let steps = out.log_probs.len() / n;
+    let max_samples = carry.normalizer_max_samples;
+    let shared = Mutex::new(Shared {
+        obs: carry.obs,
+        obs_norm: carry.obs_norm,
+    });
+    let barrier = SpinBarrier::new();
+    let [part_a, part_b] = parts;
+    let [rows_a, rows_b] = out.rows(dims, steps, mid);
+    // The first half's worker on this thread, the second's on a thread of its own: a rayon
+    // join does not promise that both sides run at once, and each waits for the other.
+    let (first, second) = std::thread::scope(|scope| {
+        let worker = |part, rows, lo, leader| Worker {
+            part,
+            rows,
+            lo,
+            leader,
+            policy,
+            noise,
+            dims,
+            shared: &shared,
+            barrier: &barrier,
+            max_samples,
+        };
+        let second = worker(part_b, rows_b, mid, false);
+        let second = scope.spawn(move || second.run());
+        let first = worker(part_a, rows_a, 0, true).run();
+        (first, second.join())
+    });
+    let second = second.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+    // The half that failed says why; the other only saw the meeting called off.
+    let (first, second) = match (first, second) {
+        (Ok(first), Ok(second)) => (first, second),
+        (Err(Stop::Failed(e)), _) | (_, Err(Stop::Failed(e))) => return Err(e),
+        _ => unreachable!("a meeting is called off only by a worker that failed"),
+    };
+    out.timeouts = first.timeouts;
+    out.timeouts.extend(second.timeouts);
+    (
+        out.time_sim,
+        out.time_inference,
+        out.cpu_sim,
+        out.cpu_inference,
+    ) = (
+        first.time_sim,
+        first.time_inference,
+        first.cpu_sim,
+        first.cpu_inference,
+    );
+    Ok(())
+}
+
+/// One worker's environments and rows.
+struct Worker<'a, 'b> {
+    part: Box<dyn VecEnvPart + 'a>,
+    rows: Vec<StepRows<'b>>,
+    /// The index of the worker's first environment.
+    lo: usize,
+    /// Whether this worker updates the normaliser between steps (and times the phases).
+    leader: bool,
+    policy: &'b Policy<'b>,
+    noise: &'b [f32],
+    dims: &'b Dims,
+    shared: &'b Mutex<Shared<'b>>,
+    barrier: &'b SpinBarrier,
+    max_samples: Option<u64>,
+}
+
+/// What a worker reports.
+struct WorkerReport {
+    timeouts: Vec<(usize, Vec<f32>)>,
+    time_sim: f64,
+    time_inference: f64,
+    cpu_sim: f64,
+    cpu_inference: f64,
+}
+
+/// Why a worker stopped before the end.
+enum Stop {
+    /// Its environments or their buffers failed.
+    Failed(TrainError),
+    /// The other worker failed.
+    CalledOff,
+}
+
+impl From<TrainError> for Stop {
+    fn from(e: TrainError) -> Self {
+        Stop::Failed(e)
+    }
+}
+
+impl From<crate::env::EnvError> for Stop {
+    fn from(e: crate::env::EnvError) -> Self {
+        Stop::Failed(e.into())
+    }
+}
+
+impl Worker<'_, '_> {
+    fn run(self) -> Result<WorkerReport, Stop> {
+        let barrier = self.barrier;
+        let result = self.steps();
+        if result.is_err() {
+            barrier.abort();
+        }
+        result
+    }
+
+    fn steps(mut self) -> Result<WorkerReport, Stop> {
+        let dims = self.dims;
+        let (n, obs_dim, action_dim) = (dims.num_envs, dims.obs_dim, dims.action_dim);
+        let m = self.part.num_envs();
+        let (lo, hi) = (self.lo, self.lo + m);
+        let mut buffers = StepBuffers {
+            obs: vec![0.0; m * obs_dim],
+            terminal_obs: vec![0.0; m * obs_dim],
+            task_reward: vec![0.0; m],
+            done: vec![Done::Running; m],
+            amp_obs: vec![0.0; m * dims.amp_obs_dim],
+            extra: vec![0.0; m * dims.extra_metrics.len()],
+        };
+        let mut report = WorkerReport {
+            timeouts: Vec::new(),
+            time_sim: 0.0,
+            time_inference: 0.0,
+            cpu_sim: 0.0,
+            cpu_inference: 0.0,
+        };
+        let lock = || self.shared.lock().unwrap_or_else(|e| e.into_inner());
+        for (step, mut rows) in std::mem::take(&mut self.rows).into_iter().enumerate() {
+            let t = Instant::now();
+            let cpu = process_cpu_seconds();
+            {
+                let shared = lock();
+                rows.obs
+                    .copy_from_slice(&shared.obs[lo * obs_dim..hi * obs_dim]);
+                shared.obs_norm.normalize_in_place(rows.obs);
+            }
+            let base = step * n;
+            let noise = &self.noise[(base + lo) * action_dim..(base + hi) * action_dim];
+            let x = rows.obs.to_vec();
+            act(self.policy, &x, noise, &mut rows);
+            report.time_inference += t.elapsed().as_secs_f64();
+            let cpu_stepping = process_cpu_seconds();
+            report.cpu_inference += cpu_stepping - cpu;
+
+            let t = Instant::now();
+            self.part.step(rows.actions, &mut buffers)?;
+            check_step_buffers(&buffers, dims, m, lo)?;
+            collect(&buffers, &mut rows, base + lo, &mut report.timeouts);
+            lock().obs[lo * obs_dim..hi * obs_dim].copy_from_slice(&buffers.obs);
+            // Every half's new observations in; the normaliser takes them all, then both
+            // halves act on them.
+            if !self.barrier.wait() {
+                return Err(Stop::CalledOff);
+            }
+            if self.leader {
+                let mut shared = lock();
+                let Shared { obs, obs_norm } = &mut *shared;
+                observe(obs_norm, self.max_samples, obs);
+            }
+            if !self.barrier.wait() {
+                return Err(Stop::CalledOff);
+            }
+            report.time_sim += t.elapsed().as_secs_f64();
+            report.cpu_sim += process_cpu_seconds() - cpu_stepping;
+        }
+        Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::tensor::Device;
+
+    use super::*;
+    use crate::env::EnvError;
+    use crate::nets::Mlp;
+    use crate::rng::seeded;
+
+    /// Environments whose state is a number per environment that the actions push around;
+    /// environment `fail_env` fails at step `fail_at`.
+    struct Counters {
+        state: Vec<f32>,
+        steps: usize,
+        fail: Option<(usize, usize)>,
+    }
+
+    struct CounterPart<'a> {
+        state: &'a mut [f32],
+        first: usize,
+        steps: usize,
+        fail: Option<(usize, usize)>,
+    }
+
+    fn step_counters(
+        state: &mut [f32],
+        first: usize,
+        steps: &mut usize,
+        fail: Option<(usize, usize)>,
+        actions: &[f32],
+        out: &mut StepBuffers,
+    ) -> Result<(), EnvError> {
+        for (i, s) in state.iter_mut().enumerate() {
+            if fail == Some((first + i, *steps)) {
+                return Err(EnvError::other(format!("environment {} broke", first + i)));
+            }
+            let before = *s;
+            *s += actions[2 * i] - 0.5 * actions[2 * i + 1];
+            let done = if s.abs() > 0.6 {
+                *s = 0.0;
+                Done::Failure
+            } else {
+                Done::Running
+            };
+            out.obs[3 * i..3 * i + 3].copy_from_slice(&[*s, s.sin(), 1.0]);
+            out.terminal_obs[3 * i..3 * i + 3].copy_from_slice(&[*s, 0.0, 0.0]);
+            out.task_reward[i] = -s.abs();
+            out.done[i] = done;
+            out.amp_obs[2 * i..2 * i + 2].copy_from_slice(&[before, *s]);
+        }
+        *steps += 1;
+        Ok(())
+    }
+
+    impl VecEnv for Counters {
+        fn num_envs(&self) -> usize {
+            self.state.len()
+        }
+        fn obs_dim(&self) -> usize {
+            3
+        }
+        fn action_dim(&self) -> usize {
+            2
+        }
+        fn amp_obs_dim(&self) -> usize {
+            2
+        }
+        fn reset(&mut self, obs: &mut [f32]) -> Result<(), EnvError> {
+            obs.fill(0.0);
+            Ok(())
+        }
+        fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
+            step_counters(&mut self.state, 0, &mut self.steps, self.fail, actions, out)
+        }
+        fn split_at_mut(&mut self, mid: usize) -> Option<[Box<dyn VecEnvPart + '_>; 2]> {
+            let (a, b) = self.state.split_at_mut(mid);
+            let part = |state, first| {
+                Box::new(CounterPart {
+                    state,
+                    first,
+                    steps: self.steps,
+                    fail: self.fail,
+                }) as Box<dyn VecEnvPart + '_>
+            };
+            Some([part(a, 0), part(b, mid)])
+        }
+    }
+
+    impl VecEnvPart for CounterPart<'_> {
+        fn num_envs(&self) -> usize {
+            self.state.len()
+        }
+        fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
+            step_counters(
+                self.state,
+                self.first,
+                &mut self.steps,
+                self.fail,
+                actions,
+                out,
+            )
+        }
+    }
+
+    /// A rollout of 6 environments for 5 steps on a pool of `threads`.
+    fn roll(threads: usize, fail: Option<(usize, usize)>) -> Result<Rollout, TrainError> {
+        let device = Device::flex();
+        let actor = Mlp::new(3, &[8], 2, 0.5, &mut seeded(1), &device);
+        let critic = Mlp::new(3, &[8], 1, 0.5, &mut seeded(2), &device);
+        let (actor, critic) = (InferenceMlp::new(&actor), InferenceMlp::new(&critic));
+        let (std, log_std) = (vec![0.5f32; 2], vec![0.5f32.ln(); 2]);
+        let policy = Policy {
+            actor: &actor,
+            critic: &critic,
+            std: &std,
+            log_std: &log_std,
+        };
+        let mut env = Counters {
+            state: vec![0.0; 6],
+            steps: 0,
+            fail,
+        };
+        let dims = Dims::of(&env);
+        let steps = 5;
+        let noise: Vec<f32> = (0..6 * 2 * steps)
+            .map(|i| (i as f32 * 0.37).sin())
+            .collect();
+        let mut obs = vec![0.1f32; 6 * 3];
+        let mut obs_norm = Normalizer::new(3, 5.0);
+        obs_norm.update(&obs);
+        let mut step_buffers = StepBuffers::new(&env);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let carry = Carry {
+                obs: &mut obs,
+                obs_norm: &mut obs_norm,
+                normalizer_max_samples: None,
+                step_buffers: &mut step_buffers,
+            };
+            rollout(&mut env, &policy, &noise, carry, &dims, steps)
+        })
+    }
+
+    #[test]
+    fn two_workers_roll_out_what_one_thread_does() {
+        let (one, two) = (roll(1, None).unwrap(), roll(2, None).unwrap());
+        assert!(one.obs == two.obs && one.actions == two.actions);
+        assert!(one.values == two.values && one.log_probs == two.log_probs);
+        assert!(one.task == two.task && one.dones == two.dones && one.amp_obs == two.amp_obs);
+        assert!(one.dones.contains(&Done::Failure), "no episode ended");
+    }
+
+    #[test]
+    fn a_failing_half_stops_both_and_says_why() {
+        for env in [1, 4] {
+            let err = roll(2, Some((env, 2))).err().expect("the rollout fails");
+            assert_eq!(
+                err.to_string(),
+                format!("environment: environment {env} broke")
+            );
+        }
+    }
+}
