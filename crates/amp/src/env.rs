@@ -54,18 +54,19 @@ pub struct StepBuffers {
 impl StepBuffers {
     /// Buffers of the right sizes for `env`, zero-filled.
     pub fn new<E: VecEnv + ?Sized>(env: &E) -> Self {
-        Self::with_rows(env, env.num_envs())
+        let extra = env.extra_metric_names().len();
+        Self::with_sizes(env.num_envs(), env.obs_dim(), env.amp_obs_dim(), extra)
     }
 
-    /// Buffers for `rows` of `env`'s environments (a [`VecEnvPart`]'s), zero-filled.
-    pub fn with_rows<E: VecEnv + ?Sized>(env: &E, rows: usize) -> Self {
+    /// Buffers for `rows` environments (a [`VecEnvPart`]'s) of the given sizes, zero-filled.
+    pub fn with_sizes(rows: usize, obs_dim: usize, amp_obs_dim: usize, extra: usize) -> Self {
         Self {
-            obs: vec![0.0; rows * env.obs_dim()],
-            terminal_obs: vec![0.0; rows * env.obs_dim()],
+            obs: vec![0.0; rows * obs_dim],
+            terminal_obs: vec![0.0; rows * obs_dim],
             task_reward: vec![0.0; rows],
             done: vec![Done::Running; rows],
-            amp_obs: vec![0.0; rows * env.amp_obs_dim()],
-            extra: vec![0.0; rows * env.extra_metric_names().len()],
+            amp_obs: vec![0.0; rows * amp_obs_dim],
+            extra: vec![0.0; rows * extra],
         }
     }
 }
@@ -214,7 +215,7 @@ pub trait VecEnvPart: Send {
     fn num_envs(&self) -> usize;
 
     /// [`VecEnv::step`] for the part's environments: their rows of the actions, and buffers of
-    /// the part's size ([`StepBuffers::with_rows`]).
+    /// the part's size ([`StepBuffers::with_sizes`]).
     ///
     /// # Errors
     ///

@@ -439,14 +439,8 @@ impl Worker<'_, '_> {
         let (n, obs_dim, action_dim) = (dims.num_envs, dims.obs_dim, dims.action_dim);
         let m = self.part.num_envs();
         let (lo, hi) = (self.lo, self.lo + m);
-        let mut buffers = StepBuffers {
-            obs: vec![0.0; m * obs_dim],
-            terminal_obs: vec![0.0; m * obs_dim],
-            task_reward: vec![0.0; m],
-            done: vec![Done::Running; m],
-            amp_obs: vec![0.0; m * dims.amp_obs_dim],
-            extra: vec![0.0; m * dims.extra_metrics.len()],
-        };
+        let extra = dims.extra_metrics.len();
+        let mut buffers = StepBuffers::with_sizes(m, obs_dim, dims.amp_obs_dim, extra);
         let mut report = WorkerReport {
             timeouts: Vec::new(),
             time_sim: 0.0,

@@ -144,6 +144,15 @@ fn the_reference_catches_a_wrong_product() {
     assert!(worst_error(&product, &exact).is_infinite());
 }
 
+/// How many of two equally long outputs differ in any bit.
+fn differing_bits(a: &[f32], b: &[f32]) -> usize {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .filter(|(x, y)| x.to_bits() != y.to_bits())
+        .count()
+}
+
 #[test]
 fn inference_on_padded_weight_rows_repeats_the_network_bit_for_bit() {
     // The rollout runs its networks through `InferenceMlp`, whose weights are strided views
@@ -169,11 +178,7 @@ fn inference_on_padded_weight_rows_repeats_the_network_bit_for_bit() {
             let plain = host(net.forward(tensor(&x, rows, 229, &device)));
             let fast = padded.forward_host(&x, rows);
             assert_eq!(fast.len(), rows * output);
-            let differing = plain
-                .iter()
-                .zip(&fast)
-                .filter(|(a, b)| a.to_bits() != b.to_bits())
-                .count();
+            let differing = differing_bits(&plain, &fast);
             assert_eq!(
                 differing, 0,
                 "{hidden:?}, {rows} rows: {differing} outputs differ"
@@ -202,11 +207,7 @@ fn inference_on_halves_of_a_batch_repeats_the_whole_batch_bit_for_bit() {
             let mid = rows / 2;
             let mut halves = net.forward_host(&x[..mid * 197], mid);
             halves.extend(net.forward_host(&x[mid * 197..], rows - mid));
-            let differing = whole
-                .iter()
-                .zip(&halves)
-                .filter(|(a, b)| a.to_bits() != b.to_bits())
-                .count();
+            let differing = differing_bits(&whole, &halves);
             assert_eq!(
                 differing, 0,
                 "{hidden:?} → {output}, {rows} rows: {differing} differ"
