@@ -271,8 +271,8 @@ fn one_thread<E: VecEnv>(
 }
 
 /// A barrier for two threads that spins instead of sleeping (the waits are short, and waking
-/// a sleeping thread is what the two workers are there to avoid); either side can call the
-/// meeting off, and then every wait returns `false`.
+/// a sleeping thread is what the two workers are there to avoid), yielding the core after a
+/// long wait; either side can call the meeting off, and then every wait returns `false`.
 struct SpinBarrier {
     arrived: AtomicUsize,
     generation: AtomicUsize,
@@ -296,11 +296,19 @@ impl SpinBarrier {
             self.generation.fetch_add(1, Ordering::AcqRel);
             return !self.aborted.load(Ordering::Acquire);
         }
+        let mut spins = 0u32;
         while self.generation.load(Ordering::Acquire) == generation {
             if self.aborted.load(Ordering::Acquire) {
                 return false;
             }
-            std::hint::spin_loop();
+            // A long wait means the other side is not running (more threads than cores):
+            // give it the core.
+            spins = spins.saturating_add(1);
+            if spins > 1 << 14 {
+                std::thread::yield_now();
+            } else {
+                std::hint::spin_loop();
+            }
         }
         !self.aborted.load(Ordering::Acquire)
     }
