@@ -31,7 +31,7 @@ pub struct VecEnvConfig {
     ///
     /// A caller that runs its own work on a rayon pool between steps (a trainer's inference
     /// and updates) should use 0: handing each step to another pool's threads and back costs
-    /// a wake-up on both sides, which made a one-thread training run 1.2–1.4× slower.
+    /// a wake-up on both sides, which made a one-thread training run 1.2–1.5× slower.
     pub threads: usize,
 }
 
