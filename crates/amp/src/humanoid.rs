@@ -80,30 +80,20 @@ impl HumanoidTask {
     }
 }
 
-/// What `sim` leaves in its buffers after a step, for [`StepBuffers`].
-struct SimRows<'a> {
-    obs: &'a [f32],
-    terminal_obs: &'a [f32],
-    rewards: &'a [f32],
-    amp_obs: &'a [f32],
-    pose_errors: &'a [f32],
-    dones: &'a [sim::Done],
-}
-
-impl SimRows<'_> {
-    fn copy_into(&self, out: &mut StepBuffers) {
-        out.obs.copy_from_slice(self.obs);
-        out.terminal_obs.copy_from_slice(self.terminal_obs);
-        out.task_reward.copy_from_slice(self.rewards);
-        out.amp_obs.copy_from_slice(self.amp_obs);
-        out.extra.copy_from_slice(self.pose_errors);
-        for (done, env_done) in out.done.iter_mut().zip(self.dones) {
-            *done = match env_done {
-                sim::Done::No => Done::Running,
-                sim::Done::Failure => Done::Failure,
-                sim::Done::TimeLimit => Done::TimeOut,
-            };
-        }
+/// What `sim` left in a part's buffers after a step, into [`StepBuffers`].
+fn copy_step(part: &sim::env::VecEnvPart<'_>, out: &mut StepBuffers) {
+    out.obs.copy_from_slice(part.observations());
+    out.terminal_obs
+        .copy_from_slice(part.terminal_observations());
+    out.task_reward.copy_from_slice(part.rewards());
+    out.amp_obs.copy_from_slice(part.amp_observations());
+    out.extra.copy_from_slice(part.pose_errors());
+    for (done, env_done) in out.done.iter_mut().zip(part.dones()) {
+        *done = match env_done {
+            sim::Done::No => Done::Running,
+            sim::Done::Failure => Done::Failure,
+            sim::Done::TimeLimit => Done::TimeOut,
+        };
     }
 }
 
@@ -117,16 +107,7 @@ impl VecEnvPart for HumanoidPart<'_> {
 
     fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
         self.0.step(actions).map_err(EnvError::other)?;
-        let p = &self.0;
-        let rows = SimRows {
-            obs: p.observations(),
-            terminal_obs: p.terminal_observations(),
-            rewards: p.rewards(),
-            amp_obs: p.amp_observations(),
-            pose_errors: p.pose_errors(),
-            dones: p.dones(),
-        };
-        rows.copy_into(out);
+        copy_step(&self.0, out);
         Ok(())
     }
 }
@@ -164,16 +145,7 @@ impl VecEnv for HumanoidTask {
 
     fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
         self.envs.step(actions).map_err(EnvError::other)?;
-        let e = &self.envs;
-        let rows = SimRows {
-            obs: e.observations(),
-            terminal_obs: e.terminal_observations(),
-            rewards: e.rewards(),
-            amp_obs: e.amp_observations(),
-            pose_errors: e.pose_errors(),
-            dones: e.dones(),
-        };
-        rows.copy_into(out);
+        copy_step(&self.envs.as_part(), out);
         Ok(())
     }
 

@@ -20,7 +20,7 @@ use crate::env::{Done, StepBuffers, VecEnv, VecEnvPart};
 use crate::nets::InferenceMlp;
 use crate::normalizer::Normalizer;
 use crate::ppo::log_prob_of_noise;
-use crate::trainer::{Dims, TrainError, check_step_buffers, observe};
+use crate::trainer::{Dims, TrainError};
 
 /// The networks and the action distribution the rollout acts with.
 pub(crate) struct Policy<'a> {
@@ -44,8 +44,14 @@ pub(crate) struct Rollout {
     pub extra: Vec<f32>,
     /// Time-outs in row order: the row and its raw terminal observation.
     pub timeouts: Vec<(usize, Vec<f32>)>,
-    pub time_sim: f64,
-    pub time_inference: f64,
+    pub times: PhaseTimes,
+}
+
+/// Wall and CPU (all threads) seconds of the rollout's inference and simulation.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PhaseTimes {
+    pub sim: f64,
+    pub inference: f64,
     pub cpu_sim: f64,
     pub cpu_inference: f64,
 }
@@ -63,10 +69,7 @@ impl Rollout {
             amp_obs: vec![0.0; rows * dims.amp_obs_dim],
             extra: vec![0.0; rows * dims.extra_metrics.len()],
             timeouts: Vec::new(),
-            time_sim: 0.0,
-            time_inference: 0.0,
-            cpu_sim: 0.0,
-            cpu_inference: 0.0,
+            times: PhaseTimes::default(),
         }
     }
 }
@@ -133,7 +136,7 @@ fn assemble<'a>(
 
 impl Rollout {
     /// Each step's rows `[0, mid)` and `[mid, num_envs)`, in step order.
-    fn rows(&mut self, dims: &Dims, steps: usize, mid: usize) -> [Vec<StepRows<'_>>; 2] {
+    fn rows(&mut self, dims: &Dims, mid: usize) -> [Vec<StepRows<'_>>; 2] {
         let n = dims.num_envs;
         let [obs_a, obs_b] = split_steps(&mut self.obs, n, dims.obs_dim, mid);
         let [act_a, act_b] = split_steps(&mut self.actions, n, dims.action_dim, mid);
@@ -145,15 +148,15 @@ impl Rollout {
         let [ext_a, ext_b] = split_steps(&mut self.extra, n, dims.extra_metrics.len(), mid);
         let a = assemble(obs_a, act_a, lp_a, val_a, task_a, done_a, amp_a, ext_a);
         let b = assemble(obs_b, act_b, lp_b, val_b, task_b, done_b, amp_b, ext_b);
-        debug_assert_eq!(a.len(), steps);
         [a, b]
     }
 }
 
-/// The policy on `x` (normalised rows): the actions `μ + σ·noise`, their log-densities and the
-/// values, into `rows`.
-fn act(policy: &Policy<'_>, x: &[f32], noise: &[f32], rows: &mut StepRows<'_>) {
+/// The policy on `rows.obs` (normalised): the actions `μ + σ·noise`, their log-densities and
+/// the values, into `rows`.
+fn act(policy: &Policy<'_>, noise: &[f32], rows: &mut StepRows<'_>) {
     let m = rows.values.len();
+    let x: &[f32] = rows.obs;
     let mean = policy.actor.forward_host(x, m);
     let value = policy.critic.forward_host(x, m);
     let action_dim = policy.std.len();
@@ -190,6 +193,74 @@ fn collect(
     }
 }
 
+/// Refuses step buffers of the wrong sizes (for `n` environments) or with non-finite
+/// values; `first_env` is the index of their first environment, for the message.
+fn check_step_buffers(
+    b: &StepBuffers,
+    dims: &Dims,
+    n: usize,
+    first_env: usize,
+) -> Result<(), TrainError> {
+    for (what, got, expected) in [
+        ("obs buffer", b.obs.len(), n * dims.obs_dim),
+        (
+            "terminal_obs buffer",
+            b.terminal_obs.len(),
+            n * dims.obs_dim,
+        ),
+        ("task_reward buffer", b.task_reward.len(), n),
+        ("done buffer", b.done.len(), n),
+        ("amp_obs buffer", b.amp_obs.len(), n * dims.amp_obs_dim),
+        ("extra buffer", b.extra.len(), n * dims.extra_metrics.len()),
+    ] {
+        if got != expected {
+            return Err(TrainError::Shape {
+                what,
+                expected: format!("{expected} values"),
+                got: format!("{got} values"),
+            });
+        }
+    }
+    let first_bad = |what: &'static str, xs: &[f32], dim: usize| {
+        xs.iter()
+            .position(|x| !x.is_finite())
+            .map(|i| TrainError::NonFinite {
+                what,
+                env: first_env + i / dim.max(1),
+                value: xs[i],
+            })
+    };
+    let checks = [
+        first_bad("observation", &b.obs, dims.obs_dim),
+        first_bad("task reward", &b.task_reward, 1),
+        first_bad("AMP observation", &b.amp_obs, dims.amp_obs_dim),
+    ];
+    if let Some(e) = checks.into_iter().flatten().next() {
+        return Err(e);
+    }
+    for (e, done) in b.done.iter().enumerate() {
+        let terminal = &b.terminal_obs[e * dims.obs_dim..(e + 1) * dims.obs_dim];
+        if *done == Done::TimeOut
+            && let Some(&value) = terminal.iter().find(|x| !x.is_finite())
+        {
+            return Err(TrainError::NonFinite {
+                what: "terminal observation",
+                env: first_env + e,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Folds newly arrived observations into the running statistics (until `max_samples`), before
+/// the policy sees them, so stored observations and the log-probs taken with them agree.
+pub(crate) fn observe(norm: &mut Normalizer, max_samples: Option<u64>, obs: &[f32]) {
+    if max_samples.is_none_or(|max| norm.count() < max as f64) {
+        norm.update(obs);
+    }
+}
+
 /// The environments' state the rollout carries from step to step.
 pub(crate) struct Carry<'a> {
     /// The current raw observations, `[num_envs, obs_dim]`.
@@ -216,7 +287,6 @@ pub(crate) fn rollout<E: VecEnv>(
         let mid = n / 2;
         if let Some(parts) = env.split_at_mut(mid) {
             two_workers(parts, policy, noise, carry, dims, &mut out, mid)?;
-            out.timeouts.sort_by_key(|(row, _)| *row);
             return Ok(out);
         }
     }
@@ -235,38 +305,30 @@ fn one_thread<E: VecEnv>(
     let n = dims.num_envs;
     let action_dim = dims.action_dim;
     let mut timeouts = Vec::new();
-    let mut x = vec![0.0f32; n * dims.obs_dim];
-    let (mut time_sim, mut time_inference, mut cpu_sim, mut cpu_inference) = (0.0, 0.0, 0.0, 0.0);
-    let steps = out.log_probs.len() / n;
-    let [rows, _] = out.rows(dims, steps, n);
+    let mut times = PhaseTimes::default();
+    let [rows, _] = out.rows(dims, n);
     for (step, mut rows) in rows.into_iter().enumerate() {
         let t = Instant::now();
         let cpu = process_cpu_seconds();
-        x.copy_from_slice(carry.obs);
-        carry.obs_norm.normalize_in_place(&mut x);
-        rows.obs.copy_from_slice(&x);
+        rows.obs.copy_from_slice(carry.obs);
+        carry.obs_norm.normalize_in_place(rows.obs);
         let noise = &noise[step * n * action_dim..(step + 1) * n * action_dim];
-        act(policy, &x, noise, &mut rows);
-        time_inference += t.elapsed().as_secs_f64();
+        act(policy, noise, &mut rows);
+        times.inference += t.elapsed().as_secs_f64();
         let cpu_stepping = process_cpu_seconds();
-        cpu_inference += cpu_stepping - cpu;
+        times.cpu_inference += cpu_stepping - cpu;
 
         let t = Instant::now();
         env.step(rows.actions, carry.step_buffers)?;
-        time_sim += t.elapsed().as_secs_f64();
-        cpu_sim += process_cpu_seconds() - cpu_stepping;
+        times.sim += t.elapsed().as_secs_f64();
+        times.cpu_sim += process_cpu_seconds() - cpu_stepping;
         check_step_buffers(carry.step_buffers, dims, n, 0)?;
         collect(carry.step_buffers, &mut rows, step * n, &mut timeouts);
         carry.obs.copy_from_slice(&carry.step_buffers.obs);
         observe(carry.obs_norm, carry.normalizer_max_samples, carry.obs);
     }
     out.timeouts = timeouts;
-    (
-        out.time_sim,
-        out.time_inference,
-        out.cpu_sim,
-        out.cpu_inference,
-    ) = (time_sim, time_inference, cpu_sim, cpu_inference);
+    out.times = times;
     Ok(())
 }
 
@@ -334,8 +396,6 @@ fn two_workers(
     out: &mut Rollout,
     mid: usize,
 ) -> Result<(), TrainError> {
-    let n = dims.num_envs;
-    let steps = out.log_probs.len() / n;
     let max_samples = carry.normalizer_max_samples;
     let shared = Mutex::new(Shared {
         obs: carry.obs,
@@ -343,7 +403,7 @@ fn two_workers(
     });
     let barrier = SpinBarrier::new();
     let [part_a, part_b] = parts;
-    let [rows_a, rows_b] = out.rows(dims, steps, mid);
+    let [rows_a, rows_b] = out.rows(dims, mid);
     // The first half's worker on this thread, the second's on a thread of its own: a rayon
     // join does not promise that both sides run at once, and each waits for the other.
     let (first, second) = std::thread::scope(|scope| {
@@ -373,17 +433,9 @@ fn two_workers(
     };
     out.timeouts = first.timeouts;
     out.timeouts.extend(second.timeouts);
-    (
-        out.time_sim,
-        out.time_inference,
-        out.cpu_sim,
-        out.cpu_inference,
-    ) = (
-        first.time_sim,
-        first.time_inference,
-        first.cpu_sim,
-        first.cpu_inference,
-    );
+    out.timeouts.sort_by_key(|(row, _)| *row);
+    // The first worker's clock: its CPU readings take in both threads.
+    out.times = first.times;
     Ok(())
 }
 
@@ -393,7 +445,8 @@ struct Worker<'a, 'b> {
     rows: Vec<StepRows<'b>>,
     /// The index of the worker's first environment.
     lo: usize,
-    /// Whether this worker updates the normaliser between steps (and times the phases).
+    /// Whether this worker updates the normaliser between steps (its times are the ones
+    /// reported).
     leader: bool,
     policy: &'b Policy<'b>,
     noise: &'b [f32],
@@ -406,10 +459,7 @@ struct Worker<'a, 'b> {
 /// What a worker reports.
 struct WorkerReport {
     timeouts: Vec<(usize, Vec<f32>)>,
-    time_sim: f64,
-    time_inference: f64,
-    cpu_sim: f64,
-    cpu_inference: f64,
+    times: PhaseTimes,
 }
 
 /// Why a worker stopped before the end.
@@ -451,10 +501,7 @@ impl Worker<'_, '_> {
         let mut buffers = StepBuffers::with_sizes(m, obs_dim, dims.amp_obs_dim, extra);
         let mut report = WorkerReport {
             timeouts: Vec::new(),
-            time_sim: 0.0,
-            time_inference: 0.0,
-            cpu_sim: 0.0,
-            cpu_inference: 0.0,
+            times: PhaseTimes::default(),
         };
         let lock = || self.shared.lock().unwrap_or_else(|e| e.into_inner());
         for (step, mut rows) in std::mem::take(&mut self.rows).into_iter().enumerate() {
@@ -468,11 +515,10 @@ impl Worker<'_, '_> {
             }
             let base = step * n;
             let noise = &self.noise[(base + lo) * action_dim..(base + hi) * action_dim];
-            let x = rows.obs.to_vec();
-            act(self.policy, &x, noise, &mut rows);
-            report.time_inference += t.elapsed().as_secs_f64();
+            act(self.policy, noise, &mut rows);
+            report.times.inference += t.elapsed().as_secs_f64();
             let cpu_stepping = process_cpu_seconds();
-            report.cpu_inference += cpu_stepping - cpu;
+            report.times.cpu_inference += cpu_stepping - cpu;
 
             let t = Instant::now();
             self.part.step(rows.actions, &mut buffers)?;
@@ -492,8 +538,8 @@ impl Worker<'_, '_> {
             if !self.barrier.wait() {
                 return Err(Stop::CalledOff);
             }
-            report.time_sim += t.elapsed().as_secs_f64();
-            report.cpu_sim += process_cpu_seconds() - cpu_stepping;
+            report.times.sim += t.elapsed().as_secs_f64();
+            report.times.cpu_sim += process_cpu_seconds() - cpu_stepping;
         }
         Ok(report)
     }

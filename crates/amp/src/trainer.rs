@@ -18,7 +18,7 @@ use crate::nets::{Actor, InferenceMlp, Mlp};
 use crate::normalizer::Normalizer;
 use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae};
 use crate::rng::{TrainRng, fill_standard_normal, seeded};
-use crate::rollout::{Carry, Policy, Rollout, rollout};
+use crate::rollout::{Carry, Policy, Rollout, observe, rollout};
 
 /// Why training cannot go on.
 #[derive(Debug, thiserror::Error)]
@@ -139,79 +139,6 @@ pub struct Trainer<E> {
     step_buffers: StepBuffers,
 }
 
-/// Refuses step buffers of the wrong sizes (for `rows` environments) or with non-finite
-/// values; `first_env` is the index of their first environment, for the message.
-pub(crate) fn check_step_buffers(
-    b: &StepBuffers,
-    dims: &Dims,
-    rows: usize,
-    first_env: usize,
-) -> Result<(), TrainError> {
-    let n = rows;
-    for (what, got, expected) in [
-        ("obs buffer", b.obs.len(), n * dims.obs_dim),
-        (
-            "terminal_obs buffer",
-            b.terminal_obs.len(),
-            n * dims.obs_dim,
-        ),
-        ("task_reward buffer", b.task_reward.len(), n),
-        ("done buffer", b.done.len(), n),
-        ("amp_obs buffer", b.amp_obs.len(), n * dims.amp_obs_dim),
-        ("extra buffer", b.extra.len(), n * dims.extra_metrics.len()),
-    ] {
-        if got != expected {
-            return Err(TrainError::Shape {
-                what,
-                expected: format!("{expected} values"),
-                got: format!("{got} values"),
-            });
-        }
-    }
-    let first_bad = |what: &'static str, xs: &[f32], dim: usize| {
-        xs.iter()
-            .position(|x| !x.is_finite())
-            .map(|i| TrainError::NonFinite {
-                what,
-                env: first_env + i / dim.max(1),
-                value: xs[i],
-            })
-    };
-    let checks = [
-        first_bad("observation", &b.obs, dims.obs_dim),
-        first_bad("task reward", &b.task_reward, 1),
-        first_bad("AMP observation", &b.amp_obs, dims.amp_obs_dim),
-    ];
-    if let Some(e) = checks.into_iter().flatten().next() {
-        return Err(e);
-    }
-    for (e, done) in b.done.iter().enumerate() {
-        let terminal = &b.terminal_obs[e * dims.obs_dim..(e + 1) * dims.obs_dim];
-        if *done == Done::TimeOut
-            && let Some(&value) = terminal.iter().find(|x| !x.is_finite())
-        {
-            return Err(TrainError::NonFinite {
-                what: "terminal observation",
-                env: first_env + e,
-                value,
-            });
-        }
-    }
-    Ok(())
-}
-
-/// Folds newly arrived observations into the running statistics (until `max_samples`), before
-/// the policy sees them, so stored observations and the log-probs taken with them agree.
-pub(crate) fn observe(norm: &mut Normalizer, max_samples: Option<u64>, obs: &[f32]) {
-    if max_samples.is_none_or(|max| norm.count() < max as f64) {
-        norm.update(obs);
-    }
-}
-
-pub(crate) fn optimizer(config: &TrainConfig) -> Adam {
-    Adam::new(config.adam_epsilon)
-}
-
 impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     /// A trainer at iteration 0: networks drawn from `seed`, environments reset.
     ///
@@ -246,9 +173,9 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             actor,
             critic,
             disc,
-            actor_optim: optimizer(&config),
-            critic_optim: optimizer(&config),
-            disc_optim: optimizer(&config),
+            actor_optim: Adam::new(config.adam_epsilon),
+            critic_optim: Adam::new(config.adam_epsilon),
+            disc_optim: Adam::new(config.adam_epsilon),
             obs_norm: Normalizer::new(dims.obs_dim, config.obs_clip),
             amp_norm: Normalizer::new(dims.amp_obs_dim, config.obs_clip),
             replay: Replay::new(dims.amp_obs_dim, config.replay_capacity),
@@ -469,10 +396,10 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             step_buffers: &mut self.step_buffers,
         };
         let rolled = rollout(&mut self.env, &policy, &noise, carry, &self.dims, steps)?;
-        time_sim += rolled.time_sim;
-        time_inference += rolled.time_inference;
-        cpu_sim += rolled.cpu_sim;
-        cpu_inference += rolled.cpu_inference;
+        time_sim += rolled.times.sim;
+        time_inference += rolled.times.inference;
+        cpu_sim += rolled.times.cpu_sim;
+        cpu_inference += rolled.times.cpu_inference;
         let Rollout {
             obs: obs_buf,
             actions: actions_buf,
@@ -488,10 +415,8 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
 
         // Episode bookkeeping, in step order.
         let mut extra_sum = vec![0.0f64; n_extra];
-        for step_extra in extra.chunks(n * n_extra.max(1)) {
-            for (i, v) in step_extra.iter().enumerate() {
-                extra_sum[i % n_extra.max(1)] += f64::from(*v);
-            }
+        for (i, v) in extra.iter().enumerate() {
+            extra_sum[i % n_extra] += f64::from(*v);
         }
         let mut completed_len = Vec::new();
         let mut completed_return = Vec::new();

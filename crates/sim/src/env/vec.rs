@@ -509,6 +509,24 @@ pub struct VecEnvPart<'a> {
 }
 
 impl VecEnv {
+    /// Every environment as one part, with the vector's buffers.
+    pub fn as_part(&mut self) -> VecEnvPart<'_> {
+        VecEnvPart {
+            envs: &mut self.envs,
+            obs: &mut self.obs,
+            terminal_obs: &mut self.terminal_obs,
+            amp_obs: &mut self.amp_obs,
+            rewards: &mut self.rewards,
+            dones: &mut self.dones,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            pose_errors: &mut self.pose_errors,
+            episode_lengths: &mut self.episode_lengths,
+            terminal_root_pos: &mut self.terminal_root_pos,
+            terminal_ref_root_pos: &mut self.terminal_ref_root_pos,
+        }
+    }
+
     /// Environments `[0, mid)` and `[mid, num_envs)` as two parts that can be stepped at the
     /// same time on two threads, with the same results as [`VecEnv::step`].
     ///
@@ -516,6 +534,17 @@ impl VecEnv {
     ///
     /// If `mid > num_envs`.
     pub fn split_at_mut(&mut self, mid: usize) -> (VecEnvPart<'_>, VecEnvPart<'_>) {
+        self.as_part().split_at(mid)
+    }
+}
+
+impl<'a> VecEnvPart<'a> {
+    /// Environments `[0, mid)` and `[mid, num_envs)` of the part.
+    ///
+    /// # Panics
+    ///
+    /// If `mid > num_envs`.
+    pub fn split_at(self, mid: usize) -> (VecEnvPart<'a>, VecEnvPart<'a>) {
         let (envs_a, envs_b) = self.envs.split_at_mut(mid);
         let (obs_a, obs_b) = self.obs.split_at_mut(mid * OBS_DIM);
         let (term_a, term_b) = self.terminal_obs.split_at_mut(mid * OBS_DIM);
