@@ -274,8 +274,77 @@ fn adam_step_ms() -> (f64, f64) {
     })
 }
 
+/// The environments as one vector that does not split: the trainer steps it whole, on the
+/// pool, as it did before the rollout ran on two workers.
+struct Whole(HumanoidTask);
+
+impl amp::VecEnv for Whole {
+    fn num_envs(&self) -> usize {
+        self.0.num_envs()
+    }
+    fn obs_dim(&self) -> usize {
+        self.0.obs_dim()
+    }
+    fn action_dim(&self) -> usize {
+        self.0.action_dim()
+    }
+    fn amp_obs_dim(&self) -> usize {
+        self.0.amp_obs_dim()
+    }
+    fn extra_metric_names(&self) -> Vec<String> {
+        self.0.extra_metric_names()
+    }
+    fn reset(&mut self, obs: &mut [f32]) -> Result<(), amp::EnvError> {
+        self.0.reset(obs)
+    }
+    fn step(&mut self, actions: &[f32], out: &mut amp::StepBuffers) -> Result<(), amp::EnvError> {
+        self.0.step(actions, out)
+    }
+}
+
+impl amp::ReferenceMotion for Whole {
+    fn sample_reference(
+        &mut self,
+        count: usize,
+        rng: &mut dyn rand::Rng,
+        out: &mut [f32],
+    ) -> Result<(), amp::EnvError> {
+        self.0.sample_reference(count, rng, out)
+    }
+}
+
+/// Which thread does what during one iteration of the default configuration on the pool's
+/// threads (the third after two warm-ups), with the environments stepped whole and on the
+/// rollout's two workers.
+fn timelines(humanoid: &Arc<sim::Humanoid>, clip: &Arc<sim::Clip>) {
+    fn one<E: amp::VecEnv + amp::ReferenceMotion + Send>(env: E) -> (f64, amp::timeline::Timeline) {
+        rayon::scope(|_| {
+            let mut trainer = Trainer::new(stride_default(), env, 1).expect("trainer");
+            for _ in 0..2 {
+                trainer.iteration().expect("iteration");
+            }
+            let (metrics, timeline) =
+                amp::timeline::record(std::time::Duration::from_micros(250), || {
+                    trainer.iteration().expect("iteration")
+                });
+            (metrics.samples_per_s, timeline)
+        })
+    }
+    for (name, (per_s, timeline)) in [
+        (
+            "the environments stepped whole on the pool",
+            one(Whole(task(humanoid, clip))),
+        ),
+        ("the rollout on two workers", one(task(humanoid, clip))),
+    ] {
+        println!("time line of one default iteration, {name} ({per_s:.0} samples/s):");
+        print!("{}", timeline.render(120));
+    }
+}
+
 /// The default configuration trained on one thread (environments and kernels) and on
-/// `threads`, in the same run: how well an iteration uses the second core.
+/// `threads`, in the same run, next to stepping the environments alone on as many: how well
+/// an iteration uses the second core, and how well the simulation alone would.
 fn thread_scaling(
     humanoid: &Arc<sim::Humanoid>,
     clip: &Arc<sim::Clip>,
@@ -287,14 +356,16 @@ fn thread_scaling(
         .num_threads(1)
         .build()
         .expect("a one-thread pool");
-    let on_one = one.install(|| {
-        measure(
+    let (on_one, ceiling_one) = one.install(|| {
+        let ceiling_one = env_only(humanoid, clip);
+        let rate = measure(
             "default, 1 thread",
             stride_default(),
             task(humanoid, clip),
             iterations,
-            ceiling,
-        )
+            ceiling_one,
+        );
+        (rate, ceiling_one)
     });
     let on_all = measure(
         &format!("default, {threads} threads"),
@@ -304,8 +375,9 @@ fn thread_scaling(
         ceiling,
     );
     println!(
-        "threads: default config {on_one:.0} samples/s on 1 thread, {on_all:.0} samples/s on {threads} threads: {:.2}×",
-        on_all / on_one
+        "threads: default config {on_one:.0} samples/s on 1 thread, {on_all:.0} samples/s on {threads} threads: {:.2}×; stepping alone {ceiling_one:.0} and {ceiling:.0} steps/s: {:.2}×",
+        on_all / on_one,
+        ceiling / ceiling_one,
     );
 }
 
@@ -358,6 +430,7 @@ fn main() {
     );
     if threads > 1 {
         thread_scaling(&humanoid, &clip, iterations, threads, ceiling);
+        timelines(&humanoid, &clip);
     }
     let default = stride_default();
     let five_epochs = TrainConfig {

@@ -87,6 +87,7 @@ pub mod normalizer;
 pub mod ppo;
 pub mod rng;
 mod rollout;
+pub mod timeline;
 pub mod trainer;
 
 pub use adam::Adam;

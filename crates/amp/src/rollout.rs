@@ -20,6 +20,7 @@ use crate::env::{Done, StepBuffers, VecEnv, VecEnvPart};
 use crate::nets::InferenceMlp;
 use crate::normalizer::Normalizer;
 use crate::ppo::log_prob_of_noise;
+use crate::timeline::{self, Phase};
 use crate::trainer::{Dims, TrainError};
 
 /// The networks and the action distribution the rollout acts with.
@@ -310,16 +311,20 @@ fn one_thread<E: VecEnv>(
     for (step, mut rows) in rows.into_iter().enumerate() {
         let t = Instant::now();
         let cpu = process_cpu_seconds();
+        let phase = timeline::enter(Phase::Inference);
         rows.obs.copy_from_slice(carry.obs);
         carry.obs_norm.normalize_in_place(rows.obs);
         let noise = &noise[step * n * action_dim..(step + 1) * n * action_dim];
         act(policy, noise, &mut rows);
+        drop(phase);
         times.inference += t.elapsed().as_secs_f64();
         let cpu_stepping = process_cpu_seconds();
         times.cpu_inference += cpu_stepping - cpu;
 
         let t = Instant::now();
+        let phase = timeline::enter(Phase::Simulation);
         env.step(rows.actions, carry.step_buffers)?;
+        drop(phase);
         times.sim += t.elapsed().as_secs_f64();
         times.cpu_sim += process_cpu_seconds() - cpu_stepping;
         check_step_buffers(carry.step_buffers, dims, n, 0)?;
@@ -420,7 +425,11 @@ fn two_workers(
             max_samples,
         };
         let second = worker(part_b, rows_b, mid, false);
-        let second = scope.spawn(move || second.run());
+        let recording = timeline::current_registry();
+        let second = scope.spawn(move || {
+            let _recorded = recording.map(|r| r.join("rollout worker 1".into()));
+            second.run()
+        });
         let first = worker(part_a, rows_a, 0, true).run();
         (first, second.join())
     });
@@ -483,6 +492,12 @@ impl From<crate::env::EnvError> for Stop {
 }
 
 impl Worker<'_, '_> {
+    /// The barrier, marked as waiting on the time line.
+    fn wait(&self) -> bool {
+        let _phase = timeline::enter(Phase::Wait);
+        self.barrier.wait()
+    }
+
     fn run(self) -> Result<WorkerReport, Stop> {
         let barrier = self.barrier;
         let result = self.steps();
@@ -507,6 +522,7 @@ impl Worker<'_, '_> {
         for (step, mut rows) in std::mem::take(&mut self.rows).into_iter().enumerate() {
             let t = Instant::now();
             let cpu = process_cpu_seconds();
+            let phase = timeline::enter(Phase::Inference);
             {
                 let shared = lock();
                 rows.obs
@@ -516,26 +532,30 @@ impl Worker<'_, '_> {
             let base = step * n;
             let noise = &self.noise[(base + lo) * action_dim..(base + hi) * action_dim];
             act(self.policy, noise, &mut rows);
+            drop(phase);
             report.times.inference += t.elapsed().as_secs_f64();
             let cpu_stepping = process_cpu_seconds();
             report.times.cpu_inference += cpu_stepping - cpu;
 
             let t = Instant::now();
+            let phase = timeline::enter(Phase::Simulation);
             self.part.step(rows.actions, &mut buffers)?;
             check_step_buffers(&buffers, dims, m, lo)?;
             collect(&buffers, &mut rows, base + lo, &mut report.timeouts);
             lock().obs[lo * obs_dim..hi * obs_dim].copy_from_slice(&buffers.obs);
+            drop(phase);
             // Every half's new observations in; the normaliser takes them all, then both
             // halves act on them.
-            if !self.barrier.wait() {
+            if !self.wait() {
                 return Err(Stop::CalledOff);
             }
             if self.leader {
+                let _phase = timeline::enter(Phase::Normaliser);
                 let mut shared = lock();
                 let Shared { obs, obs_norm } = &mut *shared;
                 observe(obs_norm, self.max_samples, obs);
             }
-            if !self.barrier.wait() {
+            if !self.wait() {
                 return Err(Stop::CalledOff);
             }
             report.times.sim += t.elapsed().as_secs_f64();

@@ -19,6 +19,7 @@ use crate::normalizer::Normalizer;
 use crate::ppo::{PpoBatch, PpoLearner, current_log_std, gae};
 use crate::rng::{TrainRng, fill_standard_normal, seeded};
 use crate::rollout::{Carry, Policy, Rollout, observe, rollout};
+use crate::timeline::{self, Phase};
 
 /// Why training cannot go on.
 #[derive(Debug, thiserror::Error)]
@@ -351,6 +352,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     /// The environment failed, returned buffers of the wrong size or a non-finite value. The
     /// trainer's state is then partly advanced; restart from a checkpoint.
     pub fn iteration(&mut self) -> Result<IterationMetrics, TrainError> {
+        let _phase = timeline::enter(Phase::Trainer);
         let start = Instant::now();
         let cpu_start = process_cpu_seconds();
         let Dims {
@@ -370,10 +372,12 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         // ---- rollout (no autodiff) ----
         let t = Instant::now();
         let cpu = process_cpu_seconds();
+        let inference = timeline::enter(Phase::Inference);
         let actor = InferenceMlp::new(&self.learners.actor.mean);
         let critic = InferenceMlp::new(&self.learners.critic);
         let log_std = current_log_std(&self.learners.actor, action_dim, &self.config);
         let std: Vec<f32> = log_std.iter().map(|s| s.exp()).collect();
+        drop(inference);
         time_inference += t.elapsed().as_secs_f64();
         cpu_inference += process_cpu_seconds() - cpu;
 
@@ -442,6 +446,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         // ---- bootstrap values and style rewards ----
         let t = Instant::now();
         let cpu = process_cpu_seconds();
+        let inference = timeline::enter(Phase::Inference);
         let mut terminal_values = vec![0.0f32; rows];
         if !timeout_rows.is_empty() {
             self.learners.obs_norm.normalize_in_place(&mut timeout_obs);
@@ -455,11 +460,13 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let amp_normalized = self.learners.amp_norm.normalize(&amp_buf);
         let logits = InferenceMlp::new(&self.learners.disc).forward_host(&amp_normalized, rows);
         let style = style_reward(&logits, self.config.style_reward);
+        drop(inference);
         time_inference += t.elapsed().as_secs_f64();
         cpu_inference += process_cpu_seconds() - cpu;
 
         // ---- the balancer: α from this iteration's rewards, then the mixed reward ----
         let t = Instant::now();
+        let balancer_phase = timeline::enter(Phase::Balancer);
         let balancer = &mut self.learners.balancer;
         let (alpha, alpha_raw) =
             match balancer.update(IterationRewards::from_batch(&task, &style, progress)) {
@@ -469,6 +476,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             };
         let mut rewards = vec![0.0f32; rows];
         mix(alpha, &task, &style, &mut rewards);
+        drop(balancer_phase);
         let time_balancer = t.elapsed().as_secs_f64();
 
         // ---- the updates: PPO and the discriminator side by side ----
@@ -495,6 +503,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let (config, device, rng, env) = (&self.config, &self.device, &mut self.rng, &mut self.env);
         let ((ppo_stats, explained_variance, time_ppo), disc_side) = rayon::join(
             || {
+                let _phase = timeline::enter(Phase::Ppo);
                 let t = Instant::now();
                 let (mut advantages, returns) = gae(
                     &rewards,
@@ -529,6 +538,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             // The reference draw is on this side too: it is a few milliseconds of
             // kinematics that would otherwise leave one core idle before the join.
             || -> Result<_, TrainError> {
+                let _phase = timeline::enter(Phase::Disc);
                 let t = Instant::now();
                 let reference = draw_disc_reference(
                     env,
