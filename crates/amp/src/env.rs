@@ -163,12 +163,13 @@ pub trait VecEnv {
         Err(EnvError::SnapshotUnsupported)
     }
 
-    /// Environments `[0, mid)` and `[mid, num_envs)` as two parts that step side by side on
-    /// two threads, with the results [`VecEnv::step`] would give; `None` (the default) when the
-    /// environment cannot split, and the trainer steps it whole. The trainer splits only when
-    /// it has two threads and each half at least two environments.
-    fn split_at_mut(&mut self, mid: usize) -> Option<[Box<dyn VecEnvPart + '_>; 2]> {
-        let _ = mid;
+    /// The environments as parts that can step at the same time on different threads, in
+    /// order (together all of them), with the results [`VecEnv::step`] would give; `None` (the
+    /// default) when the environment cannot split, and the trainer steps it whole. With two
+    /// threads the trainer gives each of two workers the parts of one half, and a worker that
+    /// is done with its half steps what is left of the other's, so the smaller the parts, the
+    /// more evenly the two share each step; one environment a part is best.
+    fn split_mut(&mut self) -> Option<Vec<Box<dyn VecEnvPart + '_>>> {
         None
     }
 
@@ -209,7 +210,7 @@ pub trait ReferenceMotion {
 }
 
 /// A contiguous range of a [`VecEnv`]'s environments that steps on its own thread
-/// ([`VecEnv::split_at_mut`]).
+/// ([`VecEnv::split_mut`]).
 pub trait VecEnvPart: Send {
     /// Number of environments in the part.
     fn num_envs(&self) -> usize;

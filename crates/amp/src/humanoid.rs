@@ -97,7 +97,7 @@ fn copy_step(part: &sim::env::VecEnvPart<'_>, out: &mut StepBuffers) {
     }
 }
 
-/// Half of a [`HumanoidTask`]'s environments, stepped on a thread of its own.
+/// Some of a [`HumanoidTask`]'s environments, stepped on the thread that claims them.
 struct HumanoidPart<'a>(sim::env::VecEnvPart<'a>);
 
 impl VecEnvPart for HumanoidPart<'_> {
@@ -149,9 +149,17 @@ impl VecEnv for HumanoidTask {
         Ok(())
     }
 
-    fn split_at_mut(&mut self, mid: usize) -> Option<[Box<dyn VecEnvPart + '_>; 2]> {
-        let (a, b) = self.envs.split_at_mut(mid);
-        Some([Box::new(HumanoidPart(a)), Box::new(HumanoidPart(b))])
+    /// One environment a part.
+    fn split_mut(&mut self) -> Option<Vec<Box<dyn VecEnvPart + '_>>> {
+        let mut parts: Vec<Box<dyn VecEnvPart + '_>> = Vec::with_capacity(self.envs.num_envs());
+        let mut rest = self.envs.as_part();
+        while rest.num_envs() > 1 {
+            let (one, others) = rest.split_at(1);
+            parts.push(Box::new(HumanoidPart(one)));
+            rest = others;
+        }
+        parts.push(Box::new(HumanoidPart(rest)));
+        Some(parts)
     }
 
     fn snapshot(&self) -> Option<Vec<u8>> {

@@ -16,9 +16,10 @@
 //!
 //! 1. Rollout: `steps_per_env` steps of every environment with one batched forward pass of the
 //!    policy and value function per step; actions `μ + σ·ε` with the noise drawn on the host.
-//!    With two threads and an environment that splits ([`VecEnv::split_at_mut`]), two workers
-//!    each act for and step half of the environments, meeting twice a step for the
-//!    observation normaliser; the rollout is the same bit for bit.
+//!    With two threads and an environment that splits ([`VecEnv::split_mut`]), two workers
+//!    each act for half of the environments and step them, the first one done taking what is
+//!    left of the other's, meeting twice a step for the observation normaliser; the rollout is
+//!    the same bit for bit.
 //! 2. Style rewards of the rollout's AMP observations: LSGAN `2·max(0, 1 − 0.25·(d − 1)²)` or
 //!    the log form `−log(max(1 − σ(d), 1e-4))` ([`StyleReward`]).
 //! 3. The balancer gets the batch means ([`balancer::IterationRewards::from_batch`], with the

@@ -1,16 +1,20 @@
 //! The rollout: `steps_per_env` steps of every environment with the policy's actions.
 //!
-//! With two threads and an environment that splits ([`VecEnv::split_at_mut`]), two workers
+//! With two threads and an environment that splits ([`VecEnv::split_mut`]), two workers
 //! each run the policy on their half of the environments and step it, for the whole rollout.
 //! Handing every step to a pool and every small product to a join wakes a sleeping thread each
-//! time, which left the second core idle for much of the rollout. The workers meet twice a
-//! step at a spinning barrier, for the one thing that couples the halves: the observation
-//! normaliser takes every environment's new observation before the policy sees the next ones.
+//! time, which left the second core idle for much of the rollout. A worker done with its own
+//! half's environments steps those of the other's it has not reached yet, so neither waits for
+//! a half that is slower this step (more contacts, a reset) or on a slower core. The workers
+//! meet twice a step at a spinning barrier, for the one thing that couples the halves: the
+//! observation normaliser takes every environment's new observation before the policy sees the
+//! next ones.
 //! The policy's rows do not depend on the batch they are computed in (from two rows a half,
 //! `tests/matmul.rs`), the action noise is drawn up front in the order one thread draws it,
 //! and the episode bookkeeping is done afterwards in step order, so both ways give the same
 //! rollout bit for bit.
 
+use std::ops::Range;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
@@ -284,12 +288,25 @@ pub(crate) fn rollout<E: VecEnv>(
 ) -> Result<Rollout, TrainError> {
     let n = dims.num_envs;
     let mut out = Rollout::new(dims, steps);
-    if rayon::current_num_threads() >= 2 && n >= 4 {
-        let mid = n / 2;
-        if let Some(parts) = env.split_at_mut(mid) {
-            two_workers(parts, policy, noise, carry, dims, &mut out, mid)?;
+    if rayon::current_num_threads() >= 2
+        && n >= 4
+        && let Some(parts) = env.split_mut()
+    {
+        let sizes: Vec<usize> = parts.iter().map(|p| p.num_envs()).collect();
+        let covered: usize = sizes.iter().sum();
+        if covered != n {
+            return Err(TrainError::Shape {
+                what: "environment parts",
+                expected: format!("{n} environments in all"),
+                got: format!("{covered}"),
+            });
+        }
+        if let Some(split) = halfway(&sizes, n) {
+            two_workers(parts, split, policy, noise, carry, dims, &mut out)?;
             return Ok(out);
         }
+        // Parts too coarse to halve: step them in turn on this thread, as the whole would.
+        drop(parts);
     }
     one_thread(env, policy, noise, carry, dims, &mut out)?;
     Ok(out)
@@ -392,49 +409,132 @@ struct Shared<'a> {
     obs_norm: &'a mut Normalizer,
 }
 
+/// A part of the environments with its step's actions and results, stepped by whichever
+/// worker claims it.
+struct Slot<'a> {
+    part: Box<dyn VecEnvPart + 'a>,
+    actions: Vec<f32>,
+    out: StepBuffers,
+}
+
+/// One worker's half of the parts: the ones it acts for, and the counter both workers claim
+/// them by.
+struct Half {
+    /// Indices of its parts in the slots.
+    parts: Range<usize>,
+    /// Its environments.
+    envs: Range<usize>,
+    /// Parts claimed this step (past the end once all are).
+    claimed: AtomicUsize,
+    /// Steps whose actions are in the half's slots.
+    published: AtomicUsize,
+}
+
+/// Everything the two workers share.
+struct Meeting<'a, 'b> {
+    slots: Vec<Mutex<Slot<'a>>>,
+    /// The first environment of every part.
+    starts: Vec<usize>,
+    halves: [Half; 2],
+    shared: Mutex<Shared<'b>>,
+    barrier: SpinBarrier,
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The part boundary nearest the middle with at least two environments on either side (one
+/// row alone takes gemm's vector path, whose results differ from a batch's rows), or `None`.
+fn halfway(sizes: &[usize], n: usize) -> Option<(usize, usize)> {
+    let mut best: Option<(usize, usize)> = None;
+    let mut start = 0;
+    for (i, size) in sizes.iter().enumerate() {
+        start += size;
+        if start >= 2
+            && start + 2 <= n
+            && best.is_none_or(|(_, b)| start.abs_diff(n / 2) < b.abs_diff(n / 2))
+        {
+            best = Some((i + 1, start));
+        }
+    }
+    best
+}
+
+/// The rollout on two workers: each acts for its half of the parts, then both step parts
+/// (their own half first, then whatever of the other's is left once its actions are there),
+/// so a half whose environments are slower this step, or a core that is, holds neither up.
 fn two_workers(
-    parts: [Box<dyn VecEnvPart + '_>; 2],
+    parts: Vec<Box<dyn VecEnvPart + '_>>,
+    split: (usize, usize),
     policy: &Policy<'_>,
     noise: &[f32],
     carry: Carry<'_>,
     dims: &Dims,
     out: &mut Rollout,
-    mid: usize,
 ) -> Result<(), TrainError> {
-    let max_samples = carry.normalizer_max_samples;
-    let shared = Mutex::new(Shared {
-        obs: carry.obs,
-        obs_norm: carry.obs_norm,
-    });
-    let barrier = SpinBarrier::new();
-    let [part_a, part_b] = parts;
+    let (split_part, mid) = split;
+    let n = dims.num_envs;
+    let mut starts = Vec::with_capacity(parts.len());
+    let mut start = 0;
+    let slots = parts
+        .into_iter()
+        .map(|part| {
+            let size = part.num_envs();
+            starts.push(start);
+            start += size;
+            let extra = dims.extra_metrics.len();
+            Mutex::new(Slot {
+                actions: vec![0.0; size * dims.action_dim],
+                out: StepBuffers::with_sizes(size, dims.obs_dim, dims.amp_obs_dim, extra),
+                part,
+            })
+        })
+        .collect::<Vec<_>>();
+    let half = |parts: Range<usize>, envs: Range<usize>| Half {
+        parts,
+        envs,
+        claimed: AtomicUsize::new(0),
+        published: AtomicUsize::new(0),
+    };
+    let meeting = Meeting {
+        halves: [
+            half(0..split_part, 0..mid),
+            half(split_part..slots.len(), mid..n),
+        ],
+        slots,
+        starts,
+        shared: Mutex::new(Shared {
+            obs: carry.obs,
+            obs_norm: carry.obs_norm,
+        }),
+        barrier: SpinBarrier::new(),
+    };
     let [rows_a, rows_b] = out.rows(dims, mid);
     // The first half's worker on this thread, the second's on a thread of its own: a rayon
     // join does not promise that both sides run at once, and each waits for the other.
     let (first, second) = std::thread::scope(|scope| {
-        let worker = |part, rows, lo, leader| Worker {
-            part,
+        let worker = |half, rows, leader| Worker {
+            half,
             rows,
-            lo,
             leader,
             policy,
             noise,
             dims,
-            shared: &shared,
-            barrier: &barrier,
-            max_samples,
+            meeting: &meeting,
+            max_samples: carry.normalizer_max_samples,
         };
-        let second = worker(part_b, rows_b, mid, false);
+        let second = worker(1, rows_b, false);
         let recording = timeline::current_registry();
         let second = scope.spawn(move || {
             let _recorded = recording.map(|r| r.join("rollout worker 1".into()));
             second.run()
         });
-        let first = worker(part_a, rows_a, 0, true).run();
+        let first = worker(0, rows_a, true).run();
         (first, second.join())
     });
     let second = second.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-    // The half that failed says why; the other only saw the meeting called off.
+    // The worker that failed says why; the other only saw the meeting called off.
     let (first, second) = match (first, second) {
         (Ok(first), Ok(second)) => (first, second),
         (Err(Stop::Failed(e)), _) | (_, Err(Stop::Failed(e))) => return Err(e),
@@ -448,20 +548,18 @@ fn two_workers(
     Ok(())
 }
 
-/// One worker's environments and rows.
-struct Worker<'a, 'b> {
-    part: Box<dyn VecEnvPart + 'a>,
+/// One worker: the half it acts for, and its rows.
+struct Worker<'a, 'b, 'm> {
+    /// 0 or 1, its half in the meeting.
+    half: usize,
     rows: Vec<StepRows<'b>>,
-    /// The index of the worker's first environment.
-    lo: usize,
     /// Whether this worker updates the normaliser between steps (its times are the ones
     /// reported).
     leader: bool,
     policy: &'b Policy<'b>,
     noise: &'b [f32],
     dims: &'b Dims,
-    shared: &'b Mutex<Shared<'b>>,
-    barrier: &'b SpinBarrier,
+    meeting: &'m Meeting<'a, 'b>,
     max_samples: Option<u64>,
 }
 
@@ -491,40 +589,56 @@ impl From<crate::env::EnvError> for Stop {
     }
 }
 
-impl Worker<'_, '_> {
+impl Worker<'_, '_, '_> {
     /// The barrier, marked as waiting on the time line.
     fn wait(&self) -> bool {
         let _phase = timeline::enter(Phase::Wait);
-        self.barrier.wait()
+        self.meeting.barrier.wait()
     }
 
     fn run(self) -> Result<WorkerReport, Stop> {
-        let barrier = self.barrier;
+        let meeting = self.meeting;
         let result = self.steps();
         if result.is_err() {
-            barrier.abort();
+            meeting.barrier.abort();
         }
         result
     }
 
+    /// Steps the parts of `half` no worker has claimed yet this step, checking each one's
+    /// buffers.
+    fn step_unclaimed(&self, half: &Half) -> Result<(), Stop> {
+        loop {
+            let k = half.claimed.fetch_add(1, Ordering::Relaxed);
+            let Some(p) = half.parts.clone().nth(k) else {
+                return Ok(());
+            };
+            let mut slot = lock(&self.meeting.slots[p]);
+            let Slot { part, actions, out } = &mut *slot;
+            part.step(actions, out)?;
+            let size = part.num_envs();
+            check_step_buffers(out, self.dims, size, self.meeting.starts[p])?;
+        }
+    }
+
     fn steps(mut self) -> Result<WorkerReport, Stop> {
+        let meeting = self.meeting;
         let dims = self.dims;
         let (n, obs_dim, action_dim) = (dims.num_envs, dims.obs_dim, dims.action_dim);
-        let m = self.part.num_envs();
-        let (lo, hi) = (self.lo, self.lo + m);
+        let (mine, theirs) = (&meeting.halves[self.half], &meeting.halves[1 - self.half]);
+        let (lo, hi) = (mine.envs.start, mine.envs.end);
         let extra = dims.extra_metrics.len();
-        let mut buffers = StepBuffers::with_sizes(m, obs_dim, dims.amp_obs_dim, extra);
+        let mut buffers = StepBuffers::with_sizes(hi - lo, obs_dim, dims.amp_obs_dim, extra);
         let mut report = WorkerReport {
             timeouts: Vec::new(),
             times: PhaseTimes::default(),
         };
-        let lock = || self.shared.lock().unwrap_or_else(|e| e.into_inner());
         for (step, mut rows) in std::mem::take(&mut self.rows).into_iter().enumerate() {
             let t = Instant::now();
             let cpu = process_cpu_seconds();
             let phase = timeline::enter(Phase::Inference);
             {
-                let shared = lock();
+                let shared = lock(&meeting.shared);
                 rows.obs
                     .copy_from_slice(&shared.obs[lo * obs_dim..hi * obs_dim]);
                 shared.obs_norm.normalize_in_place(rows.obs);
@@ -532,6 +646,13 @@ impl Worker<'_, '_> {
             let base = step * n;
             let noise = &self.noise[(base + lo) * action_dim..(base + hi) * action_dim];
             act(self.policy, noise, &mut rows);
+            for p in mine.parts.clone() {
+                let mut slot = lock(&meeting.slots[p]);
+                let at = (meeting.starts[p] - lo) * action_dim;
+                let len = slot.actions.len();
+                slot.actions.copy_from_slice(&rows.actions[at..at + len]);
+            }
+            mine.published.store(step + 1, Ordering::Release);
             drop(phase);
             report.times.inference += t.elapsed().as_secs_f64();
             let cpu_stepping = process_cpu_seconds();
@@ -539,25 +660,43 @@ impl Worker<'_, '_> {
 
             let t = Instant::now();
             let phase = timeline::enter(Phase::Simulation);
-            self.part.step(rows.actions, &mut buffers)?;
-            check_step_buffers(&buffers, dims, m, lo)?;
-            collect(&buffers, &mut rows, base + lo, &mut report.timeouts);
-            lock().obs[lo * obs_dim..hi * obs_dim].copy_from_slice(&buffers.obs);
+            self.step_unclaimed(mine)?;
+            if theirs.published.load(Ordering::Acquire) == step + 1 {
+                self.step_unclaimed(theirs)?;
+            }
             drop(phase);
-            // Every half's new observations in; the normaliser takes them all, then both
-            // halves act on them.
+            // Every part stepped; the normaliser takes all the new observations, then both
+            // workers act on them.
             if !self.wait() {
                 return Err(Stop::CalledOff);
             }
             if self.leader {
                 let _phase = timeline::enter(Phase::Normaliser);
-                let mut shared = lock();
+                let mut shared = lock(&meeting.shared);
                 let Shared { obs, obs_norm } = &mut *shared;
+                for (slot, &start) in meeting.slots.iter().zip(&meeting.starts) {
+                    let slot = lock(slot);
+                    let rows = start * obs_dim..start * obs_dim + slot.out.obs.len();
+                    obs[rows].copy_from_slice(&slot.out.obs);
+                }
                 observe(obs_norm, self.max_samples, obs);
+                for half in &meeting.halves {
+                    half.claimed.store(0, Ordering::Relaxed);
+                }
             }
             if !self.wait() {
                 return Err(Stop::CalledOff);
             }
+            let phase = timeline::enter(Phase::Simulation);
+            for p in mine.parts.clone() {
+                put_rows(
+                    &mut buffers,
+                    meeting.starts[p] - lo,
+                    &lock(&meeting.slots[p]).out,
+                );
+            }
+            collect(&buffers, &mut rows, base + lo, &mut report.timeouts);
+            drop(phase);
             report.times.sim += t.elapsed().as_secs_f64();
             report.times.cpu_sim += process_cpu_seconds() - cpu_stepping;
         }
@@ -565,9 +704,26 @@ impl Worker<'_, '_> {
     }
 }
 
+/// Copies a part's step buffers into rows `at..` of a half's.
+fn put_rows(into: &mut StepBuffers, at: usize, from: &StepBuffers) {
+    fn put<T: Copy>(into: &mut [T], at: usize, from: &[T], count: usize) {
+        let width = from.len() / count.max(1);
+        into[at * width..at * width + from.len()].copy_from_slice(from);
+    }
+    let count = from.done.len();
+    put(&mut into.obs, at, &from.obs, count);
+    put(&mut into.terminal_obs, at, &from.terminal_obs, count);
+    put(&mut into.task_reward, at, &from.task_reward, count);
+    put(&mut into.done, at, &from.done, count);
+    put(&mut into.amp_obs, at, &from.amp_obs, count);
+    put(&mut into.extra, at, &from.extra, count);
+}
+
 #[cfg(test)]
 mod tests {
     use burn::tensor::Device;
+
+    use std::sync::Arc;
 
     use super::*;
     use crate::env::EnvError;
@@ -575,11 +731,15 @@ mod tests {
     use crate::rng::seeded;
 
     /// Environments whose state is a number per environment that the actions push around;
-    /// environment `fail_env` fails at step `fail_at`.
+    /// environment `fail_env` fails at step `fail_at`. They split into parts of 1 and 2
+    /// environments in turn; with `slow_first` the first half's parts take a millisecond a
+    /// step, and every part notes the thread that stepped it.
     struct Counters {
         state: Vec<f32>,
         steps: usize,
         fail: Option<(usize, usize)>,
+        slow_first: usize,
+        stepped_by: Arc<Mutex<Vec<(usize, std::thread::ThreadId)>>>,
     }
 
     struct CounterPart<'a> {
@@ -587,6 +747,8 @@ mod tests {
         first: usize,
         steps: usize,
         fail: Option<(usize, usize)>,
+        slow: bool,
+        stepped_by: Arc<Mutex<Vec<(usize, std::thread::ThreadId)>>>,
     }
 
     fn step_counters(
@@ -639,17 +801,25 @@ mod tests {
         fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
             step_counters(&mut self.state, 0, &mut self.steps, self.fail, actions, out)
         }
-        fn split_at_mut(&mut self, mid: usize) -> Option<[Box<dyn VecEnvPart + '_>; 2]> {
-            let (a, b) = self.state.split_at_mut(mid);
-            let part = |state, first| {
-                Box::new(CounterPart {
+        fn split_mut(&mut self) -> Option<Vec<Box<dyn VecEnvPart + '_>>> {
+            let mut parts: Vec<Box<dyn VecEnvPart + '_>> = Vec::new();
+            let mut rest = &mut self.state[..];
+            let mut first = 0;
+            while !rest.is_empty() {
+                let size = (1 + parts.len() % 2).min(rest.len());
+                let (state, others) = rest.split_at_mut(size);
+                parts.push(Box::new(CounterPart {
                     state,
                     first,
                     steps: self.steps,
                     fail: self.fail,
-                }) as Box<dyn VecEnvPart + '_>
-            };
-            Some([part(a, 0), part(b, mid)])
+                    slow: first < self.slow_first,
+                    stepped_by: Arc::clone(&self.stepped_by),
+                }));
+                first += size;
+                rest = others;
+            }
+            Some(parts)
         }
     }
 
@@ -658,6 +828,10 @@ mod tests {
             self.state.len()
         }
         fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
+            if self.slow {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            lock(&self.stepped_by).push((self.first, std::thread::current().id()));
             step_counters(
                 self.state,
                 self.first,
@@ -671,6 +845,16 @@ mod tests {
 
     /// A rollout of 6 environments for 5 steps on a pool of `threads`.
     fn roll(threads: usize, fail: Option<(usize, usize)>) -> Result<Rollout, TrainError> {
+        roll_with(threads, fail, 0).0
+    }
+
+    /// As `roll`, with the first `slow_first` environments slow; also which parts (by their
+    /// first environment) the calling thread stepped.
+    fn roll_with(
+        threads: usize,
+        fail: Option<(usize, usize)>,
+        slow_first: usize,
+    ) -> (Result<Rollout, TrainError>, Vec<usize>) {
         let device = Device::flex();
         let actor = Mlp::new(3, &[8], 2, 0.5, &mut seeded(1), &device);
         let critic = Mlp::new(3, &[8], 1, 0.5, &mut seeded(2), &device);
@@ -682,10 +866,13 @@ mod tests {
             std: &std,
             log_std: &log_std,
         };
+        let stepped_by = Arc::new(Mutex::new(Vec::new()));
         let mut env = Counters {
             state: vec![0.0; 6],
             steps: 0,
             fail,
+            slow_first,
+            stepped_by: Arc::clone(&stepped_by),
         };
         let dims = Dims::of(&env);
         let steps = 5;
@@ -700,15 +887,22 @@ mod tests {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| {
+        let (result, caller) = pool.install(|| {
             let carry = Carry {
                 obs: &mut obs,
                 obs_norm: &mut obs_norm,
                 normalizer_max_samples: None,
                 step_buffers: &mut step_buffers,
             };
-            rollout(&mut env, &policy, &noise, carry, &dims, steps)
-        })
+            let result = rollout(&mut env, &policy, &noise, carry, &dims, steps);
+            (result, std::thread::current().id())
+        });
+        let by_caller = lock(&stepped_by)
+            .iter()
+            .filter(|(_, thread)| *thread == caller)
+            .map(|(first, _)| *first)
+            .collect();
+        (result, by_caller)
     }
 
     #[test]
@@ -718,6 +912,24 @@ mod tests {
         assert!(one.values == two.values && one.log_probs == two.log_probs);
         assert!(one.task == two.task && one.dones == two.dones && one.amp_obs == two.amp_obs);
         assert!(one.dones.contains(&Done::Failure), "no episode ended");
+    }
+
+    #[test]
+    fn the_worker_done_first_steps_what_is_left_of_the_other_half() {
+        // Parts of 1, 2, 1, 2 environments: the halves are [0, 3) and [3, 6), and this
+        // thread's worker acts for the first. With the first half slow, the other worker
+        // finishes its own half and takes parts of the first; the rollout stays the same.
+        let one = roll(1, None).unwrap();
+        let (two, by_caller) = roll_with(2, None, 3);
+        let two = two.unwrap();
+        assert!(one.obs == two.obs && one.actions == two.actions);
+        assert!(one.task == two.task && one.dones == two.dones && one.amp_obs == two.amp_obs);
+        let first_half_steps = 2 * 5;
+        let by_caller_in_first_half = by_caller.iter().filter(|&&f| f < 3).count();
+        assert!(
+            by_caller_in_first_half < first_half_steps,
+            "the other worker never helped: {by_caller:?}"
+        );
     }
 
     #[test]
