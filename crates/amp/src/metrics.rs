@@ -84,7 +84,10 @@ pub struct IterationMetrics {
     /// CPU seconds of the whole iteration; over `time_total_s`, the cores it kept busy.
     pub cpu_total_s: f64,
     /// CPU seconds during `time_simulation_s` (not in `metrics.csv`, whose columns stay those
-    /// of [`IterationMetrics::COLUMNS`] so that older runs resume).
+    /// of [`IterationMetrics::COLUMNS`] so that older runs resume). Summed over many short
+    /// intervals with two threads at work, this and `cpu_inference_s` can be well off: Linux's
+    /// process clock takes in another thread's time on a core only at its next tick or switch.
+    /// [`crate::timeline`] reads every thread's own clock.
     pub cpu_simulation_s: f64,
     /// CPU seconds during `time_inference_s` (not in `metrics.csv` either).
     pub cpu_inference_s: f64,
