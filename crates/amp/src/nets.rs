@@ -195,65 +195,180 @@ const ROW_PADDING: usize = 16;
 /// matrix–vector path, which rounds differently on a strided view.
 const PADDED_MIN_WIDTH: usize = 1024;
 
-/// A network's weights for inference on host rows: without autodiff, and with the rows of its
-/// wide layers padded by one cache line.
+/// A network's weights for inference on host rows: plain `f32` buffers without autodiff, with
+/// the rows of its wide layers padded by one cache line, multiplied by gemm directly.
 ///
 /// A `[in, out]` weight with rows of 1,024 floats puts its rows 4 KiB apart, so a column's
 /// elements all fall in the same L1 cache set, and gemm 0.19 multiplies 32 rows by it 1.6–1.9×
-/// (AVX-512) and 2.8–3.8× (AVX2 and FMA) slower than by the same weight with padded rows; a
-/// whole 2×1024 policy runs 1.3–1.4× faster padded (`cargo bench --bench training` prints
-/// it). The rollout multiplies small batches by fixed weights for a whole iteration, so it
-/// makes the padded copy once. The weights are strided views of the same values, and the
-/// products are bit for bit those of [`Mlp::forward`] (`tests/matmul.rs`).
+/// (AVX-512) and 2.8–3.8× (AVX2 and FMA) slower than by the same weight with padded rows. The
+/// rollout multiplies small batches by fixed weights for a whole iteration, so it makes the
+/// padded copy once. Each layer is the call burn-flex makes for a matrix product (the same
+/// strides, the same gemm), then the bias and the ReLU in one pass over the output, where burn
+/// makes a tensor for each; so the outputs are bit for bit those of [`Mlp::forward`]
+/// (`tests/matmul.rs`), without its allocations and copies.
 pub struct InferenceMlp {
-    /// The network, its wide weights views with a row stride of `out + ROW_PADDING`.
-    net: Mlp,
+    layers: Vec<HostLayer>,
+}
+
+/// One layer of an [`InferenceMlp`].
+struct HostLayer {
+    /// `[d_in, stride]`, the weight in the first `d_out` values of each row.
+    weight: Vec<f32>,
+    stride: usize,
+    bias: Vec<f32>,
+    d_in: usize,
+    d_out: usize,
+}
+
+/// burn-flex's rule for splitting a product over rayon's threads: from 192³ multiply-adds.
+const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
+
+impl HostLayer {
+    /// `out = x·W + b` for `rows` rows of `x`, then the ReLU if `relu`; `out` holds
+    /// `rows × d_out` values.
+    fn forward(&self, x: &[f32], rows: usize, relu: bool, parallel: bool, out: &mut [f32]) {
+        let (k, n) = (self.d_in, self.d_out);
+        assert!(x.len() >= rows * k && out.len() >= rows * n, "buffer sizes");
+        let parallelism = if parallel && rows * n * k >= PARALLEL_THRESHOLD {
+            gemm::Parallelism::Rayon(0)
+        } else {
+            gemm::Parallelism::None
+        };
+        if rows > 0 {
+            // SAFETY: `out` holds `rows` rows of `n` (row stride `n`), `x` `rows` rows of `k`
+            // (row stride `k`) and the weight `k` rows of `n` values at row stride
+            // `stride >= n`, all checked or built so; with `read_dst` false, gemm only writes
+            // `out`.
+            unsafe {
+                gemm::gemm(
+                    rows,
+                    n,
+                    k,
+                    out.as_mut_ptr(),
+                    1,
+                    n as isize,
+                    false,
+                    x.as_ptr(),
+                    1,
+                    k as isize,
+                    self.weight.as_ptr(),
+                    1,
+                    self.stride as isize,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    parallelism,
+                );
+            }
+        }
+        for row in out[..rows * n].chunks_exact_mut(n) {
+            for (v, b) in row.iter_mut().zip(&self.bias) {
+                let z = *v + b;
+                // burn-flex's ReLU: NaN passes through.
+                *v = if !relu || z.is_nan() || z > 0.0 {
+                    z
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
 }
 
 impl InferenceMlp {
     /// A copy of `net`'s current weights.
     pub fn new(net: &Mlp) -> Self {
-        let device = Device::flex();
-        let mut net = net.valid();
-        for layer in &mut net.layers {
-            let weight = layer.weight.val();
-            let [d_in, d_out] = weight.dims();
-            if d_out >= PADDED_MIN_WIDTH {
-                let padding = Tensor::zeros([d_in, ROW_PADDING], &device);
-                let padded = Tensor::cat(vec![weight, padding], 1).slice([0..d_in, 0..d_out]);
-                layer.weight = Param::from_tensor(padded);
-            }
-        }
-        Self { net }
+        let layers = net
+            .layers
+            .iter()
+            .map(|layer| {
+                let weight = layer.weight.val();
+                let [d_in, d_out] = weight.dims();
+                let values = to_vec(weight);
+                let stride = if d_out >= PADDED_MIN_WIDTH {
+                    d_out + ROW_PADDING
+                } else {
+                    d_out
+                };
+                let mut padded = vec![0.0f32; d_in * stride];
+                for (to, from) in padded
+                    .chunks_exact_mut(stride)
+                    .zip(values.chunks_exact(d_out))
+                {
+                    to[..d_out].copy_from_slice(from);
+                }
+                let bias = match &layer.bias {
+                    Some(b) => b
+                        .val()
+                        .into_data()
+                        .try_into_vec::<f32>()
+                        .expect("the crate's tensors are f32"),
+                    None => vec![0.0; d_out],
+                };
+                HostLayer {
+                    weight: padded,
+                    stride,
+                    bias,
+                    d_in,
+                    d_out,
+                }
+            })
+            .collect();
+        Self { layers }
     }
 
     /// Width of the input.
     pub fn input_dim(&self) -> usize {
-        self.net.input_dim()
+        self.layers.first().map_or(0, |l| l.d_in)
     }
 
     /// Width of the output.
     pub fn output_dim(&self) -> usize {
-        self.net.output_dim()
+        self.layers.last().map_or(0, |l| l.d_out)
     }
 
-    /// The network on `rows` host rows of `input` (`[rows, input]`), in chunks.
+    /// The network on `rows` host rows of `input` (`[rows, input]`), its large products
+    /// split over the current rayon pool as burn-flex splits them.
     pub fn forward_host(&self, input: &[f32], rows: usize) -> Vec<f32> {
+        self.forward_rows(input, rows, true)
+    }
+
+    /// As [`InferenceMlp::forward_host`], every product on the calling thread: for a thread
+    /// that has a core of its own to itself (a rollout worker).
+    pub fn forward_host_here(&self, input: &[f32], rows: usize) -> Vec<f32> {
+        self.forward_rows(input, rows, false)
+    }
+
+    /// In chunks of rows, so that a large batch needs only a chunk's hidden activations.
+    fn forward_rows(&self, input: &[f32], rows: usize, parallel: bool) -> Vec<f32> {
         const CHUNK: usize = 4096;
         let cols = self.input_dim();
-        let device = Device::flex();
+        assert_eq!(input.len(), rows * cols, "input of {rows} rows of {cols}");
+        let widest = self.layers.iter().map(|l| l.d_out).max().unwrap_or(0);
+        let chunk = rows.min(CHUNK);
+        let mut buffers = [vec![0.0f32; chunk * widest], vec![0.0f32; chunk * widest]];
         let mut out = Vec::with_capacity(rows * self.output_dim());
-        let mut start = 0;
-        while start < rows {
-            let end = (start + CHUNK).min(rows);
-            let x = tensor2(
-                input[start * cols..end * cols].to_vec(),
-                end - start,
-                cols,
-                &device,
-            );
-            out.extend(to_vec(self.net.forward(x)));
-            start = end;
+        let last = self.layers.len().saturating_sub(1);
+        for (start, x) in (0..rows)
+            .step_by(CHUNK)
+            .zip(input.chunks(CHUNK * cols.max(1)))
+        {
+            let m = (rows - start).min(CHUNK);
+            // Layer i reads the input or buffer (i + 1) % 2 and writes buffer i % 2.
+            for (i, layer) in self.layers.iter().enumerate() {
+                let [even, odd] = &mut buffers;
+                let (src, dst) = if i % 2 == 0 {
+                    (&*odd, even)
+                } else {
+                    (&*even, odd)
+                };
+                let src: &[f32] = if i == 0 { x } else { src };
+                layer.forward(src, m, i < last, parallel, dst);
+            }
+            let from = &buffers[last % 2];
+            out.extend_from_slice(&from[..m * self.output_dim()]);
         }
         out
     }

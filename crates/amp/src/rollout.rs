@@ -158,12 +158,19 @@ impl Rollout {
 }
 
 /// The policy on `rows.obs` (normalised): the actions `μ + σ·noise`, their log-densities and
-/// the values, into `rows`.
-fn act(policy: &Policy<'_>, noise: &[f32], rows: &mut StepRows<'_>) {
+/// the values, into `rows`; with `own_core`, every product on this thread (a worker's).
+fn act(policy: &Policy<'_>, noise: &[f32], rows: &mut StepRows<'_>, own_core: bool) {
     let m = rows.values.len();
     let x: &[f32] = rows.obs;
-    let mean = policy.actor.forward_host(x, m);
-    let value = policy.critic.forward_host(x, m);
+    let (mean, value) = if own_core {
+        let mean = policy.actor.forward_host_here(x, m);
+        (mean, policy.critic.forward_host_here(x, m))
+    } else {
+        (
+            policy.actor.forward_host(x, m),
+            policy.critic.forward_host(x, m),
+        )
+    };
     let action_dim = policy.std.len();
     for e in 0..m {
         let row = e * action_dim..(e + 1) * action_dim;
@@ -332,7 +339,7 @@ fn one_thread<E: VecEnv>(
         rows.obs.copy_from_slice(carry.obs);
         carry.obs_norm.normalize_in_place(rows.obs);
         let noise = &noise[step * n * action_dim..(step + 1) * n * action_dim];
-        act(policy, noise, &mut rows);
+        act(policy, noise, &mut rows, false);
         drop(phase);
         times.inference += t.elapsed().as_secs_f64();
         let cpu_stepping = process_cpu_seconds();
@@ -645,7 +652,7 @@ impl Worker<'_, '_, '_> {
             }
             let base = step * n;
             let noise = &self.noise[(base + lo) * action_dim..(base + hi) * action_dim];
-            act(self.policy, noise, &mut rows);
+            act(self.policy, noise, &mut rows, true);
             for p in mine.parts.clone() {
                 let mut slot = lock(&meeting.slots[p]);
                 let at = (meeting.starts[p] - lo) * action_dim;

@@ -212,6 +212,14 @@ fn inference_on_halves_of_a_batch_repeats_the_whole_batch_bit_for_bit() {
                 differing, 0,
                 "{hidden:?} → {output}, {rows} rows: {differing} differ"
             );
+            // A worker runs its products on its own thread; burn-flex splits the large ones
+            // over the pool. Either way, the same bits.
+            let here = net.forward_host_here(&x, rows);
+            let differing = differing_bits(&whole, &here);
+            assert_eq!(
+                differing, 0,
+                "{hidden:?} → {output}, {rows} rows on one thread: {differing} differ"
+            );
         }
     }
 }
