@@ -159,8 +159,8 @@ fn measure(
 
 /// Milliseconds of one forward pass of the policy network (`OBS_DIM → hidden → ACTION_DIM`)
 /// over `rows` observations, host to host: median of 200. `rollout` runs it as the rollout
-/// does (`InferenceMlp`, weight rows padded); otherwise it is `Mlp::forward` on the weights as
-/// trained.
+/// does (`InferenceMlp`: gemm on plain buffers, weight rows padded); otherwise it is burn's
+/// `Mlp::forward` on the weights as trained.
 fn inference_ms(hidden: &[usize], rows: usize, rollout: bool) -> f64 {
     use burn::tensor::{Device, Tensor, TensorData};
     let device = Device::flex();
@@ -394,7 +394,7 @@ fn main() {
     };
     println!("policy inference, one forward pass: {}", line(1));
     println!(
-        "  on the weights as trained (rows unpadded): {}; padded rows are {:.2}× and {:.2}× as fast at 32 rows",
+        "  through burn (`Mlp::forward`, rows unpadded): {}; the rollout's is {:.2}× and {:.2}× as fast at 32 rows",
         line(0),
         ms[0][0][0] / ms[0][1][0],
         ms[1][0][0] / ms[1][1][0]

@@ -478,47 +478,65 @@ impl Timeline {
 mod tests {
     use super::*;
 
+    /// Keeps the thread busy until it has had `seconds` on a core (by its own clock where
+    /// there is one), so that a loaded machine stretches the spin instead of shortening it.
     fn spin(seconds: f64) {
-        let start = Instant::now();
+        let clock = ThreadClock::of_current_thread();
+        let now = || {
+            clock
+                .and_then(ThreadClock::seconds)
+                .unwrap_or_else(|| START.with(|s| s.elapsed().as_secs_f64()))
+        };
+        let start = now();
         let mut x = 0u64;
-        while start.elapsed().as_secs_f64() < seconds {
+        while now() - start < seconds {
             x = std::hint::black_box(x.wrapping_add(1));
         }
     }
 
-    #[test]
-    fn a_thread_is_drawn_in_the_phase_it_marks_and_blank_when_it_sleeps() {
+    thread_local! {
+        static START: Instant = Instant::now();
+    }
+
+    /// The time line of `work` run on a pool of one thread, read every half millisecond.
+    fn record_on_a_one_thread_pool(work: impl FnOnce() + Send) -> Timeline {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
-        let ((), timeline) = pool.install(|| {
-            record(Duration::from_micros(500), || {
-                {
-                    let _phase = enter(Phase::Simulation);
-                    spin(0.06);
-                }
-                std::thread::sleep(Duration::from_millis(60));
-                let _phase = enter(Phase::Ppo);
+        pool.install(|| record(Duration::from_micros(500), work).1)
+    }
+
+    #[test]
+    fn a_thread_is_drawn_in_the_phase_it_marks_and_blank_when_it_sleeps() {
+        let timeline = record_on_a_one_thread_pool(|| {
+            {
+                let _phase = enter(Phase::Simulation);
                 spin(0.06);
-            })
+            }
+            std::thread::sleep(Duration::from_millis(60));
+            let _phase = enter(Phase::Ppo);
+            spin(0.06);
         });
         assert_eq!(timeline.tracks.len(), 1, "{:?}", timeline.tracks);
-        let text = timeline.render(9);
+        let text = timeline.render(18);
         let row = text
             .lines()
             .find(|l| l.starts_with("trainer (pool thread 0)"))
             .unwrap();
-        let row = &row[row.find('|').unwrap() + 1..row.rfind('|').unwrap()];
-        // Three thirds: simulation, asleep, PPO (the edges may blur on a loaded machine).
-        assert!(row.starts_with("SS"), "{text}");
-        assert!(row[3..6].contains(' '), "{text}");
-        assert!(row.ends_with("PP"), "{text}");
+        // Upper case: on a core for most of a column, which a loaded machine may not give.
+        let row = row[row.find('|').unwrap() + 1..row.rfind('|').unwrap()].to_ascii_uppercase();
+        // Simulation, then asleep (at least a column: 60 ms of at most 18 × 30), then PPO.
+        assert!(row.starts_with('S') && row.ends_with('P'), "{text}");
+        let (last_s, first_p) = (row.rfind('S').unwrap(), row.find('P').unwrap());
+        assert!(last_s < first_p, "{text}");
+        assert!(row[last_s..first_p].contains(' '), "{text}");
         if cfg!(target_os = "linux") {
             let summary = &timeline.summaries()[0];
             let of = |phase: Phase| summary.busy_s[phase as usize].1;
-            assert!(of(Phase::Simulation) > 0.03, "{summary:?}");
-            assert!(of(Phase::Ppo) > 0.03, "{summary:?}");
+            // 60 ms each on a core, less a reading's worth at either end.
+            assert!(of(Phase::Simulation) > 0.05, "{summary:?}");
+            assert!(of(Phase::Ppo) > 0.05, "{summary:?}");
             // Asleep for a third of the time: well under the whole of it on a core.
             assert!(
                 summary.total_busy_s() < 0.85 * timeline.seconds,
@@ -559,21 +577,15 @@ mod tests {
 
     #[test]
     fn a_thread_started_inside_the_recording_gets_a_track_of_its_own() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let ((), timeline) = pool.install(|| {
-            record(Duration::from_micros(500), || {
-                let registry = current_registry().expect("the caller is recorded");
-                std::thread::scope(|s| {
-                    s.spawn(move || {
-                        let _joined = registry.join("rollout worker 1".into());
-                        let _phase = enter(Phase::Wait);
-                        spin(0.03);
-                    });
+        let timeline = record_on_a_one_thread_pool(|| {
+            let registry = current_registry().expect("the caller is recorded");
+            std::thread::scope(|s| {
+                s.spawn(move || {
+                    let _joined = registry.join("rollout worker 1".into());
+                    let _phase = enter(Phase::Wait);
+                    spin(0.03);
                 });
-            })
+            });
         });
         let names: Vec<&str> = timeline.tracks.iter().map(|t| t.name.as_str()).collect();
         assert_eq!(names, ["trainer (pool thread 0)", "rollout worker 1"]);
@@ -586,7 +598,7 @@ mod tests {
             .lines()
             .find(|l| l.starts_with("rollout worker 1 "))
             .unwrap();
-        // Waiting, on a core, for most of the recording.
-        assert!(row.contains("WWWW"), "{text}");
+        // Waiting for most of the recording.
+        assert!(row.to_ascii_uppercase().contains("WWWW"), "{text}");
     }
 }
