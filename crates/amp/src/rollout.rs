@@ -182,19 +182,25 @@ fn act(policy: &Policy<'_>, noise: &[f32], rows: &mut StepRows<'_>, own_core: bo
     rows.values.copy_from_slice(&value);
 }
 
-/// Copies a step's outputs into the worker's rows and notes its time-outs (`first_row`: the
-/// time-major row of the step's first environment here).
+/// Copies a step's outputs for environments `at..` of the worker's rows (all of them, or one
+/// part's) and notes their time-outs (`first_row`: the time-major row of the first of them).
 fn collect(
     b: &StepBuffers,
     rows: &mut StepRows<'_>,
+    at: usize,
     first_row: usize,
     out: &mut Vec<(usize, Vec<f32>)>,
 ) {
-    rows.task.copy_from_slice(&b.task_reward);
-    rows.dones.copy_from_slice(&b.done);
-    rows.amp_obs.copy_from_slice(&b.amp_obs);
-    rows.extra.copy_from_slice(&b.extra);
-    let obs_dim = b.obs.len() / b.done.len().max(1);
+    let count = b.done.len();
+    fn put<T: Copy>(into: &mut [T], at: usize, from: &[T], count: usize) {
+        let width = from.len() / count.max(1);
+        into[at * width..at * width + from.len()].copy_from_slice(from);
+    }
+    put(rows.task, at, &b.task_reward, count);
+    put(rows.dones, at, &b.done, count);
+    put(rows.amp_obs, at, &b.amp_obs, count);
+    put(rows.extra, at, &b.extra, count);
+    let obs_dim = b.obs.len() / count.max(1);
     for (e, done) in b.done.iter().enumerate() {
         if *done == Done::TimeOut {
             out.push((
@@ -312,7 +318,7 @@ pub(crate) fn rollout<E: VecEnv>(
             two_workers(parts, split, policy, noise, carry, dims, &mut out)?;
             return Ok(out);
         }
-        // Parts too coarse to halve: step them in turn on this thread, as the whole would.
+        // Parts too coarse to halve (fewer than two environments on a side): step the whole.
         drop(parts);
     }
     one_thread(env, policy, noise, carry, dims, &mut out)?;
@@ -352,7 +358,7 @@ fn one_thread<E: VecEnv>(
         times.sim += t.elapsed().as_secs_f64();
         times.cpu_sim += process_cpu_seconds() - cpu_stepping;
         check_step_buffers(carry.step_buffers, dims, n, 0)?;
-        collect(carry.step_buffers, &mut rows, step * n, &mut timeouts);
+        collect(carry.step_buffers, &mut rows, 0, step * n, &mut timeouts);
         carry.obs.copy_from_slice(&carry.step_buffers.obs);
         observe(carry.obs_norm, carry.normalizer_max_samples, carry.obs);
     }
@@ -387,8 +393,13 @@ impl SpinBarrier {
             self.generation.fetch_add(1, Ordering::AcqRel);
             return !self.aborted.load(Ordering::Acquire);
         }
+        self.spin_until(|| self.generation.load(Ordering::Acquire) != generation)
+    }
+
+    /// Spins until `done()`; `false` when the meeting was called off first (or meanwhile).
+    fn spin_until(&self, done: impl Fn() -> bool) -> bool {
         let mut spins = 0u32;
-        while self.generation.load(Ordering::Acquire) == generation {
+        while !done() {
             if self.aborted.load(Ordering::Acquire) {
                 return false;
             }
@@ -634,8 +645,6 @@ impl Worker<'_, '_, '_> {
         let (n, obs_dim, action_dim) = (dims.num_envs, dims.obs_dim, dims.action_dim);
         let (mine, theirs) = (&meeting.halves[self.half], &meeting.halves[1 - self.half]);
         let (lo, hi) = (mine.envs.start, mine.envs.end);
-        let extra = dims.extra_metrics.len();
-        let mut buffers = StepBuffers::with_sizes(hi - lo, obs_dim, dims.amp_obs_dim, extra);
         let mut report = WorkerReport {
             timeouts: Vec::new(),
             times: PhaseTimes::default(),
@@ -668,9 +677,18 @@ impl Worker<'_, '_, '_> {
             let t = Instant::now();
             let phase = timeline::enter(Phase::Simulation);
             self.step_unclaimed(mine)?;
-            if theirs.published.load(Ordering::Acquire) == step + 1 {
-                self.step_unclaimed(theirs)?;
+            // The other's actions come a moment after this worker's (the same inference on as
+            // many rows); waiting for them costs nothing the barrier would not.
+            let published = {
+                let _phase = timeline::enter(Phase::Wait);
+                meeting
+                    .barrier
+                    .spin_until(|| theirs.published.load(Ordering::Acquire) > step)
+            };
+            if !published {
+                return Err(Stop::CalledOff);
             }
+            self.step_unclaimed(theirs)?;
             drop(phase);
             // Every part stepped; the normaliser takes all the new observations, then both
             // workers act on them.
@@ -696,34 +714,22 @@ impl Worker<'_, '_, '_> {
             }
             let phase = timeline::enter(Phase::Simulation);
             for p in mine.parts.clone() {
-                put_rows(
-                    &mut buffers,
-                    meeting.starts[p] - lo,
-                    &lock(&meeting.slots[p]).out,
+                let start = meeting.starts[p];
+                let slot = lock(&meeting.slots[p]);
+                collect(
+                    &slot.out,
+                    &mut rows,
+                    start - lo,
+                    base + start,
+                    &mut report.timeouts,
                 );
             }
-            collect(&buffers, &mut rows, base + lo, &mut report.timeouts);
             drop(phase);
             report.times.sim += t.elapsed().as_secs_f64();
             report.times.cpu_sim += process_cpu_seconds() - cpu_stepping;
         }
         Ok(report)
     }
-}
-
-/// Copies a part's step buffers into rows `at..` of a half's.
-fn put_rows(into: &mut StepBuffers, at: usize, from: &StepBuffers) {
-    fn put<T: Copy>(into: &mut [T], at: usize, from: &[T], count: usize) {
-        let width = from.len() / count.max(1);
-        into[at * width..at * width + from.len()].copy_from_slice(from);
-    }
-    let count = from.done.len();
-    put(&mut into.obs, at, &from.obs, count);
-    put(&mut into.terminal_obs, at, &from.terminal_obs, count);
-    put(&mut into.task_reward, at, &from.task_reward, count);
-    put(&mut into.done, at, &from.done, count);
-    put(&mut into.amp_obs, at, &from.amp_obs, count);
-    put(&mut into.extra, at, &from.extra, count);
 }
 
 #[cfg(test)]
@@ -739,8 +745,8 @@ mod tests {
 
     /// Environments whose state is a number per environment that the actions push around;
     /// environment `fail_env` fails at step `fail_at`. They split into parts of 1 and 2
-    /// environments in turn; with `slow_first` the first half's parts take a millisecond a
-    /// step, and every part notes the thread that stepped it.
+    /// environments in turn; with `slow_first` the first `slow_first` environments' parts take
+    /// 5 ms a step, and every part notes the thread that stepped it.
     struct Counters {
         state: Vec<f32>,
         steps: usize,
@@ -836,7 +842,7 @@ mod tests {
         }
         fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
             if self.slow {
-                std::thread::sleep(std::time::Duration::from_millis(1));
+                std::thread::sleep(std::time::Duration::from_millis(5));
             }
             lock(&self.stepped_by).push((self.first, std::thread::current().id()));
             step_counters(
