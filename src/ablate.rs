@@ -1,6 +1,12 @@
 //! `stride ablate`: the grid of motions × schemes × seeds, each run a `stride train` child
 //! process in `OUT/<motion>-<scheme>-<seed>`. Complete runs are skipped and stopped ones
-//! resumed, so an interrupted ablation picks up where it was.
+//! resumed, so an interrupted ablation picks up where it was. A finished cell is then
+//! evaluated ([`EVALUATIONS`]: `stride eval` from the clip's start and from random phases),
+//! and a complete cell that lacks an evaluation gets it on the next `ablate`.
+//!
+//! `--set KEY=V1,V2,…` (repeatable) crosses the grid with the values of configuration keys
+//! ([`crate::settings`]): a cell's folder then names its values (`run-full-0-beta_0.85`), and
+//! its run is given `--set KEY=VALUE`.
 //!
 //! The grid is recorded in `OUT/grid.json`, so that `--status`, `report` and Slurm's array
 //! tasks (`--slurm`, see [`crate::slurm`]) all know which cells it has. A cell whose run failed
@@ -44,6 +50,17 @@ pub struct Grid {
     pub config: Option<PathBuf>,
     pub iterations: Option<u64>,
     pub samples: Option<u64>,
+    /// Configuration keys swept across the grid (`--set`), crossed with each other.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub settings: Vec<Sweep>,
+}
+
+/// One `--set KEY=V1,V2,…`: a key and its values, each as TOML text.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    pub key: String,
+    pub values: Vec<String>,
 }
 
 /// One cell of the grid.
@@ -52,11 +69,28 @@ pub struct Cell {
     pub motion: String,
     pub scheme: String,
     pub seed: u64,
+    /// The swept keys' values in this cell, in the grid's order.
+    pub settings: Vec<Setting>,
+}
+
+/// A swept key's value in one cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    pub key: String,
+    /// The value as TOML text, as the cell's run is given it.
+    pub value: String,
+    /// The key and value as the cell's folder name has them (`beta_0.85`).
+    pub label: String,
 }
 
 impl Cell {
     pub fn name(&self) -> String {
-        format!("{}-{}-{}", self.motion, self.scheme, self.seed)
+        let mut name = format!("{}-{}-{}", self.motion, self.scheme, self.seed);
+        for setting in &self.settings {
+            name.push('-');
+            name.push_str(&setting.label);
+        }
+        name
     }
 }
 
@@ -96,6 +130,17 @@ impl Grid {
             }
             None => None,
         };
+        let mut settings: Vec<Sweep> = Vec::new();
+        for text in &args.set {
+            let (key, values) = crate::settings::parse_sweep(text)?;
+            if settings.iter().any(|s| s.key == key) {
+                return Err(bad_input(format!("--set {key} is given twice")));
+            }
+            settings.push(Sweep {
+                key,
+                values: values.iter().map(toml::Value::to_string).collect(),
+            });
+        }
         let grid = Grid {
             motions,
             schemes,
@@ -103,9 +148,94 @@ impl Grid {
             config,
             iterations: args.iterations,
             samples: args.samples,
+            settings,
         };
         grid.check_size().map_err(bad_input)?;
+        grid.check_settings()?;
         Ok(grid)
+    }
+
+    /// Every combination of the swept values applies to the grid's configuration and
+    /// resolves a balancer for each scheme and motion, and no two cells share a folder:
+    /// checked before anything runs.
+    fn check_settings(&self) -> anyhow::Result<()> {
+        if self.settings.is_empty() {
+            return Ok(());
+        }
+        let base = match &self.config {
+            Some(path) => crate::config::RunConfig::from_file(path)?,
+            None => crate::config::RunConfig::default(),
+        };
+        let schemes: Vec<Scheme> = self.schemes.iter().filter_map(|s| s.parse().ok()).collect();
+        for combination in self.combinations() {
+            let assignments = combination
+                .iter()
+                .map(|s| crate::settings::Assignment::parse(&format!("{}={}", s.key, s.value)))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let config = crate::settings::apply(&base, &assignments)?;
+            crate::settings::check_balancer(&config, &schemes, &self.motions).map_err(|e| {
+                let given: Vec<String> = combination
+                    .iter()
+                    .map(|s| format!("{}={}", s.key, s.value))
+                    .collect();
+                bad_input(format!("--set {}: {e:#}", given.join(" ")))
+            })?;
+        }
+        let mut names = std::collections::BTreeSet::new();
+        for cell in self.cells() {
+            if !names.insert(cell.name()) {
+                return Err(bad_input(format!(
+                    "--set: two cells would share the folder {}: give values that differ in \
+                     their letters and digits",
+                    cell.name()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every combination of the swept values, the last key's changing fastest; one empty
+    /// combination without `--set`.
+    fn combinations(&self) -> Vec<Vec<Setting>> {
+        let labels: Vec<String> = self
+            .settings
+            .iter()
+            .map(|sweep| {
+                // A key by its last part (`beta`) unless another swept key ends the same way.
+                let last = sweep.key.rsplit('.').next().unwrap_or(&sweep.key);
+                let shared = self
+                    .settings
+                    .iter()
+                    .filter(|other| other.key.rsplit('.').next() == Some(last))
+                    .count()
+                    > 1;
+                if shared {
+                    sweep.key.replace('.', "_")
+                } else {
+                    last.to_owned()
+                }
+            })
+            .collect();
+        let mut combinations = vec![Vec::new()];
+        for (sweep, key_label) in self.settings.iter().zip(&labels) {
+            let mut next = Vec::new();
+            for done in &combinations {
+                for value in &sweep.values {
+                    let parsed = crate::settings::Assignment::parse(&format!("x={value}"))
+                        .map(|a| crate::settings::value_label(&a.value))
+                        .unwrap_or_else(|_| value.clone());
+                    let mut combination: Vec<Setting> = done.clone();
+                    combination.push(Setting {
+                        key: sweep.key.clone(),
+                        value: value.clone(),
+                        label: format!("{key_label}_{parsed}"),
+                    });
+                    next.push(combination);
+                }
+            }
+            combinations = next;
+        }
+        combinations
     }
 
     /// The grid recorded in `out`, if any.
@@ -136,16 +266,23 @@ impl Grid {
 
     /// Refuses a grid of more than [`MAX_CELLS`] cells (before anything lists them).
     fn check_size(&self) -> Result<(), String> {
-        let cells = (self.motions.len() as u64)
+        let mut cells = (self.motions.len() as u64)
             .checked_mul(self.schemes.len() as u64)
             .and_then(|n| n.checked_mul(self.seeds));
+        for sweep in &self.settings {
+            cells = cells.and_then(|n| n.checked_mul(sweep.values.len() as u64));
+        }
         match cells {
             Some(n) if n <= MAX_CELLS => Ok(()),
             _ => Err(format!(
-                "{} motions × {} schemes × {} seeds is more than {MAX_CELLS} cells",
+                "{} motions × {} schemes × {} seeds{} is more than {MAX_CELLS} cells",
                 self.motions.len(),
                 self.schemes.len(),
-                self.seeds
+                self.seeds,
+                self.settings
+                    .iter()
+                    .map(|s| format!(" × {} values of {}", s.values.len(), s.key))
+                    .collect::<String>()
             )),
         }
     }
@@ -155,18 +292,22 @@ impl Grid {
         write_atomically(&out.join(GRID_FILE), format!("{json}\n").as_bytes())
     }
 
-    /// Every cell, motion by motion, scheme by scheme, seed by seed: the array task index of
-    /// a cell is its place here.
+    /// Every cell, motion by motion, scheme by scheme, seed by seed, then setting by setting:
+    /// the array task index of a cell is its place here.
     pub fn cells(&self) -> Vec<Cell> {
+        let combinations = self.combinations();
         let mut cells = Vec::new();
         for motion in &self.motions {
             for scheme in &self.schemes {
                 for seed in 0..self.seeds {
-                    cells.push(Cell {
-                        motion: motion.clone(),
-                        scheme: scheme.clone(),
-                        seed,
-                    });
+                    for settings in &combinations {
+                        cells.push(Cell {
+                            motion: motion.clone(),
+                            scheme: scheme.clone(),
+                            seed,
+                            settings: settings.clone(),
+                        });
+                    }
                 }
             }
         }
@@ -280,17 +421,31 @@ fn run_locally(out: &Path, grid: &Grid, args: &AblateArgs) -> anyhow::Result<boo
     let mut skipped = 0;
     for cell in grid.cells() {
         match plan(&out.join(cell.name()))? {
-            Plan::Skip => skipped += 1,
+            Plan::Complete => {
+                skipped += 1;
+                if !evaluated(&out.join(cell.name())) {
+                    queue.push_back((cell, Plan::Complete));
+                }
+            }
             plan => queue.push_back((cell, plan)),
         }
     }
     let total = queue.len();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = args.threads.unwrap_or((cores / args.jobs).max(1));
+    let to_evaluate = queue
+        .iter()
+        .filter(|(_, p)| matches!(p, Plan::Complete))
+        .count();
     eprintln!(
-        "stride: ablation in {}: {} runs to do, {skipped} already complete; {} at a time, {threads} thread(s) each",
+        "stride: ablation in {}: {} runs to do, {skipped} already complete{}; {} at a time, {threads} thread(s) each",
         out.display(),
-        total,
+        total - to_evaluate,
+        if to_evaluate > 0 {
+            format!(" ({to_evaluate} of them to evaluate)")
+        } else {
+            String::new()
+        },
         args.jobs
     );
 
@@ -368,7 +523,7 @@ fn run_task(out: &Path, index: usize, threads: Option<usize>) -> anyhow::Result<
         .or_else(|| std::env::var("SLURM_CPUS_PER_TASK").ok()?.parse().ok())
         .unwrap_or(1);
     let plan = plan(&out.join(cell.name()))?;
-    if matches!(plan, Plan::Skip) {
+    if matches!(plan, Plan::Complete) && evaluated(&out.join(cell.name())) {
         eprintln!("[{}] already complete", cell.name());
         return Ok(true);
     }
@@ -385,7 +540,8 @@ fn split_list(text: &str) -> Vec<String> {
 
 /// What to do with a cell's folder.
 enum Plan {
-    Skip,
+    /// Trained to its budget: at most its evaluations are left.
+    Complete,
     Start,
     Resume,
 }
@@ -393,7 +549,7 @@ enum Plan {
 /// Whether a cell's folder is done, resumable, or to be (re)started.
 fn plan(dir: &Path) -> anyhow::Result<Plan> {
     if RunSummary::read_if_complete(dir)?.is_some() {
-        return Ok(Plan::Skip);
+        return Ok(Plan::Complete);
     }
     if dir.join(CONFIG_FILE).is_file() && dir.join(CHECKPOINT_FILE).is_file() {
         return Ok(Plan::Resume);
@@ -430,7 +586,61 @@ fn run_cell(
     result
 }
 
+/// The evaluations a finished cell gets: `eval.json` (the clip's start) and
+/// `eval-random.json` (random phases), each `stride eval`'s arguments after the run folder.
+pub const EVALUATIONS: [(&str, &[&str]); 2] = [
+    ("eval.json", &[]),
+    (
+        "eval-random.json",
+        &["--phase", "random", "--episodes", "20"],
+    ),
+];
+
+/// Whether the cell in `dir` has every evaluation of [`EVALUATIONS`].
+fn evaluated(dir: &Path) -> bool {
+    EVALUATIONS.iter().all(|(file, _)| dir.join(file).is_file())
+}
+
+/// Trains the cell (unless it is complete), then evaluates it where it lacks an evaluation.
 fn run_child(
+    out: &Path,
+    grid: &Grid,
+    cell: &Cell,
+    plan: &Plan,
+    threads: usize,
+) -> anyhow::Result<bool> {
+    let dir = out.join(cell.name());
+    if !matches!(plan, Plan::Complete) && !train_child(out, grid, cell, plan, threads)? {
+        return Ok(false);
+    }
+    let exe = std::env::current_exe().context("finding the stride executable")?;
+    for (file, args) in EVALUATIONS {
+        if dir.join(file).is_file() {
+            continue;
+        }
+        let mut command = Command::new(&exe);
+        command
+            .arg("eval")
+            .arg(&dir)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        let output = command.output().context("starting stride eval")?;
+        if !output.status.success() {
+            return Err(anyhow::anyhow!(
+                "stride eval {}{} exited with {}: {}",
+                dir.display(),
+                args.iter().map(|a| format!(" {a}")).collect::<String>(),
+                output.status,
+                String::from_utf8_lossy(&output.stderr).trim()
+            ));
+        }
+        eprintln!("[{}] evaluated: {file}", cell.name());
+    }
+    Ok(true)
+}
+
+fn train_child(
     out: &Path,
     grid: &Grid,
     cell: &Cell,
@@ -457,6 +667,11 @@ fn run_child(
                 .arg(&dir);
             if let Some(config) = &grid.config {
                 command.arg("--config").arg(config);
+            }
+            for setting in &cell.settings {
+                command
+                    .arg("--set")
+                    .arg(format!("{}={}", setting.key, setting.value));
             }
         }
     }

@@ -52,16 +52,24 @@ pub enum Command {
     #[command(subcommand)]
     Motion(MotionCommand),
 
-    /// Compare the finished runs under DIR: report.md, report.csv and Figure 1 (png and svg).
+    /// Compare the finished runs under DIR (or several DIRs, into --out): report.md,
+    /// report.csv, Figure 1 and α over training (alpha.png), each as png and svg.
     ///
-    /// Per motion and scheme: discriminator reward (mean ± standard error over seeds), % change
-    /// against `fixed`, pose error, stability (variance over the last logs) and convergence
-    /// iteration. Figure 1: training-loss curves on run, discriminator reward by motion, and the
+    /// Per motion, scheme and swept setting: discriminator reward (mean ± standard error over
+    /// seeds), % change against `fixed`, pose error, falls, the evaluation's pose error,
+    /// time-warped position error and falls, α, stability and convergence; the paper's
+    /// claims judged; each swept value against its reference, and Section 6.3's claims.
+    /// Figure 1: training-loss curves on run, discriminator reward by motion, and the
     /// improvement over `fixed`.
     Report {
-        /// A folder of run directories (as `stride ablate --out` makes).
-        #[arg(value_name = "DIR")]
-        dir: PathBuf,
+        /// Folders of run directories (as `stride ablate --out` makes); several are reported
+        /// together.
+        #[arg(value_name = "DIR", required = true)]
+        dirs: Vec<PathBuf>,
+
+        /// Where the report goes (default: the one folder given; needed for several).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
 
     /// Draw a policy beside its reference (a run directory or checkpoint), or a clip's
@@ -165,6 +173,12 @@ pub struct TrainArgs {
     #[arg(long)]
     pub quiet: bool,
 
+    /// Set a configuration key (repeatable), as in a config file: `balancer.beta=0.85`,
+    /// `train.style_reward=log`, `balancer.bounds={min=0.2,max=0.8}`. Applied after
+    /// --config and before the other flags.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+
     #[command(flatten)]
     pub overrides: BalancerOverrides,
 }
@@ -218,6 +232,11 @@ pub struct AblateArgs {
     /// A TOML configuration for every run.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
+
+    /// Sweep a configuration key across the grid (repeatable; keys are crossed):
+    /// `balancer.beta=0.85,0.9,0.95`, `balancer.bounds={min=0.2,max=0.6},{min=0.2,max=0.8}`.
+    #[arg(long = "set", value_name = "KEY=V1,V2,…")]
+    pub set: Vec<String>,
 
     /// Iterations per run (overrides the configuration's budget).
     #[arg(long, value_name = "N", conflicts_with = "samples")]

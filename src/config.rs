@@ -424,7 +424,7 @@ impl RunConfig {
 
     /// The configuration as a TOML table, without the trainer's `motion` and `scheme` (which
     /// `[run]` sets).
-    fn to_table(&self) -> toml::Table {
+    pub fn to_table(&self) -> toml::Table {
         let mut table = toml::Table::try_from(self).expect("a run configuration serialises");
         if let Some(train) = table.get_mut("train").and_then(|t| t.as_table_mut()) {
             train.remove("motion");

@@ -68,6 +68,10 @@ struct EvalFile {
     disc_reward: f64,
     task_reward: f64,
     pose_error: Option<f64>,
+    /// The AMP paper's time-warped position error (metres): the mean distance of the joints
+    /// from the reference's, relative to the root, after dynamic time warping aligns the
+    /// episode with the clip (`amp::time_warp`); a mean over episodes.
+    time_warped_error_m: Option<f64>,
     episode_length: f64,
     episode_seconds: f64,
     /// Episodes that ended in failure, out of `episodes`.
@@ -100,14 +104,17 @@ struct EpisodePath {
     /// Signed offset of the final root from the reference's path, positive to the left of
     /// its direction of travel; `null` where the reference did not move.
     sideways_offset_m: Option<f64>,
+    /// The episode's time-warped position error (metres).
+    time_warped_error_m: Option<f64>,
 }
 
-impl From<&amp::RootPath> for EpisodePath {
-    fn from(path: &amp::RootPath) -> Self {
+impl EpisodePath {
+    fn new(path: &amp::RootPath, time_warped_error_m: Option<f64>) -> Self {
         EpisodePath {
             distance_m: path.distance(),
             clip_distance_m: path.clip_distance(),
             sideways_offset_m: path.sideways_offset(),
+            time_warped_error_m,
         }
     }
 }
@@ -170,6 +177,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         disc_reward: report.disc_reward,
         task_reward: report.task_reward,
         pose_error,
+        time_warped_error_m: report.time_warped_error(),
         episode_length: report.episode_length,
         episode_seconds: report.episode_length / policy_hz,
         falls: report.falls,
@@ -179,7 +187,12 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         speed_ratio: paths.and_then(|p| p.speed_ratio()),
         sideways_drift_m: paths.and_then(|p| p.sideways_drift),
         drift_per_10m: paths.and_then(|p| p.drift_per_10m()),
-        paths: report.paths.iter().map(EpisodePath::from).collect(),
+        paths: report
+            .paths
+            .iter()
+            .enumerate()
+            .map(|(k, path)| EpisodePath::new(path, report.time_warped_errors.get(k).copied()))
+            .collect(),
     };
     // Short of the episodes asked for, say so: the means cover fewer episodes than expected.
     let shortfall = if result.truncated {
@@ -209,6 +222,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         summary,
         "pose error      {}",
         pose_error.map_or("–".into(), |p| format!("{p:.4} rad"))
+    );
+    let _ = writeln!(
+        summary,
+        "time-warped     {} (joint positions after time warping)",
+        show(result.time_warped_error_m, |e| format!("{e:.4} m"))
     );
     let _ = writeln!(
         summary,

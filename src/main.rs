@@ -17,6 +17,7 @@ mod plot;
 mod render;
 mod report;
 mod run_dir;
+mod settings;
 mod slurm;
 mod train;
 
@@ -90,7 +91,7 @@ fn run(cli: Cli) -> anyhow::Result<Finished> {
         }),
         Command::Balance(args) => done(balance::run(&args)),
         Command::Motion(command) => done(motion::run(&command)),
-        Command::Report { dir } => done(report::run(&dir)),
+        Command::Report { dirs, out } => done(report::run(&dirs, out.as_deref())),
         Command::Plot { dirs, out } => done(plot::run(&dirs, out.as_deref())),
         Command::Render(args) => done(render::run(&args)),
     }

@@ -30,6 +30,107 @@ pub const STANDARD_ERRORS: f64 = 2.0;
 /// The rule, as the report states it.
 pub const RULE: &str = "A claim is judged by the grid's change of the mean discriminator reward against `fixed` on the same motion, Δ, and its standard error s = √(s_scheme² + s_fixed²) / fixed × 100 (standard errors over seeds). A claimed change of at least 10 % is **held** when Δ has its sign and |Δ| ≥ 2s, and **not held** when Δ has the other sign with |Δ| ≥ 2s or when Δ ± 2s lies within ±10 % (no material change). A claimed change under 10 % (no material change) is **held** when Δ ± 2s lies within ±10 %, and **not held** when |Δ| ≥ 10 % and |Δ| ≥ 2s. Anything else, and any cell with fewer than 2 seeds on either side, is **inconclusive**.";
 
+/// What a §6.3 claim is judged by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Measure {
+    /// The mean discriminator reward, by [`RULE`].
+    DiscReward,
+    /// How far α moves from one iteration to the next: the mean of |α_k − α_(k−1)|.
+    AlphaStep,
+    /// How far apart the two weights are: the mean of |α − (1 − α)| over training.
+    WeightGap,
+}
+
+/// One of Section 6.3's claims: the paper's value of `key` against `other`, on
+/// [`SECTION_6_3_MOTION`] with scheme [`SECTION_6_3_SCHEME`].
+#[derive(Clone, Copy, Debug)]
+pub struct SettingClaim {
+    pub key: &'static str,
+    /// The paper's choice (TOML text).
+    pub reference: &'static str,
+    /// The value it is said to beat (TOML text).
+    pub other: &'static str,
+    pub measure: Measure,
+    /// The sign the claim expects of `other`'s change against `reference`.
+    pub expected_sign: f64,
+    pub claim: &'static str,
+}
+
+/// The motion and scheme the §6.3 sweeps are run and judged on.
+pub const SECTION_6_3_MOTION: &str = "run";
+pub const SECTION_6_3_SCHEME: &str = "full";
+
+/// Section 6.3's claims on β, T and the bounds, each as a comparison of two settings.
+pub const SECTION_6_3: &[SettingClaim] = &[
+    SettingClaim {
+        key: "balancer.beta",
+        reference: "0.9",
+        other: "0.95",
+        measure: Measure::DiscReward,
+        expected_sign: -1.0,
+        claim: "β = 0.9 beats 0.95 (\"too slow\")",
+    },
+    SettingClaim {
+        key: "balancer.beta",
+        reference: "0.9",
+        other: "0.85",
+        measure: Measure::DiscReward,
+        expected_sign: -1.0,
+        claim: "β = 0.9 beats 0.85 (\"unstable\")",
+    },
+    SettingClaim {
+        key: "balancer.temperature",
+        reference: "2.0",
+        other: "1.0",
+        measure: Measure::AlphaStep,
+        expected_sign: 1.0,
+        claim: "T = 2 moves α more smoothly than T = 1",
+    },
+    SettingClaim {
+        key: "balancer.temperature",
+        reference: "2.0",
+        other: "4.0",
+        measure: Measure::WeightGap,
+        expected_sign: -1.0,
+        claim: "T = 2 keeps the weights further apart than T = 4",
+    },
+    SettingClaim {
+        key: "balancer.bounds",
+        reference: "{ min = 0.2, max = 0.6 }",
+        other: "{ min = 0.2, max = 0.8 }",
+        measure: Measure::DiscReward,
+        expected_sign: -1.0,
+        claim: "run's own bounds [0.2, 0.6] beat a fixed wide range [0.2, 0.8]",
+    },
+];
+
+/// How a §6.3 claim is judged, as the report states it.
+pub const SETTING_RULE: &str = "Each of Section 6.3's claims compares the paper's value of a key with another on run, scheme `full`, by Δ: the other value's change against the paper's (%), with its standard error s as above. A claim on the discriminator reward (\"beats\") is judged by the rule above as a claimed material change of the expected sign. A claim on α's smoothness (the mean of |α_k − α_(k−1)| over iterations) or on the weights' differentiation (the mean of |α − (1 − α)|) is **held** when Δ has the expected sign and |Δ| ≥ 2s, **not held** when it has the other sign (or is 0) and |Δ| ≥ 2s, and **inconclusive** otherwise or with fewer than 2 seeds on either side.";
+
+/// [`SETTING_RULE`] for `claim`, given Δ ± `se` (both in %).
+pub fn judge_setting(claim: &SettingClaim, change: f64, se: f64, enough_seeds: bool) -> Verdict {
+    if claim.measure == Measure::DiscReward {
+        return judge(
+            claim.expected_sign * MATERIAL_CHANGE_PCT,
+            change,
+            se,
+            enough_seeds,
+        );
+    }
+    if !enough_seeds || !change.is_finite() || !se.is_finite() {
+        return Verdict::Inconclusive;
+    }
+    let along = claim.expected_sign * change;
+    let margin = STANDARD_ERRORS * se;
+    if along > 0.0 && along >= margin {
+        Verdict::Held
+    } else if along <= 0.0 && -along >= margin {
+        Verdict::NotHeld
+    } else {
+        Verdict::Inconclusive
+    }
+}
+
 /// What the grid says of one claim.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
@@ -115,6 +216,34 @@ mod tests {
         assert_eq!(judge(1.4, 3.0, 5.0, true), Verdict::Inconclusive);
         assert_eq!(judge(1.4, -25.0, 5.0, true), Verdict::NotHeld);
         assert_eq!(judge(-7.0, 12.0, 8.0, true), Verdict::Inconclusive);
+    }
+
+    #[test]
+    fn setting_claims_follow_their_measure() {
+        let [too_slow, _, smooth, apart, bounds] = SECTION_6_3 else {
+            panic!("five claims")
+        };
+        // "Beats" on the disc reward: a material fall of the other value holds.
+        assert_eq!(judge_setting(too_slow, -15.0, 2.0, true), Verdict::Held);
+        assert_eq!(judge_setting(bounds, 0.5, 1.0, true), Verdict::NotHeld);
+        assert_eq!(
+            judge_setting(bounds, -8.0, 5.0, true),
+            Verdict::Inconclusive
+        );
+        // T = 1 moves α in larger steps than T = 2: held when clearly so.
+        assert_eq!(judge_setting(smooth, 40.0, 10.0, true), Verdict::Held);
+        assert_eq!(
+            judge_setting(smooth, 10.0, 10.0, true),
+            Verdict::Inconclusive
+        );
+        assert_eq!(judge_setting(smooth, -30.0, 10.0, true), Verdict::NotHeld);
+        // Identical runs: no difference at all is not the claimed one.
+        assert_eq!(judge_setting(apart, 0.0, 0.0, true), Verdict::NotHeld);
+        assert_eq!(judge_setting(apart, -50.0, 5.0, true), Verdict::Held);
+        assert_eq!(
+            judge_setting(apart, -50.0, 5.0, false),
+            Verdict::Inconclusive
+        );
     }
 
     #[test]

@@ -1,11 +1,20 @@
-//! `stride report DIR`: the paper's comparison from a folder of finished runs — `report.md`,
-//! `report.csv` and Figure 1 (`figure1.png`, `figure1.svg`).
+//! `stride report DIR…`: the paper's comparison from folders of finished runs — `report.md`,
+//! `report.csv`, Figure 1 (`figure1.png`, `figure1.svg`) and α over training (`alpha.png`,
+//! `alpha.svg`). One folder gets the report itself; several (grids of different motions or
+//! sweeps) are reported together into `--out`.
 //!
 //! A run counts when its folder holds a `summary.json` marked complete and a `metrics.csv`.
-//! Per run, the final value of a metric is its mean over the last [`FINAL_LOGS`] logs; per
-//! motion and scheme, runs (seeds) are summarised as mean ± standard error. Each of the
-//! paper's claims is then judged held, not held or inconclusive ([`crate::paper`]); a grid that
-//! `ablate` recorded and that is not finished is reported with the cells it still lacks.
+//! Per run, the final value of a metric is its mean over the last [`FINAL_LOGS`] logs; where
+//! the run was evaluated (`eval-random.json`, else `eval.json`), its evaluation's pose error,
+//! time-warped position error and falls join them. Per motion, scheme and setting, runs
+//! (seeds) are summarised as mean ± standard error. Each of the paper's claims is then judged
+//! held, not held or inconclusive ([`crate::paper`]); a grid that `ablate` recorded and that
+//! is not finished is reported with the cells it still lacks.
+//!
+//! A swept key (`ablate --set`) at the value a run would have without it (its default, or
+//! the scheme's preset) is no setting at all: such a run joins the plain runs of its motion
+//! and scheme, and every other value is compared with them, by the same rule as a scheme
+//! with `fixed`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,10 +24,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::ablate::{CellState, Grid};
+use crate::config::RunConfig;
 use crate::error::bad_input;
 use crate::output::{DrawResult, write_atomically, write_png_atomically, write_svg_atomically};
 use crate::paper::{self, Verdict};
-use crate::run_dir::{METRICS_FILE, Metrics, RunSummary};
+use crate::run_dir::{CONFIG_FILE, METRICS_FILE, Metrics, RunSummary};
 
 /// Logs averaged for a run's final value, and over which its stability (variance) is measured.
 pub const FINAL_LOGS: usize = 10;
@@ -27,12 +37,36 @@ pub const LOSS_COLUMN: &str = "disc_loss";
 /// The motion whose loss curves Figure 1 shows.
 const LOSS_MOTION: &str = "run";
 
+/// A swept key's value in a run, where it is not the value the run would have without it.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct RunSetting {
+    pub key: String,
+    /// The value's place in the sweep's list, which orders the report's rows.
+    pub index: usize,
+    /// The value as TOML text.
+    pub value: String,
+    /// As the cell's folder names it (`beta_0.85`).
+    pub label: String,
+}
+
+/// What an evaluation of a run measured (`eval-random.json`, else `eval.json`).
+#[derive(Debug, Clone, Copy)]
+pub struct EvalFigures {
+    pub pose_error: f64,
+    /// Metres; NaN where the evaluation did not measure it.
+    pub time_warped_error: f64,
+    /// Episodes that fell, as a fraction of those evaluated.
+    pub fall_rate: f64,
+}
+
 /// One finished run, reduced to the numbers the report needs.
 #[derive(Debug, Clone)]
 pub struct RunResult {
     pub motion: String,
     pub scheme: String,
     pub seed: u64,
+    /// Swept keys away from their reference value, in the grid's order.
+    pub settings: Vec<RunSetting>,
     /// Mean discriminator reward over the last logs.
     pub disc_reward: f64,
     /// Mean pose error over the last logs (radians).
@@ -48,6 +82,31 @@ pub struct RunResult {
     pub convergence_iteration: f64,
     /// (iteration, loss) of every log, for the loss panel.
     pub loss_curve: Vec<(f64, f64)>,
+    /// (iteration, α, α_raw) of every log; empty when not logged.
+    pub alpha_curve: Vec<(f64, f64, f64)>,
+    /// α and the softmax's α_raw over the last logs.
+    pub alpha_final: f64,
+    pub alpha_raw_final: f64,
+    /// Mean |α_k − α_(k−1)| over the logs: how smoothly α moves.
+    pub alpha_step: f64,
+    /// Mean |α − (1 − α)| over the logs: how far apart the two weights are.
+    pub weight_gap: f64,
+    pub eval: Option<EvalFigures>,
+}
+
+impl RunResult {
+    /// The settings as one label (empty for none).
+    pub fn setting_label(&self) -> String {
+        setting_label(&self.settings)
+    }
+}
+
+fn setting_label(settings: &[RunSetting]) -> String {
+    settings
+        .iter()
+        .map(|s| s.label.as_str())
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Mean and standard error of the mean.
@@ -71,11 +130,12 @@ impl Estimate {
     }
 }
 
-/// One row of the comparison: a motion and a scheme over its seeds.
+/// One row of the comparison: a motion, a scheme and a setting over its seeds.
 #[derive(Debug, Clone)]
 pub struct Row {
     pub motion: String,
     pub scheme: String,
+    pub settings: Vec<RunSetting>,
     pub seeds: usize,
     pub disc_reward: Estimate,
     /// % change of the mean discriminator reward against `fixed` on the same motion.
@@ -90,60 +150,119 @@ pub struct Row {
     pub alpha_bounds: Option<(f64, f64)>,
     pub stability_variance: f64,
     pub convergence_iteration: f64,
+    pub alpha_final: Estimate,
+    pub alpha_raw_final: Estimate,
+    pub alpha_step: Estimate,
+    pub weight_gap: Estimate,
+    /// Over the seeds that were evaluated; `None` when none was.
+    pub eval: Option<EvalEstimates>,
 }
 
-pub fn run(dir: &Path) -> anyhow::Result<()> {
-    if !dir.is_dir() {
-        return Err(bad_input(format!(
-            "{} is not a folder of runs",
-            dir.display()
-        )));
+/// [`EvalFigures`] over seeds.
+#[derive(Debug, Clone, Copy)]
+pub struct EvalEstimates {
+    pub seeds: usize,
+    pub pose_error: Estimate,
+    pub time_warped_error: Estimate,
+    pub fall_rate: Estimate,
+}
+
+impl Row {
+    pub fn setting_label(&self) -> String {
+        setting_label(&self.settings)
     }
-    let runs = collect_runs(dir)?;
-    let missing = match Grid::read(dir)? {
-        Some(grid) => crate::ablate::cell_states(dir, &grid)?
-            .into_iter()
-            .filter(|(_, state)| *state != CellState::Done)
-            .map(|(cell, state)| (cell.name(), state))
-            .collect(),
-        None => Vec::new(),
+}
+
+/// `stride report DIRS… [--out OUT]`: one folder is reported into itself; several need `out`.
+pub fn run(dirs: &[std::path::PathBuf], out: Option<&Path>) -> anyhow::Result<()> {
+    let out = match (dirs, out) {
+        (_, Some(out)) => out.to_path_buf(),
+        ([one], None) => one.clone(),
+        _ => {
+            return Err(bad_input(
+                "several folders are reported together into one: say where with --out DIR",
+            ));
+        }
     };
+    let mut runs = Vec::new();
+    let mut missing = Vec::new();
+    for dir in dirs {
+        if !dir.is_dir() {
+            return Err(bad_input(format!(
+                "{} is not a folder of runs",
+                dir.display()
+            )));
+        }
+        let found = collect_runs(dir)?;
+        let lacking: Vec<(String, CellState)> = match Grid::read(dir)? {
+            Some(grid) => crate::ablate::cell_states(dir, &grid)?
+                .into_iter()
+                .filter(|(_, state)| *state != CellState::Done)
+                .map(|(cell, state)| (cell.name(), state))
+                .collect(),
+            None => Vec::new(),
+        };
+        if found.is_empty() && dirs.len() == 1 {
+            return Err(bad_input(format!(
+                "{} holds no finished runs (folders with a complete summary.json and metrics.csv){}",
+                dir.display(),
+                if lacking.is_empty() {
+                    String::new()
+                } else {
+                    format!("; its grid has {} cells still to finish", lacking.len())
+                }
+            )));
+        }
+        runs.extend(found);
+        missing.extend(lacking);
+    }
     if runs.is_empty() {
         return Err(bad_input(format!(
-            "{} holds no finished runs (folders with a complete summary.json and metrics.csv){}",
-            dir.display(),
-            if missing.is_empty() {
-                String::new()
-            } else {
-                format!("; its grid has {} cells still to finish", missing.len())
-            }
+            "none of the {} folders holds a finished run",
+            dirs.len()
         )));
     }
+    sort_runs(&mut runs);
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let rows = compare(&runs);
     let text = markdown(&rows, &runs, &missing);
-    write_atomically(&dir.join("report.md"), text.as_bytes())?;
-    write_atomically(&dir.join("report.csv"), csv_table(&rows).as_bytes())?;
-    draw_figure(dir, &rows, &runs)?;
+    write_atomically(&out.join("report.md"), text.as_bytes())?;
+    write_atomically(&out.join("report.csv"), csv_table(&rows).as_bytes())?;
+    draw_figure(&out, &rows, &runs)?;
+    draw_alpha_figure(&out, &runs)?;
     crate::output::print(&format!("{text}\n"))?;
     eprintln!(
-        "stride: {} runs → {}, {}, {}, {}",
+        "stride: {} runs → {}, {}, {}, {} and {}",
         runs.len(),
-        dir.join("report.md").display(),
-        dir.join("report.csv").display(),
-        dir.join("figure1.png").display(),
-        dir.join("figure1.svg").display()
+        out.join("report.md").display(),
+        out.join("report.csv").display(),
+        out.join("figure1.png").display(),
+        out.join("figure1.svg").display(),
+        out.join("alpha.png").display()
     );
     Ok(())
 }
 
-/// Every finished run in `dir` and its subfolders (two levels deep), sorted by motion, scheme
-/// and seed. Unfinished runs are skipped; a damaged finished one is an error.
+/// Every finished run in `dir` and its subfolders (two levels deep), sorted by motion, scheme,
+/// setting and seed. Unfinished runs are skipped; a damaged finished one is an error.
 pub fn collect_runs(dir: &Path) -> anyhow::Result<Vec<RunResult>> {
     let mut found = Vec::new();
     let mut folders = vec![(dir.to_path_buf(), 0)];
+    // The grid each run's parent folder records, read once per folder.
+    let mut grids: BTreeMap<std::path::PathBuf, Option<Grid>> = BTreeMap::new();
     while let Some((folder, depth)) = folders.pop() {
         if let Some(summary) = RunSummary::read_if_complete(&folder)? {
-            found.push(reduce(&folder, summary)?);
+            let parent = folder.parent().unwrap_or(Path::new(".")).to_path_buf();
+            if !grids.contains_key(&parent) {
+                grids.insert(parent.clone(), Grid::read(&parent)?);
+            }
+            let settings = match &grids[&parent] {
+                Some(grid) => run_settings(&folder, grid, &summary)?,
+                None => Vec::new(),
+            };
+            let mut result = reduce(&folder, summary)?;
+            result.settings = settings;
+            found.push(result);
             continue;
         }
         if depth < 2 {
@@ -156,14 +275,95 @@ pub fn collect_runs(dir: &Path) -> anyhow::Result<Vec<RunResult>> {
             }
         }
     }
-    found.sort_by(|a, b| {
-        (&a.motion, scheme_rank(&a.scheme), a.seed).cmp(&(
+    sort_runs(&mut found);
+    Ok(found)
+}
+
+fn sort_runs(runs: &mut [RunResult]) {
+    runs.sort_by(|a, b| {
+        (&a.motion, scheme_rank(&a.scheme), &a.settings, a.seed).cmp(&(
             &b.motion,
             scheme_rank(&b.scheme),
+            &b.settings,
             b.seed,
         ))
     });
-    Ok(found)
+}
+
+/// The swept keys of the grid cell in `folder` that are away from their reference: the value
+/// the run's configuration would give the key without the sweep.
+fn run_settings(
+    folder: &Path,
+    grid: &Grid,
+    summary: &RunSummary,
+) -> anyhow::Result<Vec<RunSetting>> {
+    if grid.settings.is_empty() {
+        return Ok(Vec::new());
+    }
+    let name = folder.file_name().map(|n| n.to_string_lossy().into_owned());
+    let Some(cell) = grid.cells().into_iter().find(|c| Some(c.name()) == name) else {
+        return Ok(Vec::new());
+    };
+    let config = RunConfig::from_run_file(&folder.join(CONFIG_FILE))?;
+    let scheme: balancer::Scheme = summary
+        .scheme
+        .parse()
+        .map_err(|e| bad_input(format!("{}: {e}", folder.display())))?;
+    let mut settings = Vec::new();
+    for setting in cell.settings {
+        let value = crate::settings::parse_value(&setting.value);
+        let default =
+            crate::settings::default_value(&config, scheme, &summary.motion, &setting.key);
+        if default.is_some_and(|d| crate::settings::same_value(&d, &value)) {
+            continue;
+        }
+        let index = grid
+            .settings
+            .iter()
+            .find(|s| s.key == setting.key)
+            .and_then(|s| s.values.iter().position(|v| *v == setting.value))
+            .unwrap_or(0);
+        settings.push(RunSetting {
+            key: setting.key,
+            index,
+            value: setting.value,
+            label: setting.label,
+        });
+    }
+    Ok(settings)
+}
+
+/// The run's evaluation, from random phases if it has one, else from the clip's start.
+fn read_eval(dir: &Path) -> anyhow::Result<Option<EvalFigures>> {
+    for name in ["eval-random.json", "eval.json"] {
+        let path = dir.join(name);
+        if !path.is_file() {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let value: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| bad_input(format!("{}: not an evaluation: {e}", path.display())))?;
+        let number = |key: &str| value.get(key).and_then(serde_json::Value::as_f64);
+        let (Some(pose), Some(falls), Some(episodes)) =
+            (number("pose_error"), number("falls"), number("episodes"))
+        else {
+            return Err(bad_input(format!(
+                "{}: an evaluation needs pose_error, falls and episodes",
+                path.display()
+            )));
+        };
+        return Ok(Some(EvalFigures {
+            pose_error: pose,
+            time_warped_error: number("time_warped_error_m").unwrap_or(f64::NAN),
+            fall_rate: if episodes > 0.0 {
+                falls / episodes
+            } else {
+                f64::NAN
+            },
+        }));
+    }
+    Ok(None)
 }
 
 /// The paper's order of motions (walk, jog, run), then any other by name.
@@ -204,10 +404,33 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
         Ok(loss) => iterations.iter().copied().zip(loss).collect(),
         Err(_) => Vec::new(),
     };
+    let alpha = metrics.column("alpha").unwrap_or_default();
+    let alpha_raw = metrics
+        .column("alpha_raw")
+        .unwrap_or_else(|_| alpha.clone());
+    let alpha_curve: Vec<(f64, f64, f64)> = (0..alpha.len().min(alpha_raw.len()))
+        .map(|k| (iterations[k], alpha[k], alpha_raw[k]))
+        .collect();
+    let mean_or_nan = |values: &[f64]| {
+        if values.is_empty() {
+            f64::NAN
+        } else {
+            Estimate::of(values).mean
+        }
+    };
+    let steps: Vec<f64> = alpha.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    let gaps: Vec<f64> = alpha.iter().map(|a| (2.0 * a - 1.0).abs()).collect();
     Ok(RunResult {
         motion: summary.motion,
         scheme: summary.scheme,
         seed: summary.seed,
+        settings: Vec::new(),
+        alpha_curve,
+        alpha_final: mean_or_nan(&last(&alpha)),
+        alpha_raw_final: mean_or_nan(&last(&alpha_raw)),
+        alpha_step: mean_or_nan(&steps),
+        weight_gap: mean_or_nan(&gaps),
+        eval: read_eval(dir)?,
         disc_reward: final_disc,
         pose_error: Estimate::of(&last(&pose)).mean,
         stability_variance: variance,
@@ -242,9 +465,9 @@ fn settling_iteration(values: &[f64], iterations: &[f64], final_value: f64) -> f
 /// A curve has settled within this fraction of its final value.
 const SETTLED: f64 = 0.1;
 
-/// Groups runs by motion and scheme, in report order.
+/// Groups runs by motion, scheme and setting, in report order.
 pub fn compare(runs: &[RunResult]) -> Vec<Row> {
-    type Key = (usize, String, usize, String);
+    type Key = (usize, String, usize, String, Vec<RunSetting>);
     let mut groups: BTreeMap<Key, Vec<&RunResult>> = BTreeMap::new();
     for r in runs {
         let key = (
@@ -252,12 +475,13 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
             r.motion.clone(),
             scheme_rank(&r.scheme),
             r.scheme.clone(),
+            r.settings.clone(),
         );
         groups.entry(key).or_default().push(r);
     }
     let mut rows: Vec<Row> = groups
         .into_iter()
-        .map(|((_, motion, _, scheme), runs)| {
+        .map(|((_, motion, _, scheme, settings), runs)| {
             let pick = |f: fn(&RunResult) -> f64| runs.iter().map(|r| f(r)).collect::<Vec<f64>>();
             let bounds: Vec<[f32; 2]> = runs.iter().filter_map(|r| r.alpha_bounds).collect();
             let alpha_bounds = (bounds.len() == runs.len()).then(|| {
@@ -265,9 +489,22 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
                 let sum = |i: usize| bounds.iter().map(|b| f64::from(b[i])).sum::<f64>() / n;
                 (sum(0), sum(1))
             });
+            let evaluated: Vec<EvalFigures> = runs.iter().filter_map(|r| r.eval).collect();
+            let eval = (!evaluated.is_empty()).then(|| {
+                let of = |f: fn(&EvalFigures) -> f64| {
+                    Estimate::of(&evaluated.iter().map(f).collect::<Vec<f64>>())
+                };
+                EvalEstimates {
+                    seeds: evaluated.len(),
+                    pose_error: of(|e| e.pose_error),
+                    time_warped_error: of(|e| e.time_warped_error),
+                    fall_rate: of(|e| e.fall_rate),
+                }
+            });
             Row {
                 motion,
                 scheme,
+                settings,
                 seeds: runs.len(),
                 disc_reward: Estimate::of(&pick(|r| r.disc_reward)),
                 change_vs_fixed: None,
@@ -278,31 +515,97 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
                 alpha_bounds,
                 stability_variance: Estimate::of(&pick(|r| r.stability_variance)).mean,
                 convergence_iteration: Estimate::of(&pick(|r| r.convergence_iteration)).mean,
+                alpha_final: Estimate::of(&pick(|r| r.alpha_final)),
+                alpha_raw_final: Estimate::of(&pick(|r| r.alpha_raw_final)),
+                alpha_step: Estimate::of(&pick(|r| r.alpha_step)),
+                weight_gap: Estimate::of(&pick(|r| r.weight_gap)),
+                eval,
             }
         })
         .collect();
-    let baselines: BTreeMap<String, (Estimate, usize)> = rows
+    // `fixed` with the same settings is each scheme's baseline.
+    let baselines: BTreeMap<(String, Vec<RunSetting>), (Estimate, usize)> = rows
         .iter()
         .filter(|r| r.scheme == "fixed")
-        .map(|r| (r.motion.clone(), (r.disc_reward, r.seeds)))
+        .map(|r| {
+            (
+                (r.motion.clone(), r.settings.clone()),
+                (r.disc_reward, r.seeds),
+            )
+        })
         .collect();
     for row in rows.iter_mut().filter(|r| r.scheme != "fixed") {
         let Some(&(base, base_seeds)) = baselines
-            .get(&row.motion)
+            .get(&(row.motion.clone(), row.settings.clone()))
             .filter(|(b, _)| b.mean.abs() > f64::EPSILON)
         else {
             continue;
         };
-        let scale = 100.0 / base.mean.abs();
-        row.change_vs_fixed = Some((row.disc_reward.mean - base.mean) * scale);
-        row.change_se = Some(row.disc_reward.se.hypot(base.se) * scale);
+        let change = relative_change(row.disc_reward, base);
+        row.change_vs_fixed = Some(change.mean);
+        row.change_se = Some(change.se);
         row.enough_seeds = row.seeds >= 2 && base_seeds >= 2;
     }
     rows
 }
 
-/// The paper's claim on a row and the grid's verdict on it.
+/// `value`'s change against `base` in % of `base`, with both standard errors combined.
+fn relative_change(value: Estimate, base: Estimate) -> Estimate {
+    let scale = 100.0 / base.mean.abs();
+    Estimate {
+        mean: (value.mean - base.mean) * scale,
+        se: value.se.hypot(base.se) * scale,
+    }
+}
+
+/// A row with a swept key away from its reference, against the row that has it there.
+#[derive(Debug, Clone)]
+pub struct SettingComparison<'a> {
+    pub row: &'a Row,
+    pub reference: &'a Row,
+    /// The setting that differs.
+    pub setting: &'a RunSetting,
+    /// Whether both rows have at least 2 seeds.
+    pub enough_seeds: bool,
+}
+
+impl SettingComparison<'_> {
+    /// The change of a row figure against the reference row's, in %.
+    pub fn change(&self, figure: fn(&Row) -> Estimate) -> Estimate {
+        relative_change(figure(self.row), figure(self.reference))
+    }
+}
+
+/// Every row with a setting, against the row of the same motion and scheme without it
+/// (other settings equal).
+pub fn setting_comparisons(rows: &[Row]) -> Vec<SettingComparison<'_>> {
+    let mut comparisons = Vec::new();
+    for row in rows {
+        for (k, setting) in row.settings.iter().enumerate() {
+            let mut others = row.settings.clone();
+            others.remove(k);
+            if let Some(reference) = rows
+                .iter()
+                .find(|r| r.motion == row.motion && r.scheme == row.scheme && r.settings == others)
+            {
+                comparisons.push(SettingComparison {
+                    row,
+                    reference,
+                    setting,
+                    enough_seeds: row.seeds >= 2 && reference.seeds >= 2,
+                });
+            }
+        }
+    }
+    comparisons
+}
+
+/// The paper's claim on a row and the grid's verdict on it. Rows with a setting are not the
+/// paper's schemes as it ran them, so they carry no claim.
 pub fn verdict(row: &Row) -> Option<(f64, Verdict)> {
+    if !row.settings.is_empty() {
+        return None;
+    }
     let claimed = paper::claimed_change(&row.scheme, &row.motion)?;
     let verdict = match (row.change_vs_fixed, row.change_se) {
         (Some(change), Some(se)) => paper::judge(claimed, change, se, row.enough_seeds),
@@ -311,32 +614,63 @@ pub fn verdict(row: &Row) -> Option<(f64, Verdict)> {
     Some((claimed, verdict))
 }
 
+/// `mean ± se` with `digits` decimals, or `–` where the mean is not a number.
+fn estimate_text(e: Estimate, digits: usize) -> String {
+    if e.mean.is_finite() {
+        format!("{:.digits$} ± {:.digits$}", e.mean, e.se)
+    } else {
+        "–".to_owned()
+    }
+}
+
+/// The scheme column: the scheme, then its settings.
+fn scheme_text(r: &Row) -> String {
+    if r.settings.is_empty() {
+        r.scheme.clone()
+    } else {
+        format!("{} {}", r.scheme, r.setting_label())
+    }
+}
+
 fn markdown(rows: &[Row], runs: &[RunResult], missing: &[(String, CellState)]) -> String {
     let mut md = String::from("# stride report\n\n");
     md.push_str(&format!(
         "{} runs. Final values are means over each run's last {FINAL_LOGS} logs; ± is the \
-         standard error over seeds. Falls are episodes ended by a fall per iteration. \
-         Stability is the variance of the discriminator reward over those logs; convergence is \
-         the first logged iteration from which its mean over the last {FINAL_LOGS} logs stays \
-         within 10 % of the final value. α bounds are those in force at \
-         the end (`auto` chooses its own).\n\n",
+         standard error over seeds. Falls are episodes ended by a fall per iteration. The \
+         evaluation's columns come from `stride eval` (20 episodes from random phases where \
+         the run has them, else 10 from the clip's start; mean action): its pose error, the \
+         time-warped position error (metres; the AMP paper's measure: the joints' distance \
+         from the reference's, relative to the root, after dynamic time warping) and the \
+         share of episodes that fell. α and α_raw (the softmax's output before the bounds \
+         and smoothing) are over the last logs. Stability is the variance of the \
+         discriminator reward over those logs; convergence is the first logged iteration \
+         from which its mean over the last {FINAL_LOGS} logs stays within 10 % of the final \
+         value. α bounds are those in force at the end (`auto` chooses its own).\n\n",
         runs.len()
     ));
-    md.push_str("| motion | scheme | seeds | disc reward | vs fixed | pose error (rad) | falls | stability (var) | convergence (iter) | α bounds |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| motion | scheme | seeds | disc reward | vs fixed | pose error (rad) | falls | eval pose (rad) | time-warped (m) | eval falls | α / α_raw | stability (var) | convergence (iter) | α bounds |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
+        let eval = |f: fn(&EvalEstimates) -> Estimate, digits: usize| {
+            r.eval
+                .map_or("–".to_owned(), |e| estimate_text(f(&e), digits))
+        };
         md.push_str(&format!(
-            "| {} | {} | {} | {:.3} ± {:.3} | {} | {:.3} ± {:.3} | {} | {:.2e} | {:.0} | {} |\n",
+            "| {} | {} | {} | {:.3} ± {:.3} | {} | {:.3} ± {:.3} | {} | {} | {} | {} | {} | {:.2e} | {:.0} | {} |\n",
             r.motion,
-            r.scheme,
+            scheme_text(r),
             r.seeds,
             r.disc_reward.mean,
             r.disc_reward.se,
             change_text(r),
             r.pose_error.mean,
             r.pose_error.se,
-            if r.falls.mean.is_finite() {
-                format!("{:.2} ± {:.2}", r.falls.mean, r.falls.se)
+            estimate_text(r.falls, 2),
+            eval(|e| e.pose_error, 3),
+            eval(|e| e.time_warped_error, 3),
+            eval(|e| e.fall_rate, 2),
+            if r.alpha_final.mean.is_finite() {
+                format!("{:.2} / {:.2}", r.alpha_final.mean, r.alpha_raw_final.mean)
             } else {
                 "–".to_owned()
             },
@@ -348,6 +682,7 @@ fn markdown(rows: &[Row], runs: &[RunResult], missing: &[(String, CellState)]) -
         ));
     }
     md.push_str(&claims_section(rows));
+    md.push_str(&settings_section(rows));
     if !missing.is_empty() {
         md.push_str(&format!(
             "\n## Not finished\n\n{} cells of the grid are not done, so rows above may lack \
@@ -371,13 +706,27 @@ fn change_text(r: &Row) -> String {
     }
 }
 
+/// A change in %, with its standard error where both sides have seeds for one.
+fn change_estimate_text(change: Estimate, enough_seeds: bool) -> String {
+    if !change.mean.is_finite() {
+        "–".to_owned()
+    } else if enough_seeds {
+        format!("{:+.1} ± {:.1} %", change.mean, change.se)
+    } else {
+        format!("{:+.1} %", change.mean)
+    }
+}
+
 /// The paper's claims, each with the grid's number beside it and the verdict.
 fn claims_section(rows: &[Row]) -> String {
     let mut md = String::from("\n## The paper's claims\n\n");
     md.push_str(paper::RULE);
     md.push_str("\n\n| motion | scheme | paper | this grid | verdict |\n|---|---|---|---|---|\n");
     let mut judged = 0;
-    for r in rows.iter().filter(|r| r.scheme == "fixed") {
+    for r in rows
+        .iter()
+        .filter(|r| r.scheme == "fixed" && r.settings.is_empty())
+    {
         if let Some(paper) = paper::baseline(&r.motion) {
             md.push_str(&format!(
                 "| {} | fixed | disc reward {paper:.2} | {:.3} ± {:.3} | (baseline) |\n",
@@ -405,9 +754,134 @@ fn claims_section(rows: &[Row]) -> String {
     md
 }
 
+/// A §6.3 claim's comparison in the report, if its two settings were run.
+fn setting_claim<'a>(
+    claim: &paper::SettingClaim,
+    comparisons: &'a [SettingComparison<'a>],
+) -> Option<&'a SettingComparison<'a>> {
+    let other = crate::settings::parse_value(claim.other);
+    let reference = crate::settings::parse_value(claim.reference);
+    comparisons.iter().find(|c| {
+        c.row.motion == paper::SECTION_6_3_MOTION
+            && c.row.scheme == paper::SECTION_6_3_SCHEME
+            && c.setting.key == claim.key
+            && c.row.settings.len() == 1
+            && crate::settings::same_value(&crate::settings::parse_value(&c.setting.value), &other)
+            // The reference row holds the paper's value (no setting: the default).
+            && c.reference.settings.is_empty()
+            && claim_reference_is_default(claim, &reference)
+    })
+}
+
+/// Whether the paper's value of a §6.3 key is stride's default for it on the §6.3 motion and
+/// scheme, so that the runs without the setting hold it.
+fn claim_reference_is_default(claim: &paper::SettingClaim, reference: &toml::Value) -> bool {
+    let Ok(scheme) = paper::SECTION_6_3_SCHEME.parse::<balancer::Scheme>() else {
+        return false;
+    };
+    crate::settings::effective_value(
+        &RunConfig::default(),
+        scheme,
+        paper::SECTION_6_3_MOTION,
+        claim.key,
+    )
+    .is_some_and(|v| crate::settings::same_value(&v, reference))
+}
+
+fn measure_of(measure: paper::Measure) -> fn(&Row) -> Estimate {
+    match measure {
+        paper::Measure::DiscReward => |r| r.disc_reward,
+        paper::Measure::AlphaStep => |r| r.alpha_step,
+        paper::Measure::WeightGap => |r| r.weight_gap,
+    }
+}
+
+/// Every swept value against its reference, then Section 6.3's claims judged on them.
+fn settings_section(rows: &[Row]) -> String {
+    let comparisons = setting_comparisons(rows);
+    if comparisons.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from(
+        "\n## Settings against their reference\n\nEach swept value against the runs of the \
+         same motion and scheme at the key's reference, the value it has without the sweep. \
+         α step is the mean of |α_k − α_(k−1)| over iterations; weight gap the mean of \
+         |α − (1 − α)|.\n\n| motion | scheme | setting | seeds | disc reward | vs reference | \
+         pose error (rad) | falls | time-warped (m) | α step | weight gap |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for c in &comparisons {
+        let (row, reference) = (c.row, c.reference);
+        let eval_tw = |r: &Row| {
+            r.eval
+                .map_or("–".to_owned(), |e| estimate_text(e.time_warped_error, 3))
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} (reference: {}) | {} / {} | {} / {} | {} | {} / {} | {} / {} | {} / {} | {} / {} | {} / {} |\n",
+            row.motion,
+            row.scheme,
+            c.setting.label,
+            if reference.settings.is_empty() {
+                "default".to_owned()
+            } else {
+                reference.setting_label()
+            },
+            row.seeds,
+            reference.seeds,
+            estimate_text(row.disc_reward, 3),
+            estimate_text(reference.disc_reward, 3),
+            change_estimate_text(c.change(|r| r.disc_reward), c.enough_seeds),
+            estimate_text(row.pose_error, 3),
+            estimate_text(reference.pose_error, 3),
+            estimate_text(row.falls, 2),
+            estimate_text(reference.falls, 2),
+            eval_tw(row),
+            eval_tw(reference),
+            estimate_text(row.alpha_step, 4),
+            estimate_text(reference.alpha_step, 4),
+            estimate_text(row.weight_gap, 3),
+            estimate_text(reference.weight_gap, 3),
+        ));
+    }
+    md.push_str("\n(each cell: the setting / its reference)\n");
+    md.push_str("\n## Section 6.3's claims\n\n");
+    md.push_str(paper::SETTING_RULE);
+    md.push_str("\n\n| claim | measure | this report | verdict |\n|---|---|---|---|\n");
+    let mut judged = 0;
+    for claim in paper::SECTION_6_3 {
+        let Some(c) = setting_claim(claim, &comparisons) else {
+            continue;
+        };
+        judged += 1;
+        let change = c.change(measure_of(claim.measure));
+        let verdict = paper::judge_setting(claim, change.mean, change.se, c.enough_seeds);
+        md.push_str(&format!(
+            "| {} | {} of {} against {} | {} | **{}** |\n",
+            claim.claim,
+            match claim.measure {
+                paper::Measure::DiscReward => "disc reward",
+                paper::Measure::AlphaStep => "α step",
+                paper::Measure::WeightGap => "weight gap",
+            },
+            claim.other,
+            claim.reference,
+            change_estimate_text(change, c.enough_seeds),
+            verdict.label()
+        ));
+    }
+    md.push_str(&format!(
+        "\n{judged} of Section 6.3's {} claims are in this report; the others need their \
+         setting on {} with scheme `{}` beside runs at the paper's value.\n",
+        paper::SECTION_6_3.len(),
+        paper::SECTION_6_3_MOTION,
+        paper::SECTION_6_3_SCHEME
+    ));
+    md
+}
+
 fn csv_table(rows: &[Row]) -> String {
     let mut csv = String::from(
-        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,paper_change_pct,verdict\n",
+        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,setting,alpha_mean,alpha_raw_mean,alpha_step_mean,weight_gap_mean,eval_seeds,eval_pose_error_mean,eval_pose_error_se,time_warped_error_mean,time_warped_error_se,eval_fall_rate_mean,eval_fall_rate_se,paper_change_pct,verdict\n",
     );
     for r in rows {
         let number = |v: Option<f64>| {
@@ -415,41 +889,87 @@ fn csv_table(rows: &[Row]) -> String {
                 .map_or(String::new(), |v| v.to_string())
         };
         let claim = verdict(r);
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.motion,
-            r.scheme,
-            r.seeds,
-            r.disc_reward.mean,
-            r.disc_reward.se,
+        let eval = |f: fn(&EvalEstimates) -> f64| number(r.eval.as_ref().map(f));
+        let fields = [
+            r.motion.clone(),
+            r.scheme.clone(),
+            r.seeds.to_string(),
+            r.disc_reward.mean.to_string(),
+            r.disc_reward.se.to_string(),
             r.change_vs_fixed.map_or(String::new(), |c| c.to_string()),
-            r.pose_error.mean,
-            r.pose_error.se,
-            r.stability_variance,
-            r.convergence_iteration,
+            r.pose_error.mean.to_string(),
+            r.pose_error.se.to_string(),
+            r.stability_variance.to_string(),
+            r.convergence_iteration.to_string(),
             number(r.change_se.filter(|_| r.enough_seeds)),
             number(Some(r.falls.mean)),
             number(Some(r.falls.se)),
             number(r.alpha_bounds.map(|b| b.0)),
             number(r.alpha_bounds.map(|b| b.1)),
+            r.setting_label(),
+            number(Some(r.alpha_final.mean)),
+            number(Some(r.alpha_raw_final.mean)),
+            number(Some(r.alpha_step.mean)),
+            number(Some(r.weight_gap.mean)),
+            r.eval.map_or(String::new(), |e| e.seeds.to_string()),
+            eval(|e| e.pose_error.mean),
+            eval(|e| e.pose_error.se),
+            eval(|e| e.time_warped_error.mean),
+            eval(|e| e.time_warped_error.se),
+            eval(|e| e.fall_rate.mean),
+            eval(|e| e.fall_rate.se),
             number(claim.map(|c| c.0)),
-            claim.map_or("", |c| c.1.label()),
-        ));
+            claim.map_or("", |c| c.1.label()).to_owned(),
+        ];
+        csv.push_str(&fields.join(","));
+        csv.push('\n');
     }
     csv
 }
 
 const FIGURE_SIZE: (u32, u32) = (1500, 460);
 
+/// Figure 1 shows the schemes as the paper ran them: the rows without a setting, or, in a
+/// report of sweeps alone, every row named by its setting.
 fn draw_figure(dir: &Path, rows: &[Row], runs: &[RunResult]) -> anyhow::Result<()> {
+    let plain = rows.iter().any(|r| r.settings.is_empty());
+    let rows: Vec<Row> = rows
+        .iter()
+        .filter(|r| !plain || r.settings.is_empty())
+        .map(|r| Row {
+            scheme: scheme_text(r),
+            settings: Vec::new(),
+            ..r.clone()
+        })
+        .collect();
+    let runs: Vec<RunResult> = runs
+        .iter()
+        .filter(|r| !plain || r.settings.is_empty())
+        .map(|r| RunResult {
+            scheme: series_name(r),
+            settings: Vec::new(),
+            ..r.clone()
+        })
+        .collect();
     write_png_atomically(&dir.join("figure1.png"), FIGURE_SIZE, |root| {
-        draw_panels(&root, rows, runs)
+        draw_panels(&root, &rows, &runs)
     })?;
     write_svg_atomically(&dir.join("figure1.svg"), FIGURE_SIZE, |root| {
-        draw_panels(&root, rows, runs)
+        draw_panels(&root, &rows, &runs)
     })
 }
 
+/// A run's line or bar in the figures: its scheme, then its settings.
+fn series_name(r: &RunResult) -> String {
+    if r.settings.is_empty() {
+        r.scheme.clone()
+    } else {
+        format!("{} {}", r.scheme, r.setting_label())
+    }
+}
+
+/// Each of the paper's schemes has its colour; any other series (a scheme with a setting)
+/// takes the next of [`OTHER_COLORS`] by its place in the sorted names.
 fn scheme_color(scheme: &str) -> RGBColor {
     match scheme_rank(scheme) {
         0 => RGBColor(90, 90, 90),
@@ -458,8 +978,138 @@ fn scheme_color(scheme: &str) -> RGBColor {
         3 => RGBColor(44, 160, 44),
         4 => RGBColor(214, 39, 40),
         5 => RGBColor(148, 103, 189),
-        _ => RGBColor(140, 86, 75),
+        6 => RGBColor(23, 190, 207),
+        _ => {
+            // A stable colour from the name, so every figure gives a series the same one.
+            let hash = scheme.bytes().fold(0usize, |h, b| {
+                h.wrapping_mul(31).wrapping_add(usize::from(b))
+            });
+            OTHER_COLORS[hash % OTHER_COLORS.len()]
+        }
     }
+}
+
+const OTHER_COLORS: [RGBColor; 6] = [
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
+    RGBColor(0, 0, 128),
+    RGBColor(128, 0, 0),
+    RGBColor(0, 128, 128),
+];
+
+const ALPHA_FIGURE_HEIGHT: u32 = 420;
+const ALPHA_PANEL_WIDTH: u32 = 520;
+
+/// α (thick) and the softmax's α_raw (thin) over training, mean over seeds, a panel per
+/// motion and a line per scheme and setting: where the bounds bind, the two part.
+fn draw_alpha_figure(dir: &Path, runs: &[RunResult]) -> anyhow::Result<()> {
+    let mut motions: Vec<String> = runs.iter().map(|r| r.motion.clone()).collect();
+    motions.sort_by_key(|m| (motion_rank(m), m.clone()));
+    motions.dedup();
+    let size = (
+        ALPHA_PANEL_WIDTH * motions.len().max(1) as u32,
+        ALPHA_FIGURE_HEIGHT,
+    );
+    write_png_atomically(&dir.join("alpha.png"), size, |root| {
+        draw_alpha_panels(&root, &motions, runs)
+    })?;
+    write_svg_atomically(&dir.join("alpha.svg"), size, |root| {
+        draw_alpha_panels(&root, &motions, runs)
+    })
+}
+
+/// Per series, (iteration, mean α, mean α_raw) over its seeds at each logged iteration.
+type AlphaLines = Vec<(String, Vec<(f64, f64, f64)>)>;
+
+fn alpha_lines(motion: &str, runs: &[RunResult]) -> AlphaLines {
+    // (α, α_raw) of every seed at each logged iteration, per series.
+    type Logged = BTreeMap<i64, Vec<(f64, f64)>>;
+    let mut curves: BTreeMap<(usize, String), Logged> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.motion == motion) {
+        let curve = curves
+            .entry((scheme_rank(&r.scheme), series_name(r)))
+            .or_default();
+        for &(it, alpha, raw) in &r.alpha_curve {
+            curve.entry(it as i64).or_default().push((alpha, raw));
+        }
+    }
+    curves
+        .into_iter()
+        .map(|((_, name), curve)| {
+            let line = curve
+                .into_iter()
+                .map(|(it, values)| {
+                    let n = values.len() as f64;
+                    let alpha = values.iter().map(|v| v.0).sum::<f64>() / n;
+                    let raw = values.iter().map(|v| v.1).sum::<f64>() / n;
+                    (it as f64, alpha, raw)
+                })
+                .collect();
+            (name, line)
+        })
+        .collect()
+}
+
+fn draw_alpha_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    motions: &[String],
+    runs: &[RunResult],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((1, motions.len().max(1)));
+    for (panel, motion) in panels.iter().zip(motions) {
+        let lines = alpha_lines(motion, runs);
+        let points = lines.iter().flat_map(|(_, l)| l.iter());
+        let (x_max, lo, hi) = points.fold(
+            (1.0f64, f64::INFINITY, f64::NEG_INFINITY),
+            |(x, lo, hi), &(it, a, r)| (x.max(it), lo.min(a).min(r), hi.max(a).max(r)),
+        );
+        let (lo, hi) = if lo.is_finite() {
+            pad(lo.min(0.4), hi.max(0.6))
+        } else {
+            (0.0, 1.0)
+        };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("α (thick) and α_raw (thin) on {motion}"),
+                ("sans-serif", 20),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(48)
+            .build_cartesian_2d(0.0..x_max, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("iteration")
+            .y_desc("task weight")
+            .draw()?;
+        for (name, line) in lines {
+            let color = scheme_color(&name);
+            chart.draw_series(LineSeries::new(
+                line.iter().map(|&(it, _, raw)| (it, raw)),
+                color.mix(0.6).stroke_width(1),
+            ))?;
+            chart
+                .draw_series(LineSeries::new(
+                    line.iter().map(|&(it, alpha, _)| (it, alpha)),
+                    color.stroke_width(3),
+                ))?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+    }
+    Ok(())
 }
 
 fn draw_panels<DB: DrawingBackend>(

@@ -19,6 +19,7 @@ use crate::motion::resolve_motions;
 use crate::output::{self, write_atomically};
 use crate::plot;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
+use crate::settings::Assignment;
 
 /// Set by Ctrl-C: the run stops after the current iteration and writes a checkpoint.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -39,10 +40,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
     }
 }
 
-/// The configuration of a new run: defaults, then `--config`, then flags; and whether the
-/// scheme was chosen (by a flag or the file) rather than left at its default.
+/// The configuration of a new run: defaults, then `--config`, then `--set`, then flags; and
+/// whether the scheme was chosen (by a flag, a key or the file) rather than left at its
+/// default.
 fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
-    let (mut config, file_sets_scheme, file_sets_budget) = match &args.config {
+    let (config, file_sets_scheme, file_sets_budget) = match &args.config {
         Some(path) => (
             RunConfig::from_file(path)?,
             RunConfig::file_sets(path, "run", "scheme")?,
@@ -50,7 +52,15 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
         ),
         None => (RunConfig::default(), false, false),
     };
-    let scheme_chosen = file_sets_scheme || args.scheme.is_some();
+    let assignments = args
+        .set
+        .iter()
+        .map(|text| Assignment::parse(text))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut config = crate::settings::apply(&config, &assignments)?;
+    let sets = |key: &str| assignments.iter().any(|a| a.key == key);
+    let file_sets_budget = file_sets_budget || sets("train.budget");
+    let scheme_chosen = file_sets_scheme || sets("run.scheme") || args.scheme.is_some();
     if let Some(motion) = &args.motion {
         config.run.motion = motion.clone();
     }
@@ -133,6 +143,7 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         (args.scheme.is_some(), "--scheme"),
         (args.seed.is_some(), "--seed"),
         (args.out.is_some(), "--out"),
+        (!args.set.is_empty(), "--set"),
         (args.overrides != Default::default(), "the balancing flags"),
     ] {
         if given {

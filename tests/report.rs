@@ -13,15 +13,41 @@ fn scratch(name: &str) -> PathBuf {
 /// A finished run whose discriminator reward climbs linearly to `final_disc` over 20 logs
 /// (the last ten logs all hold `final_disc`, so its final value is exactly that).
 fn write_run(root: &Path, motion: &str, scheme: &str, seed: u64, final_disc: f64, pose: f64) {
-    let dir = root.join(format!("{motion}-{scheme}-{seed}"));
+    let folder = format!("{motion}-{scheme}-{seed}");
+    write_run_in(
+        root,
+        &folder,
+        motion,
+        scheme,
+        seed,
+        final_disc,
+        pose,
+        &|_| 0.5,
+    );
+}
+
+/// [`write_run`] into `folder`, with α at log k given by `alpha`.
+#[allow(clippy::too_many_arguments)]
+fn write_run_in(
+    root: &Path,
+    folder: &str,
+    motion: &str,
+    scheme: &str,
+    seed: u64,
+    final_disc: f64,
+    pose: f64,
+    alpha: &dyn Fn(usize) -> f64,
+) {
+    let dir = root.join(folder);
     std::fs::create_dir_all(&dir).unwrap();
     let mut csv = String::from("iteration,samples,alpha,disc_reward,pose_error,disc_loss\n");
     for k in 0..20 {
         let disc = final_disc * ((k + 1) as f64 / 10.0).min(1.0);
         csv.push_str(&format!(
-            "{},{},0.5,{disc},{pose},{}\n",
+            "{},{},{},{disc},{pose},{}\n",
             (k + 1) * 10,
             (k + 1) * 1000,
+            alpha(k),
             1.0 / (k + 1) as f64
         ));
     }
@@ -188,6 +214,109 @@ fn report_judges_the_papers_claims_and_names_the_cells_a_grid_lacks() {
         ]
         .map(|(a, b)| (a.to_owned(), b.to_owned())),
         "{csv}"
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn report_compares_swept_settings_with_their_reference_and_judges_section_6_3() {
+    let root = scratch("sweep");
+    let sweep = root.join("beta");
+    std::fs::create_dir_all(&sweep).unwrap();
+    std::fs::write(
+        sweep.join("grid.json"),
+        r#"{"motions": ["run"], "schemes": ["full"], "seeds": 3, "config": null,
+            "iterations": null, "samples": null,
+            "settings": [{"key": "balancer.beta", "values": ["0.85", "0.9", "0.95"]}]}"#,
+    )
+    .unwrap();
+    // β = 0.9 (the preset's): 1.0 ± 0.01; 0.95: 20 % lower; 0.85: the same as 0.9. α moves
+    // by 0.01 a log at 0.85 and not at all otherwise.
+    for (value, disc) in [("0.85", 1.0), ("0.9", 1.0), ("0.95", 0.8)] {
+        for (seed, jitter) in [(0, -0.01), (1, 0.0), (2, 0.01)] {
+            let folder = format!("run-full-{seed}-beta_{value}");
+            let step = if value == "0.85" { 0.01 } else { 0.0 };
+            write_run_in(
+                &sweep,
+                &folder,
+                "run",
+                "full",
+                seed,
+                disc + jitter,
+                0.2,
+                &|k| 0.4 + step * (k % 2) as f64,
+            );
+            std::fs::write(
+                sweep.join(&folder).join("config.toml"),
+                format!(
+                    "[run]\nmotion = \"run\"\nscheme = \"full\"\n\n[balancer]\nbeta = {value}\n"
+                ),
+            )
+            .unwrap();
+            std::fs::write(
+                sweep.join(&folder).join("eval-random.json"),
+                r#"{"pose_error": 0.12, "time_warped_error_m": 0.05, "falls": 2, "episodes": 20}"#,
+            )
+            .unwrap();
+        }
+    }
+    // A second folder: the plain grid of run, with `fixed`.
+    let plain = root.join("plain");
+    for seed in 0..3 {
+        write_run(&plain, "run", "fixed", seed, 0.9 + 0.01 * seed as f64, 0.2);
+    }
+
+    // Two folders need somewhere for the report.
+    let out = stride(&["report", sweep.to_str().unwrap(), plain.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--out DIR"));
+
+    let all = root.join("all");
+    let out = stride(&[
+        "report",
+        sweep.to_str().unwrap(),
+        plain.to_str().unwrap(),
+        "--out",
+        all.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(all.join("report.md")).unwrap();
+    for line in [
+        // β = 0.9 is the preset's value: its runs are the plain `full` runs, against `fixed`.
+        "| run | full | 3 | 1.000 ± 0.006 | +9.9 ± 0.9 % | 0.200 ± 0.000 | – | 0.120 ± 0.000 | 0.050 ± 0.000 | 0.10 ± 0.00 |",
+        "| run | full beta_0.95 | 3 | 0.800 ± 0.006 |",
+        "| run | full | beta_0.95 (reference: default) | 3 / 3 | 0.800 ± 0.006 / 1.000 ± 0.006 | -20.0 ± 0.8 % |",
+        "| β = 0.9 beats 0.95 (\"too slow\") | disc reward of 0.95 against 0.9 | -20.0 ± 0.8 % | **held** |",
+        "| β = 0.9 beats 0.85 (\"unstable\") | disc reward of 0.85 against 0.9 | +0.0 ± 0.8 % | **not held** |",
+        "2 of Section 6.3's 5 claims are in this report",
+    ] {
+        assert!(md.contains(line), "report.md lacks `{line}`:\n{md}");
+    }
+    // Settings carry no claim of Section 6: only `full` (no claim) and `fixed` are judged.
+    assert!(md.contains("0 of the paper's 12 claims"), "{md}");
+    let csv = std::fs::read_to_string(all.join("report.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let row = csv
+        .lines()
+        .find(|l| l.contains(",beta_0.85,"))
+        .unwrap_or_else(|| panic!("{csv}"));
+    let cols: Vec<&str> = row.split(',').collect();
+    // α alternates 0.4, 0.41: steps of 0.01, weights 0.2 and 0.18 apart.
+    assert!((cols[at("alpha_step_mean")].parse::<f64>().unwrap() - 0.01).abs() < 1e-9);
+    assert!((cols[at("weight_gap_mean")].parse::<f64>().unwrap() - 0.19).abs() < 1e-9);
+    assert!((cols[at("time_warped_error_mean")].parse::<f64>().unwrap() - 0.05).abs() < 1e-12);
+    for file in ["figure1.png", "figure1.svg", "alpha.png", "alpha.svg"] {
+        assert!(all.join(file).is_file(), "{file}");
+    }
+    let svg = std::fs::read_to_string(all.join("alpha.svg")).unwrap();
+    assert!(
+        svg.contains("full beta_0.85") && svg.contains("fixed"),
+        "alpha.svg"
     );
     std::fs::remove_dir_all(root).unwrap();
 }

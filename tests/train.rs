@@ -675,6 +675,136 @@ fn ablate_then_report_reproduce_the_comparison() {
 }
 
 #[test]
+fn ablate_sweeps_a_key_evaluates_each_cell_and_report_compares_the_values() {
+    let root = scratch("sweep");
+    let grid = root.join("grid");
+    let grid_s = grid.to_str().unwrap();
+    let args = [
+        "ablate",
+        "--motions",
+        "walk",
+        "--schemes",
+        "full",
+        "--seeds",
+        "2",
+        "--jobs",
+        "2",
+        "--config",
+        QUICK,
+        "--iterations",
+        "2",
+        "--set",
+        "balancer.beta=0.8,0.9",
+        "--out",
+        grid_s,
+    ];
+    let Some(out) = stride(&args) else { return };
+    ok(&out);
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(grid.join("grid.json")).unwrap()).unwrap();
+    assert_eq!(record["settings"][0]["key"], "balancer.beta");
+    for seed in 0..2 {
+        for beta in ["0.8", "0.9"] {
+            let cell = grid.join(format!("walk-full-{seed}-beta_{beta}"));
+            assert_eq!(summary(&cell)["complete"].as_bool(), Some(true));
+            let config: toml::Table =
+                toml::from_str(&std::fs::read_to_string(cell.join("config.toml")).unwrap())
+                    .unwrap();
+            let written = config["balancer"]["beta"].as_float().unwrap();
+            assert!(
+                (written - beta.parse::<f64>().unwrap()).abs() < 1e-6,
+                "{written}"
+            );
+            // Every finished cell is evaluated, the AMP paper's measure included.
+            for file in ["eval.json", "eval-random.json"] {
+                let eval: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(cell.join(file)).unwrap())
+                        .unwrap();
+                let warped = eval["time_warped_error_m"].as_f64().unwrap();
+                assert!(warped > 0.0 && warped < 1.0, "{file}: {warped}");
+            }
+        }
+    }
+    // A cell that lost its evaluation gets it again; nothing is retrained.
+    std::fs::remove_file(grid.join("walk-full-1-beta_0.8/eval-random.json")).unwrap();
+    let again = stride(&args).unwrap();
+    ok(&again);
+    assert!(
+        text(&again.stderr).contains("0 runs to do, 4 already complete (1 of them to evaluate)"),
+        "{}",
+        text(&again.stderr)
+    );
+    assert!(grid.join("walk-full-1-beta_0.8/eval-random.json").is_file());
+
+    ok(&stride(&["report", grid_s]).unwrap());
+    let md = std::fs::read_to_string(grid.join("report.md")).unwrap();
+    // β = 0.9 is `full`'s own: those runs are the plain scheme, the reference of 0.8.
+    assert!(md.contains("| walk | full | 2 |"), "{md}");
+    assert!(md.contains("| walk | full beta_0.8 | 2 |"), "{md}");
+    assert!(
+        md.contains("| walk | full | beta_0.8 (reference: default) | 2 / 2 |"),
+        "{md}"
+    );
+
+    // Keys that do not exist or values of the wrong type are refused before anything runs.
+    for (set, expected) in [
+        ("balancer.bta=0.9", "unknown field `bta`"),
+        ("balancer.beta=2", "balancer.beta"),
+        ("train.epochs=1.5,2", "train.epochs"),
+    ] {
+        let fresh = root.join("refused");
+        let out = stride(&[
+            "ablate",
+            "--motions",
+            "walk",
+            "--schemes",
+            "full",
+            "--seeds",
+            "1",
+            "--set",
+            set,
+            "--out",
+            fresh.to_str().unwrap(),
+        ])
+        .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{set}");
+        assert!(
+            text(&out.stderr).contains(expected),
+            "{set}: {}",
+            text(&out.stderr)
+        );
+        assert!(!fresh.join("grid.json").exists(), "{set}");
+    }
+    // `train --set` sets the key in the run's configuration; a resumed run keeps its own.
+    let run = root.join("run");
+    ok(&stride(&[
+        "train",
+        "--config",
+        QUICK,
+        "--iterations",
+        "1",
+        "--set",
+        "train.style_reward=log",
+        "--out",
+        run.to_str().unwrap(),
+    ])
+    .unwrap());
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("style_reward = \"log\""), "{config}");
+    let resumed = stride(&[
+        "train",
+        "--resume",
+        run.to_str().unwrap(),
+        "--set",
+        "train.epochs=3",
+    ])
+    .unwrap();
+    assert_eq!(resumed.status.code(), Some(2));
+    assert!(text(&resumed.stderr).contains("--set cannot change it"));
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
 fn bad_input_is_refused_with_exit_2_and_leaves_runs_alone() {
     let root = scratch("bad");
     let out_dir = root.join("run");

@@ -71,6 +71,15 @@ impl StepBuffers {
     }
 }
 
+/// One environment's joint positions at one moment ([`VecEnv::joint_positions`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JointPositions {
+    /// The simulated character's joints relative to its root, heading frame.
+    pub character: Vec<[f64; 3]>,
+    /// The reference's joints at the same motion time, relative to its root, heading frame.
+    pub reference: Vec<[f64; 3]>,
+}
+
 /// Where one environment's two characters stand on the floor (horizontal root positions, x
 /// and y in metres), for evaluation's distance and drift figures.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -178,6 +187,17 @@ pub trait VecEnv {
     /// records nothing. Evaluation calls it after the reset and after each step of the first
     /// episode of environment 0.
     fn trajectory_frame(&self, env: usize) -> Option<Vec<f32>> {
+        let _ = env;
+        None
+    }
+
+    /// Environment `env`'s joint positions now: of the simulated character and of the
+    /// reference at the same motion time, each relative to its own root in its own heading
+    /// frame (metres, `[x, y, z]` per joint, in the same joint order), or `None` (the
+    /// default) when the environment has no characters. Evaluation reads them after the
+    /// reset and after each step to measure the time-warped position error
+    /// ([`crate::time_warp`]).
+    fn joint_positions(&self, env: usize) -> Option<JointPositions> {
         let _ = env;
         None
     }

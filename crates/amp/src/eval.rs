@@ -1,10 +1,12 @@
 //! Evaluation: episodes with the mean action (no exploration noise), scored with the same
 //! style reward and environment metrics as training, and, for environments that report root
 //! positions ([`VecEnv::root_positions`]), by how far each episode travelled and how far it
-//! strayed sideways from the reference's path ([`RootPath`], [`PathFigures`]).
+//! strayed sideways from the reference's path ([`RootPath`], [`PathFigures`]), and for those
+//! that report joint positions ([`VecEnv::joint_positions`]), by the time-warped position
+//! error ([`crate::time_warp`]).
 
 use crate::disc::style_reward;
-use crate::env::{Done, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
+use crate::env::{Done, JointPositions, ReferenceMotion, RootPositions, StepBuffers, VecEnv};
 use crate::nets::InferenceMlp;
 use crate::trainer::{Dims, TrainError, Trainer};
 
@@ -34,12 +36,42 @@ pub struct EvalReport {
     /// The counted episodes' root paths, in the order they finished; empty when the
     /// environment reports no root positions. [`EvalReport::path_figures`] sums them up.
     pub paths: Vec<RootPath>,
+    /// The counted episodes' time-warped position errors (metres), in the order they
+    /// finished, from the reset to the last step before the episode ended; empty when the
+    /// environment reports no joint positions.
+    pub time_warped_errors: Vec<f64>,
 }
 
 impl EvalReport {
     /// Distance, speed and drift over [`EvalReport::paths`]; `None` without paths.
     pub fn path_figures(&self) -> Option<PathFigures> {
         PathFigures::of(&self.paths)
+    }
+
+    /// The mean of [`EvalReport::time_warped_errors`] (metres); `None` without any.
+    pub fn time_warped_error(&self) -> Option<f64> {
+        mean(self.time_warped_errors.iter().copied())
+    }
+}
+
+/// One episode's joint positions so far: the character's frames and the reference's.
+#[derive(Default)]
+struct JointTrack {
+    character: Vec<Vec<[f64; 3]>>,
+    reference: Vec<Vec<[f64; 3]>>,
+}
+
+impl JointTrack {
+    fn push(&mut self, positions: Option<JointPositions>) {
+        if let Some(p) = positions {
+            self.character.push(p.character);
+            self.reference.push(p.reference);
+        }
+    }
+
+    /// The episode's time-warped position error.
+    fn error(&self) -> Option<f64> {
+        crate::time_warp::time_warped_error(&self.character, &self.reference)
     }
 }
 
@@ -221,6 +253,13 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         let mut starts: Vec<Option<Start>> = (0..n)
             .map(|e| env.root_positions(e).map(start_of))
             .collect();
+        let mut tracks: Vec<JointTrack> = (0..n)
+            .map(|e| {
+                let mut track = JointTrack::default();
+                track.push(env.joint_positions(e));
+                track
+            })
+            .collect();
         let mut recording = true;
         if let Some(frame) = env.trajectory_frame(0) {
             report.trajectory.push(frame);
@@ -255,8 +294,15 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                         report.trajectory.push(frame);
                     }
                 }
+                if !done.is_done() {
+                    tracks[e].push(env.joint_positions(e));
+                }
                 if done.is_done() {
+                    // The environment has reset: its joints are the next episode's first.
+                    let ended = std::mem::take(&mut tracks[e]);
+                    tracks[e].push(env.joint_positions(e));
                     if owed[e] > 0 {
+                        report.time_warped_errors.extend(ended.error());
                         owed[e] -= 1;
                         report.episodes += 1;
                         report.falls += usize::from(done == Done::Failure);

@@ -6,7 +6,9 @@ use std::sync::Arc;
 use sim::env::{ACTION_DIM, AMP_OBS_DIM, OBS_DIM, ReferenceSampler, VecEnvConfig};
 use sim::{Clip, Humanoid, MotionSet, ResetMode};
 
-use crate::env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart};
+use crate::env::{
+    Done, EnvError, JointPositions, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart,
+};
 
 /// Names of the per-step values the humanoid reports besides rewards.
 pub const EXTRA_METRICS: [&str; 1] = ["pose_error"];
@@ -179,6 +181,19 @@ impl VecEnv for HumanoidTask {
         frame.extend(env.data().qpos().iter().map(|&q| q as f32));
         frame.extend(env.reference_data().qpos().iter().map(|&q| q as f32));
         Some(frame)
+    }
+
+    /// Every body but the root, from MuJoCo's body positions of both characters.
+    fn joint_positions(&self, env: usize) -> Option<JointPositions> {
+        let one = self.envs.envs().get(env)?;
+        let mut positions = JointPositions::default();
+        sim::env::write_local_body_positions(one.humanoid(), one.data(), &mut positions.character);
+        sim::env::write_local_body_positions(
+            one.humanoid(),
+            one.reference_data(),
+            &mut positions.reference,
+        );
+        Some(positions)
     }
 
     /// From `qpos[0..2]` of the simulated and the reference character, now and before the

@@ -88,6 +88,7 @@ pub mod normalizer;
 pub mod ppo;
 pub mod rng;
 mod rollout;
+pub mod time_warp;
 pub mod timeline;
 pub mod trainer;
 
@@ -95,7 +96,9 @@ pub use adam::Adam;
 pub use checkpoint::{Checkpoint, CheckpointError};
 pub use clip::{clip_global_grad_norm, global_grad_norm};
 pub use config::{Budget, ConfigError, StyleReward, TrainConfig};
-pub use env::{Done, EnvError, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart};
+pub use env::{
+    Done, EnvError, JointPositions, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart,
+};
 pub use eval::{EvalReport, PathFigures, RootPath};
 pub use humanoid::HumanoidTask;
 pub use metrics::IterationMetrics;

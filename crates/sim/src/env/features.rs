@@ -121,6 +121,21 @@ impl Snapshot {
     }
 }
 
+/// Where each body other than the root is (its origin, the joint it hangs from), relative to
+/// the root and in the root's heading frame, in metres, in [`NUM_BODIES`]' order: the joint
+/// positions that the time-warped position error compares. Appends `NUM_BODIES − 1` points.
+pub fn write_local_body_positions(humanoid: &Humanoid, data: &Data, out: &mut Vec<Vec3>) {
+    let qpos = data.qpos();
+    let root_pos = [qpos[0], qpos[1], qpos[2]];
+    let heading_inv = heading_inverse(Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]).normalized());
+    let root = humanoid.root_body();
+    let xpos = data.xpos();
+    out.extend(
+        (root + 1..root + NUM_BODIES)
+            .map(|body| heading_inv.rotate(math::sub(xpos[body], root_pos))),
+    );
+}
+
 /// The rotation that takes world vectors into the heading frame of `rot`: the inverse of the
 /// yaw about world z that points the x axis where `rot` points it (projected on the floor).
 pub fn heading_inverse(rot: Quat) -> Quat {

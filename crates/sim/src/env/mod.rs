@@ -59,7 +59,7 @@ use crate::motion_set::MotionSet;
 
 pub use features::{
     CLIP_VELOCITY_WINDOW, ClipScratch, Data, clip_phase, clip_state, write_clip_qvel,
-    write_clip_state,
+    write_clip_state, write_local_body_positions,
 };
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
