@@ -382,7 +382,7 @@ fn scheme_rank(name: &str) -> usize {
 }
 
 fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
-    let metrics = Metrics::read(&dir.join(METRICS_FILE))?;
+    let metrics = Metrics::read_run(dir)?;
     let disc = metrics.column("disc_reward")?;
     let pose = metrics.column("pose_error")?;
     let iterations = metrics.column("iteration")?;

@@ -12,6 +12,9 @@ use crate::output::write_atomically;
 
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const METRICS_FILE: &str = "metrics.csv";
+/// A run's metrics compressed, as archived results keep them (read where `metrics.csv` is
+/// absent).
+pub const METRICS_ARCHIVE: &str = "metrics.csv.gz";
 pub const CONFIG_FILE: &str = "config.toml";
 pub const CHECKPOINT_FILE: &str = "checkpoint.ckpt";
 
@@ -76,6 +79,23 @@ pub struct Metrics {
 }
 
 impl Metrics {
+    /// The metrics of the run in `dir`: `metrics.csv`, or where there is none, the gzipped
+    /// `metrics.csv.gz` of an archived run.
+    pub fn read_run(dir: &Path) -> anyhow::Result<Metrics> {
+        let plain = dir.join(METRICS_FILE);
+        let archive = dir.join(METRICS_ARCHIVE);
+        if plain.is_file() || !archive.is_file() {
+            return Self::read(&plain);
+        }
+        let source = archive.display().to_string();
+        let file =
+            std::fs::File::open(&archive).with_context(|| format!("cannot read {source}"))?;
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(file), &mut bytes)
+            .map_err(|e| bad_input(format!("{source}: not a gzipped metrics.csv: {e}")))?;
+        Self::parse(&bytes, source)
+    }
+
     pub fn read(path: &Path) -> anyhow::Result<Metrics> {
         let source = path.display().to_string();
         let bytes = std::fs::read(path).with_context(|| format!("cannot read {source}"))?;

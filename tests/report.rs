@@ -146,6 +146,33 @@ fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
     ] {
         assert!(svg.contains(text), "figure1.svg lacks `{text}`");
     }
+
+    // Archived runs keep their metrics gzipped: the report is the same.
+    for run in ["run-fixed-1", "run-full-2"] {
+        let plain = root.join(run).join("metrics.csv");
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        std::io::Write::write_all(&mut gz, &std::fs::read(&plain).unwrap()).unwrap();
+        std::fs::write(root.join(run).join("metrics.csv.gz"), gz.finish().unwrap()).unwrap();
+        std::fs::remove_file(plain).unwrap();
+    }
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(root.join("report.csv")).unwrap(),
+        csv
+    );
+    std::fs::write(root.join("run-full-2/metrics.csv.gz"), b"not gzip").unwrap();
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("metrics.csv.gz: not a gzipped metrics.csv"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     std::fs::remove_dir_all(root).unwrap();
 }
 

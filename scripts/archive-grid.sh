@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Copies what `stride report` reads of a grid into a results folder, small enough to commit:
+# grid.json, and per finished cell its summary.json, config.toml, eval.json and
+# eval-random.json, and its metrics.csv as metrics.csv.gz with the learning columns only
+# (no timings). Checkpoints stay behind. `stride report DEST` then reports from DEST alone.
+#
+#   scripts/archive-grid.sh GRID DEST
+set -euo pipefail
+if [ $# -ne 2 ] || [ ! -f "$1/grid.json" ]; then
+  echo "usage: $0 GRID DEST (GRID: a folder stride ablate made, with grid.json)" >&2
+  exit 2
+fi
+src="$1"
+dest="$2"
+mkdir -p "$dest"
+cp "$src/grid.json" "$dest/grid.json"
+columns="iteration,samples,alpha,alpha_raw,task_reward,disc_reward,reward,episode_length,episodes,falls,task_ema,style_ema,disc_loss,disc_accuracy,disc_logit_reference,disc_logit_policy,pose_error"
+archived=0
+for cell in "$src"/*/; do
+  cell="${cell%/}"
+  name="$(basename "$cell")"
+  [ -f "$cell/summary.json" ] && [ -f "$cell/metrics.csv" ] || continue
+  grep -q '"complete": true' "$cell/summary.json" || continue
+  mkdir -p "$dest/$name"
+  for file in summary.json config.toml eval.json eval-random.json; do
+    [ -f "$cell/$file" ] && cp "$cell/$file" "$dest/$name/$file"
+  done
+  python3 - "$cell/metrics.csv" "$columns" <<'EOF' | gzip -9 -n > "$dest/$name/.metrics.csv.gz.tmp"
+import csv, sys
+rows = csv.reader(open(sys.argv[1], newline=""))
+header = next(rows)
+keep = [header.index(c) for c in sys.argv[2].split(",") if c in header]
+out = csv.writer(sys.stdout, lineterminator="\n")
+out.writerow([header[i] for i in keep])
+for row in rows:
+    out.writerow([row[i] for i in keep])
+EOF
+  mv "$dest/$name/.metrics.csv.gz.tmp" "$dest/$name/metrics.csv.gz"
+  archived=$((archived + 1))
+done
+echo "archived $archived finished cells of $src into $dest"
