@@ -369,6 +369,9 @@ fn cell_state(
         Some(slurm::TaskState::Queued) => return Ok(CellState::Queued),
         None => {}
     }
+    if crate::run_lock::is_held(&dir) {
+        return Ok(CellState::Running);
+    }
     if let Ok(reason) = std::fs::read_to_string(failure_marker(out, cell)) {
         return Ok(CellState::Failed(reason.trim().to_owned()));
     }
@@ -420,6 +423,15 @@ fn run_locally(out: &Path, grid: &Grid, args: &AblateArgs) -> anyhow::Result<boo
     let mut queue = VecDeque::new();
     let mut skipped = 0;
     for cell in grid.cells() {
+        if crate::run_lock::is_held(&out.join(cell.name())) {
+            // Another process trains it (an earlier ablate, a Slurm task): it is left to that.
+            eprintln!(
+                "[{}] is being written by another process; left to it",
+                cell.name()
+            );
+            skipped += 1;
+            continue;
+        }
         match plan(&out.join(cell.name()))? {
             Plan::Complete => {
                 skipped += 1;
@@ -555,7 +567,9 @@ fn plan(dir: &Path) -> anyhow::Result<Plan> {
         return Ok(Plan::Resume);
     }
     if dir.is_dir() {
-        // A run that stopped before its first checkpoint: only its own files are removed.
+        // A run that stopped before its first checkpoint: only its own files are removed, and
+        // only while no writer holds the folder (one that does is named, and nothing goes).
+        let _lock = crate::run_lock::RunLock::acquire(dir)?;
         for file in [CONFIG_FILE, METRICS_FILE, SUMMARY_FILE] {
             let path = dir.join(file);
             if path.is_file() {
@@ -763,6 +777,30 @@ fn print_status(dir: &Path) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cell_whose_folder_a_writer_holds_is_running_and_left_alone() {
+        let out = std::env::temp_dir().join(format!("stride-ablate-lock-{}", std::process::id()));
+        let cell = Cell {
+            motion: "walk".into(),
+            scheme: "full".into(),
+            seed: 0,
+            settings: Vec::new(),
+        };
+        let dir = out.join(cell.name());
+        std::fs::create_dir_all(&dir).unwrap();
+        // A run that has not reached its first checkpoint, written by another process.
+        std::fs::write(dir.join(CONFIG_FILE), "[run]\n").unwrap();
+        let lock = crate::run_lock::RunLock::acquire(&dir).unwrap();
+        assert_eq!(cell_state(&out, &cell, None).unwrap(), CellState::Running);
+        let err = plan(&dir).err().expect("refused").to_string();
+        assert!(err.contains("is being written by another stride"), "{err}");
+        assert!(dir.join(CONFIG_FILE).is_file(), "the writer's files stay");
+        drop(lock);
+        assert!(matches!(plan(&dir).unwrap(), Plan::Start));
+        assert!(!dir.join(CONFIG_FILE).exists());
+        std::fs::remove_dir_all(out).unwrap();
+    }
 
     #[test]
     fn fuzz_grid_records_never_panic_and_name_the_file() {

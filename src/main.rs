@@ -17,6 +17,7 @@ mod plot;
 mod render;
 mod report;
 mod run_dir;
+mod run_lock;
 mod settings;
 mod slurm;
 mod train;

@@ -19,6 +19,7 @@ use crate::motion::resolve_motions;
 use crate::output::{self, write_atomically};
 use crate::plot;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
+use crate::run_lock::{self, RunLock};
 use crate::settings::Assignment;
 
 /// Set by Ctrl-C: the run stops after the current iteration and writes a checkpoint.
@@ -120,6 +121,12 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
         ))
     });
     prepare_new_dir(&dir)?;
+    // Held until training ends: a second writer of this folder is refused.
+    let _lock = RunLock::acquire(&dir)?;
+    if dir.join(CONFIG_FILE).is_file() {
+        // Another writer started and finished a run here while this one checked the folder.
+        return Err(already_a_run(&dir));
+    }
     let setup = Setup::new(config, motion.name.clone(), motion.set, args.quiet)?;
     write_atomically(&dir.join(CONFIG_FILE), setup.config.to_toml().as_bytes())?;
     let trainer = setup.new_trainer()?;
@@ -161,6 +168,9 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
             dir.display()
         )));
     }
+    // Held until training ends; taken before anything is read, so that what is read is no
+    // other writer's half-done work.
+    let _lock = RunLock::acquire(dir)?;
     remove_stray_temporaries(dir)?;
     let mut config = RunConfig::from_run_file(&config_path)?;
     if let Some(threads) = args.threads {
@@ -476,6 +486,16 @@ fn write_summary(
 }
 
 /// A new run directory: created, or an empty folder. Anything else is refused untouched.
+fn already_a_run(dir: &Path) -> anyhow::Error {
+    bad_input(format!(
+        "{} already holds a run; continue it with --resume {} or choose another --out",
+        dir.display(),
+        dir.display()
+    ))
+}
+
+/// Checks that `dir` can take a new run (absent, or empty but for a writer's lock and
+/// temporary files) and creates it. Writes nothing into a folder it refuses.
 fn prepare_new_dir(dir: &Path) -> anyhow::Result<()> {
     if dir.exists() {
         if !dir.is_dir() {
@@ -484,15 +504,20 @@ fn prepare_new_dir(dir: &Path) -> anyhow::Result<()> {
                 dir.display()
             )));
         }
-        if dir.join(CONFIG_FILE).is_file() {
-            return Err(bad_input(format!(
-                "{} already holds a run; continue it with --resume {} or choose another --out",
-                dir.display(),
-                dir.display()
-            )));
+        if run_lock::is_held(dir) {
+            // Says who: another stride is starting or training a run here.
+            return RunLock::acquire(dir).map(drop);
         }
-        let mut entries =
-            std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))?;
+        if dir.join(CONFIG_FILE).is_file() {
+            return Err(already_a_run(dir));
+        }
+        let mut entries = std::fs::read_dir(dir)
+            .with_context(|| format!("cannot list {}", dir.display()))?
+            .filter_map(Result::ok)
+            .filter(|entry| {
+                let name = entry.file_name().to_string_lossy().into_owned();
+                name != run_lock::LOCK_FILE && output::temporary_owner(&name).is_none()
+            });
         if entries.next().is_some() {
             return Err(bad_input(format!(
                 "--out {} exists, is not empty and is not a stride run; refusing to write into it",
@@ -661,7 +686,7 @@ fn describe(budget: Budget) -> String {
 }
 
 /// The current UTC time as `YYYYmmdd-HHMMSS`, for default run names.
-fn utc_stamp() -> String {
+pub(crate) fn utc_stamp() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());

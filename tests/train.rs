@@ -268,6 +268,124 @@ fn a_resumed_run_repeats_the_unbroken_one() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// Two writers started together on one run directory, as new runs and as resumes, many
+/// times: each time exactly one trains, the other is refused naming the holder (or comes after
+/// it and finds nothing to do), and the run's rows are those of a run that had the folder to
+/// itself.
+#[test]
+fn two_writers_of_one_run_directory_never_both_write() {
+    let root = scratch("writers");
+    let base = [
+        "train",
+        "--motion",
+        "jog",
+        "--config",
+        QUICK,
+        "--threads",
+        "1",
+        "--seed",
+        "3",
+    ];
+    let alone = root.join("alone");
+    ok(&shipped_clips_only(
+        &root,
+        &[
+            &base[..],
+            &["--iterations", "40", "--out", alone.to_str().unwrap()],
+        ]
+        .concat(),
+    )
+    .output()
+    .unwrap());
+    let mut locked_out = 0;
+    for round in 0..6 {
+        let dir = root.join(format!("race-{round}"));
+        let dir_s = dir.to_str().unwrap();
+        let start = [&base[..], &["--iterations", "20", "--out", dir_s]].concat();
+        let both: Vec<std::process::Child> = (0..2)
+            .map(|_| {
+                shipped_clips_only(&root, &start)
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let outs: Vec<Output> = both
+            .into_iter()
+            .map(|c| c.wait_with_output().unwrap())
+            .collect();
+        let won: Vec<&Output> = outs.iter().filter(|o| o.status.success()).collect();
+        assert_eq!(
+            won.len(),
+            1,
+            "round {round}: {:?}",
+            outs.iter().map(|o| text(&o.stderr)).collect::<Vec<_>>()
+        );
+        let lost = outs.iter().find(|o| !o.status.success()).unwrap();
+        assert_eq!(lost.status.code(), Some(2));
+        let said = text(&lost.stderr);
+        locked_out += usize::from(said.contains("is being written by another stride"));
+        assert!(
+            said.contains("is being written by another stride (pid ")
+                || said.contains("already holds a run"),
+            "{said}"
+        );
+        // Now two resumes to 6 iterations at once.
+        let resume = [
+            "train",
+            "--resume",
+            dir_s,
+            "--iterations",
+            "40",
+            "--threads",
+            "1",
+        ];
+        let both: Vec<std::process::Child> = (0..2)
+            .map(|_| {
+                shipped_clips_only(&root, &resume)
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let outs: Vec<Output> = both
+            .into_iter()
+            .map(|c| c.wait_with_output().unwrap())
+            .collect();
+        // One trains; the other is refused while it does, or finds the run complete after
+        // (a quick run can end within the moments a refused writer keeps trying).
+        let trained = outs
+            .iter()
+            .filter(|o| text(&o.stderr).contains("resuming"))
+            .count();
+        assert_eq!(
+            trained,
+            1,
+            "round {round}: {:?}",
+            outs.iter().map(|o| text(&o.stderr)).collect::<Vec<_>>()
+        );
+        for o in &outs {
+            let said = text(&o.stderr);
+            let refused =
+                o.status.code() == Some(2) && said.contains("is being written by another stride");
+            let found_complete = o.status.success() && said.contains("is complete (40 iterations)");
+            assert!(
+                refused || found_complete || said.contains("resuming"),
+                "{said}"
+            );
+        }
+        assert_same_rows(&alone, &dir);
+    }
+    // The lock, not the order of events, kept them apart in most rounds.
+    assert!(
+        locked_out >= 6,
+        "refused by the lock {locked_out} times of 12"
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
+
 /// Every column of two runs' `metrics.csv` but the clock readings (wall and CPU seconds,
 /// samples/s), which differ between any two runs, holds the same values.
 fn assert_same_rows(a: &Path, b: &Path) {
