@@ -178,7 +178,11 @@ impl Grid {
                     .iter()
                     .map(|s| format!("{}={}", s.key, s.value))
                     .collect();
-                bad_input(format!("--set {}: {e:#}", given.join(" ")))
+                bad_input(format!(
+                    "--set {}: {}",
+                    given.join(" "),
+                    crate::error::said_once(&e)
+                ))
             })?;
         }
         let mut names = std::collections::BTreeSet::new();
@@ -484,7 +488,7 @@ fn run_locally(out: &Path, grid: &Grid, args: &AblateArgs) -> anyhow::Result<boo
                         break;
                     };
                     if let Err(e) = run_cell(out, grid, &cell, &plan, threads) {
-                        eprintln!("[{}] failed: {e:#}", cell.name());
+                        eprintln!("[{}] failed: {}", cell.name(), crate::error::said_once(&e));
                         if let Ok(mut f) = failed.lock() {
                             f.push(cell.name());
                         }
@@ -595,7 +599,10 @@ fn run_cell(
     let _ = std::fs::remove_file(&marker);
     let result = run_child(out, grid, cell, plan, threads);
     if let Err(e) = &result {
-        let _ = write_atomically(&marker, format!("{e:#}\n").as_bytes());
+        let _ = write_atomically(
+            &marker,
+            format!("{}\n", crate::error::said_once(e)).as_bytes(),
+        );
     }
     result
 }

@@ -40,7 +40,7 @@ fn main() -> ExitCode {
         Ok(Finished::Interrupted) => ExitCode::from(train::INTERRUPTED_EXIT),
         Err(err) if error::is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("stride: {err:#}");
+            eprintln!("stride: {}", error::said_once(&err));
             if err.downcast_ref::<BadInput>().is_some() {
                 ExitCode::from(2)
             } else {

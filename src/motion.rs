@@ -91,7 +91,8 @@ pub fn resolve_motions(name_or_path: &str) -> anyhow::Result<Motions> {
         } else {
             entry.motion.clone()
         };
-        let motion = resolve(&target).map_err(|e| at(format!("{place}: {e:#}")))?;
+        let motion = resolve(&target)
+            .map_err(|e| at(format!("{place}: {}", crate::error::said_once(&e))))?;
         let name = entry.name.clone().unwrap_or(motion.name);
         entries.push((name, Arc::new(motion.clip), entry.weight));
     }

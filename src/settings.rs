@@ -112,9 +112,10 @@ pub fn apply(config: &RunConfig, assignments: &[Assignment]) -> anyhow::Result<R
     for assignment in assignments {
         config = apply_one(&config, assignment).map_err(|e| {
             bad_input(format!(
-                "--set {}={}: {e:#}",
+                "--set {}={}: {}",
                 assignment.key,
-                assignment.value_text()
+                assignment.value_text(),
+                crate::error::said_once(&e)
             ))
         })?;
     }

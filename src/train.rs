@@ -209,7 +209,10 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
 /// Redraws the run's curves.png: a picture, so a failure is reported and training goes on.
 fn redraw_curves(dir: &Path) {
     if let Err(e) = plot::draw(&[dir.to_owned()], &dir.join(plot::CURVES_FILE)) {
-        eprintln!("stride: could not draw the curves: {e:#}");
+        eprintln!(
+            "stride: could not draw the curves: {}",
+            crate::error::said_once(&e)
+        );
     }
 }
 

@@ -5,7 +5,7 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use support::{stride, text};
+use support::{assert_said_once, stride, text};
 
 const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
 
@@ -919,6 +919,114 @@ fn ablate_sweeps_a_key_evaluates_each_cell_and_report_compares_the_values() {
     .unwrap();
     assert_eq!(resumed.status.code(), Some(2));
     assert!(text(&resumed.stderr).contains("--set cannot change it"));
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+/// The errors a user meets, each with its cause said once, outermost first.
+#[test]
+fn every_error_is_said_once() {
+    let root = scratch("said-once");
+    let run = root.join("run");
+    let run_s = run.to_str().unwrap();
+    let bad_clip = root.join("bad.txt");
+    std::fs::write(&bad_clip, "{\"Loop\": \"wrap\", \"Frames\": [[0.1, 1, 2]]}").unwrap();
+    let no_checkpoint = root.join("empty-run");
+    std::fs::create_dir_all(&no_checkpoint).unwrap();
+    let base = [
+        "train",
+        "--motion",
+        "jog",
+        "--config",
+        QUICK,
+        "--iterations",
+        "2",
+    ];
+    ok(
+        &shipped_clips_only(&root, &[&base[..], &["--out", run_s]].concat())
+            .output()
+            .unwrap(),
+    );
+    let corrupt = root.join("corrupt");
+    ok(&shipped_clips_only(
+        &root,
+        &[&base[..], &["--out", corrupt.to_str().unwrap()]].concat(),
+    )
+    .output()
+    .unwrap());
+    std::fs::write(corrupt.join("checkpoint.ckpt"), b"not a checkpoint at all").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["train".into(), "--config".into(), "/no/such.toml".into()],
+            "/no/such.toml",
+        ),
+        (
+            vec!["train".into(), "--set".into(), "balancer.bta=1".into()],
+            "unknown field `bta`",
+        ),
+        (
+            vec!["train".into(), "--resume".into(), "/no/such/run".into()],
+            "/no/such/run",
+        ),
+        (
+            vec!["eval".into(), no_checkpoint.to_str().unwrap().into()],
+            "is not a stride run",
+        ),
+        (
+            vec![
+                "train".into(),
+                "--resume".into(),
+                corrupt.to_str().unwrap().into(),
+            ],
+            "checkpoint.ckpt",
+        ),
+        (
+            vec![
+                "train".into(),
+                "--motion".into(),
+                bad_clip.to_str().unwrap().into(),
+                "--config".into(),
+                QUICK.into(),
+            ],
+            "bad.txt",
+        ),
+        (
+            vec![
+                "ablate".into(),
+                "--set".into(),
+                "balancer.beta=2".into(),
+                "--out".into(),
+                root.join("g").to_str().unwrap().into(),
+            ],
+            "balancer.beta",
+        ),
+    ];
+    for (args, expected) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = shipped_clips_only(&root, &args).output().unwrap();
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let said = text(&out.stderr);
+        assert!(said.contains(expected), "{args:?}: {said}");
+        assert_said_once(&said);
+    }
+    // A full disk, as a file-size limit makes it (the signal ignored, so writes fail instead):
+    // the checkpoint cannot be written, and the file and the cause are each said once.
+    let limited = root.join("limited");
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 200; exec {} train --motion jog --config {QUICK} --iterations 2 --quiet --out {}",
+        env!("CARGO_BIN_EXE_stride"),
+        limited.display()
+    );
+    let out = std::process::Command::new("sh")
+        .args(["-c", &script])
+        .env_remove("STRIDE_MOTION_PATH")
+        .env("STRIDE_OFFLINE", "1")
+        .env("STRIDE_CACHE_DIR", root.join("no-cache"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let said = text(&out.stderr);
+    assert!(said.contains("checkpoint.ckpt: File too large"), "{said}");
+    assert_said_once(&said);
     std::fs::remove_dir_all(root).unwrap();
 }
 

@@ -30,3 +30,20 @@ pub fn stride(args: &[&str]) -> Option<Output> {
 pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
+
+/// Asserts that no line of `stderr` that stride printed as an error says a clause twice: the
+/// `: `-separated parts of a message, outermost first, are each said once.
+pub fn assert_said_once(stderr: &str) {
+    for line in stderr.lines() {
+        let Some(message) = line.strip_prefix("stride: ") else {
+            continue;
+        };
+        let clauses: Vec<&str> = message.split(": ").map(str::trim).collect();
+        for (i, clause) in clauses.iter().enumerate() {
+            assert!(
+                clause.len() < 4 || !clauses[i + 1..].contains(clause),
+                "`{clause}` is said twice in: {line}"
+            );
+        }
+    }
+}
