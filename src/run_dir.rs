@@ -35,6 +35,10 @@ pub struct RunSummary {
     /// The last log's metrics, by column name.
     #[serde(default)]
     pub final_metrics: BTreeMap<String, f64>,
+    /// Why training stopped before its budget, when it could not go on (the networks
+    /// diverged, the environment returned a non-finite value).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<String>,
 }
 
 impl RunSummary {

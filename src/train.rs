@@ -150,7 +150,6 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         (args.scheme.is_some(), "--scheme"),
         (args.seed.is_some(), "--seed"),
         (args.out.is_some(), "--out"),
-        (!args.set.is_empty(), "--set"),
         (args.overrides != Default::default(), "the balancing flags"),
     ] {
         if given {
@@ -176,10 +175,39 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
     if let Some(threads) = args.threads {
         config.run.threads = threads;
     }
+    let assignments = args
+        .set
+        .iter()
+        .map(|text| Assignment::parse(text))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if let Some(other) = assignments
+        .iter()
+        .find(|a| !RESUMABLE_KEYS.contains(&a.key.as_str()))
+    {
+        return Err(bad_input(format!(
+            "--resume continues {} as it was configured; --set {} cannot change it (a resumed \
+             run can take new learning rates only: {})",
+            dir.display(),
+            other.key,
+            RESUMABLE_KEYS.join(", ")
+        )));
+    }
+    let rates_changed = !assignments.is_empty();
+    let config = crate::settings::apply(&config, &assignments)?;
     let motion = resolve_motions(&config.run.motion)?;
     let setup = Setup::new(config, motion.name.clone(), motion.set, args.quiet)?;
     let mut trainer = Trainer::load_checkpoint(&checkpoint, setup.task(false)?)
         .map_err(|e| bad_input(e.to_string()))?;
+    if rates_changed {
+        let train = &setup.config.train;
+        trainer
+            .set_learning_rates(train.actor_lr, train.critic_lr, train.disc_lr)
+            .map_err(|e| bad_input(format!("--set: {e}")))?;
+        // The run's record says what it trains with from here on.
+        let mut updated = setup.config.clone();
+        updated.train.budget = trainer.config().budget;
+        write_atomically(&config_path, updated.to_toml().as_bytes())?;
+    }
     if let Some(budget) = args.budget()? {
         trainer
             .set_budget(budget)
@@ -361,6 +389,10 @@ impl Setup {
         let mut writer = CheckpointWriter::default();
         let (log_every, checkpoint_every) =
             (self.config.run.log_every, self.config.run.checkpoint_every);
+        // The iteration of the last checkpoint on disk (a resumed run starts from one), and of
+        // the one being written.
+        let mut saved = checkpoint.is_file().then(|| trainer.iterations_done());
+        let mut being_written = None;
         let trained = on_global_pool(|| {
             trainer.train(|trainer, m| {
                 let iteration = trainer.iterations_done();
@@ -389,6 +421,9 @@ impl Setup {
                         failure = Some(e.into());
                         return false;
                     }
+                    // The one before it is on disk: `start` waited for it.
+                    saved = being_written.or(saved);
+                    being_written = Some(iteration);
                     redraw_curves(dir);
                 }
                 !INTERRUPTED.load(Ordering::SeqCst)
@@ -396,7 +431,13 @@ impl Setup {
         });
         // The last periodic checkpoint is on disk before anything else happens.
         let written = writer.finish();
-        trained.context("training")?;
+        if written.is_ok() {
+            saved = being_written.or(saved);
+        }
+        if let Err(e) = trained {
+            progress.finish();
+            return Err(self.stopped(&trainer, dir, metrics.last.clone(), &e, saved));
+        }
         progress.finish();
         if let Some(e) = failure {
             return Err(e);
@@ -425,6 +466,54 @@ impl Setup {
             );
             Ok(Outcome::Interrupted)
         }
+    }
+}
+
+impl Setup {
+    /// Training stopped on `error` (the networks diverged, or the environment returned a
+    /// non-finite value): nothing of the trainer's state is saved, `summary.json` says why,
+    /// and the error says which checkpoint is left and what to try.
+    fn stopped(
+        &self,
+        trainer: &Trainer<HumanoidTask>,
+        dir: &Path,
+        last: Option<Vec<(String, f64)>>,
+        error: &amp::TrainError,
+        saved: Option<u64>,
+    ) -> anyhow::Error {
+        let mut summary = summary_of(self, trainer, last, false);
+        summary.stopped = Some(error.to_string());
+        if let Err(e) = summary.write(dir) {
+            eprintln!("stride: {}", crate::error::said_once(&e));
+        }
+        let checkpoint = dir.join(CHECKPOINT_FILE);
+        let kept = match saved {
+            Some(iteration) => format!(
+                "{} is the last good checkpoint (iteration {iteration}); nothing after it was saved",
+                checkpoint.display()
+            ),
+            None => format!(
+                "No checkpoint was written before it (the first comes at iteration {})",
+                self.config.run.checkpoint_every
+            ),
+        };
+        let hint = match (error, saved) {
+            (amp::TrainError::Diverged { .. } | amp::TrainError::NonFinite { .. }, Some(_)) => {
+                format!(
+                    ". Continue from it with lower learning rates: stride train --resume {} \
+                     --set train.actor_lr=… (also train.critic_lr, train.disc_lr), or start \
+                     again with a lower train.max_grad_norm",
+                    dir.display()
+                )
+            }
+            (amp::TrainError::Diverged { .. } | amp::TrainError::NonFinite { .. }, None) => {
+                ". Start again with lower learning rates (--set train.actor_lr=…, \
+                 train.critic_lr, train.disc_lr) or a lower train.max_grad_norm"
+                    .to_owned()
+            }
+            _ => String::new(),
+        };
+        anyhow::anyhow!("{error}. {kept}{hint}")
     }
 }
 
@@ -467,6 +556,15 @@ fn write_summary(
     last: Option<Vec<(String, f64)>>,
     complete: bool,
 ) -> anyhow::Result<()> {
+    summary_of(setup, trainer, last, complete).write(dir)
+}
+
+fn summary_of(
+    setup: &Setup,
+    trainer: &Trainer<HumanoidTask>,
+    last: Option<Vec<(String, f64)>>,
+    complete: bool,
+) -> RunSummary {
     RunSummary {
         motion: setup.motion.clone(),
         scheme: setup.config.run.scheme.name().to_owned(),
@@ -484,11 +582,14 @@ fn write_summary(
             .into_iter()
             .filter(|(_, v)| v.is_finite())
             .collect(),
+        stopped: None,
     }
-    .write(dir)
 }
 
-/// A new run directory: created, or an empty folder. Anything else is refused untouched.
+/// The keys `--set` may change on `--resume`: the learning rates, which a run that diverged
+/// needs lowered to go on from its last good checkpoint.
+const RESUMABLE_KEYS: [&str; 3] = ["train.actor_lr", "train.critic_lr", "train.disc_lr"];
+
 fn already_a_run(dir: &Path) -> anyhow::Error {
     bad_input(format!(
         "{} already holds a run; continue it with --resume {} or choose another --out",

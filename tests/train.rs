@@ -918,7 +918,96 @@ fn ablate_sweeps_a_key_evaluates_each_cell_and_report_compares_the_values() {
     ])
     .unwrap();
     assert_eq!(resumed.status.code(), Some(2));
-    assert!(text(&resumed.stderr).contains("--set cannot change it"));
+    assert!(
+        text(&resumed.stderr).contains("--set train.epochs cannot change it"),
+        "{}",
+        text(&resumed.stderr)
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+/// A run whose networks diverge stops before anything non-finite is saved: the last good
+/// checkpoint stays, `summary.json` says why, and with sane learning rates the run goes on.
+#[test]
+fn a_diverging_run_stops_with_its_last_good_checkpoint() {
+    let root = scratch("diverge");
+    let run = root.join("run");
+    let run_s = run.to_str().unwrap();
+    let base = [
+        "train",
+        "--motion",
+        "jog",
+        "--config",
+        QUICK,
+        "--threads",
+        "1",
+    ];
+    ok(&shipped_clips_only(
+        &root,
+        &[&base[..], &["--iterations", "4", "--out", run_s]].concat(),
+    )
+    .output()
+    .unwrap());
+    let good = std::fs::read(run.join("checkpoint.ckpt")).unwrap();
+    let sane = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    let rates = |lr: &str| {
+        ["actor_lr", "critic_lr", "disc_lr"]
+            .map(|key| format!("train.{key}={lr}"))
+            .into_iter()
+            .flat_map(|set| ["--set".to_owned(), set])
+            .collect::<Vec<String>>()
+    };
+    let resume = |extra: &[String]| {
+        let mut args: Vec<String> = ["train", "--resume", run_s, "--iterations", "8"]
+            .map(str::to_owned)
+            .to_vec();
+        args.extend_from_slice(extra);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        shipped_clips_only(&root, &args).output().unwrap()
+    };
+    // Learning rates a million times too high: the first update from the checkpoint diverges.
+    let out = resume(&rates("1e6"));
+    assert_eq!(out.status.code(), Some(1));
+    let said = text(&out.stderr);
+    assert!(
+        said.contains("training diverged at iteration 5: the "),
+        "{said}"
+    );
+    assert!(said.contains("is not finite"), "{said}");
+    assert!(
+        said.contains("checkpoint.ckpt is the last good checkpoint (iteration 4)"),
+        "{said}"
+    );
+    assert!(said.contains("--set train.actor_lr="), "{said}");
+    assert_said_once(&said);
+    assert_eq!(std::fs::read(run.join("checkpoint.ckpt")).unwrap(), good);
+    let stopped = summary(&run);
+    assert_eq!(stopped["complete"].as_bool(), Some(false));
+    assert!(
+        stopped["stopped"].as_str().unwrap().contains("diverged"),
+        "{stopped}"
+    );
+    // Only the learning rates can change on a resume.
+    let out = resume(&["--set".into(), "train.epochs=3".into()]);
+    assert_eq!(out.status.code(), Some(2));
+    // With sane rates (the policy's own for all three) it goes on from iteration 4.
+    let table: toml::Table = toml::from_str(&sane).unwrap();
+    let own = table["train"]["actor_lr"].as_float().unwrap().to_string();
+    let out = resume(&rates(&own));
+    ok(&out);
+    assert!(
+        text(&out.stderr).contains("resuming"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(summary(&run)["complete"].as_bool(), Some(true));
+    assert_eq!(column(&run, "iteration").len(), 8);
+    let record: toml::Table =
+        toml::from_str(&std::fs::read_to_string(run.join("config.toml")).unwrap()).unwrap();
+    assert_eq!(
+        record["train"]["disc_lr"].as_float().unwrap().to_string(),
+        own
+    );
     std::fs::remove_dir_all(root).unwrap();
 }
 

@@ -35,6 +35,9 @@ pub struct Adam {
     epsilon: f32,
     /// One entry per float parameter, in visiting order; grown on the first step.
     moments: Vec<Moments>,
+    /// Whether a step since the last [`Adam::take_non_finite`] left a parameter NaN or
+    /// infinite (read in the update's own pass, so it costs nothing extra).
+    non_finite: bool,
 }
 
 /// The per-step constants of the update, as burn computes them.
@@ -64,6 +67,7 @@ impl StepConstants {
 /// One Adam step of `param` in place; `first_step` starts the moments from the gradient
 /// (burn's first step is not the general one applied to zero moments: `0 + x` loses the sign
 /// of a negative zero).
+/// Returns whether every updated value is finite.
 fn update(
     param: &mut [f32],
     grad: &[f32],
@@ -71,9 +75,10 @@ fn update(
     second: &mut [f32],
     k: StepConstants,
     first_step: bool,
-) {
+) -> bool {
     let (f1, f2) = (1.0 - BETA_1, 1.0 - BETA_2);
     let moments = first.iter_mut().zip(second.iter_mut());
+    let mut finite = true;
     for ((p, &g), (m, v)) in param.iter_mut().zip(grad).zip(moments) {
         let g = g * k.grad_scale;
         if first_step {
@@ -85,7 +90,9 @@ fn update(
         }
         let delta = *m * k.combined_factor / (v.sqrt() + k.epsilon);
         *p -= delta * k.lr;
+        finite &= p.is_finite();
     }
+    finite
 }
 
 /// Steps every parameter that has a gradient, advancing a slot per float parameter.
@@ -136,7 +143,7 @@ impl ModuleMapper for Step<'_> {
         );
         state.steps += 1;
         let k = StepConstants::at(state.steps, self.lr, self.grad_scale, self.adam.epsilon);
-        update(
+        let finite = update(
             values,
             grad,
             &mut state.first,
@@ -144,6 +151,7 @@ impl ModuleMapper for Step<'_> {
             k,
             first_step,
         );
+        self.adam.non_finite |= !finite;
         let mut tensor = Tensor::from_data(data, &device);
         if require_grad {
             tensor = tensor.require_grad();
@@ -167,7 +175,13 @@ impl Adam {
         Self {
             epsilon,
             moments: Vec::new(),
+            non_finite: false,
         }
+    }
+
+    /// Whether a step since the last call left a parameter NaN or infinite; clears it.
+    pub fn take_non_finite(&mut self) -> bool {
+        std::mem::take(&mut self.non_finite)
     }
 
     /// One step of `module` on `grads` (every gradient multiplied by `grad_scale` first, the
@@ -260,6 +274,10 @@ impl Adam {
         if !rest.is_empty() {
             return Err(format!("{} bytes after the optimiser state", rest.len()));
         }
-        Ok(Self { epsilon, moments })
+        Ok(Self {
+            epsilon,
+            moments,
+            non_finite: false,
+        })
     }
 }

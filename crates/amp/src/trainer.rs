@@ -45,6 +45,15 @@ pub enum TrainError {
         env: usize,
         value: f32,
     },
+    /// An update left a loss, a gradient norm or a parameter NaN or infinite: the networks
+    /// diverged. The trainer is not to be checkpointed or trained further after it; the last
+    /// checkpoint taken before it holds finite networks.
+    #[error("training diverged at iteration {iteration}: the {network}'s {quantity} is not finite")]
+    Diverged {
+        iteration: u64,
+        network: &'static str,
+        quantity: &'static str,
+    },
 }
 
 /// The sizes of the environment a trainer was built for.
@@ -292,6 +301,30 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
     pub fn set_budget(&mut self, budget: Budget) -> Result<(), ConfigError> {
         let config = TrainConfig {
             budget,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// Changes the Adam learning rates (the policy's, the value function's and the
+    /// discriminator's) from the next update on: what a run resumed from its last good
+    /// checkpoint after diverging needs. The optimisers' moments are kept.
+    ///
+    /// # Errors
+    ///
+    /// A rate that is not finite and positive (naming the field).
+    pub fn set_learning_rates(
+        &mut self,
+        actor_lr: f64,
+        critic_lr: f64,
+        disc_lr: f64,
+    ) -> Result<(), ConfigError> {
+        let config = TrainConfig {
+            actor_lr,
+            critic_lr,
+            disc_lr,
             ..self.config.clone()
         };
         config.validate()?;
@@ -559,6 +592,40 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             },
         );
         let (disc_stats, time_disc) = disc_side?;
+        let diverged = |network, quantity| TrainError::Diverged {
+            iteration: self.progress.iteration + 1,
+            network,
+            quantity,
+        };
+        for (network, quantity, value) in [
+            (
+                "policy",
+                "loss",
+                ppo_stats.policy_loss + ppo_stats.action_bound_loss,
+            ),
+            ("policy", "gradient norm", ppo_stats.actor_grad_norm),
+            ("value function", "loss", ppo_stats.value_loss),
+            (
+                "value function",
+                "gradient norm",
+                ppo_stats.critic_grad_norm,
+            ),
+            ("discriminator", "loss", disc_stats.loss),
+            ("discriminator", "gradient norm", disc_stats.grad_norm),
+        ] {
+            if !value.is_finite() {
+                return Err(diverged(network, quantity));
+            }
+        }
+        for (network, optim) in [
+            ("policy", &mut *actor_optim),
+            ("value function", &mut *critic_optim),
+            ("discriminator", &mut *disc_optim),
+        ] {
+            if optim.take_non_finite() {
+                return Err(diverged(network, "parameters"));
+            }
+        }
         let time_update = t.elapsed().as_secs_f64();
         let cpu_update = process_cpu_seconds() - cpu;
 

@@ -122,6 +122,8 @@ fn a_bad_configuration_names_its_field() {
 struct Exploding {
     inner: PointMass,
     steps: usize,
+    /// The step whose task reward of environment 2 is NaN.
+    at: usize,
 }
 
 impl VecEnv for Exploding {
@@ -146,7 +148,7 @@ impl VecEnv for Exploding {
     fn step(&mut self, actions: &[f32], out: &mut StepBuffers) -> Result<(), EnvError> {
         self.inner.step(actions, out)?;
         self.steps += 1;
-        if self.steps == 5 {
+        if self.steps == self.at {
             out.task_reward[2] = f32::NAN;
         }
         Ok(())
@@ -166,16 +168,72 @@ impl ReferenceMotion for Exploding {
 
 #[test]
 fn a_non_finite_environment_value_stops_training_with_an_error() {
+    // Step 13 is in the second iteration (8 steps an iteration).
     let env = Exploding {
         inner: PointMass::new(4, 20, 1),
         steps: 0,
+        at: 13,
     };
-    let mut trainer = Trainer::new(tiny(Budget::Iterations(2)), env, 1).unwrap();
+    let mut trainer = Trainer::new(tiny(Budget::Iterations(3)), env, 1).unwrap();
+    trainer.iteration().unwrap();
+    let dir = std::env::temp_dir().join(format!("amp-exploding-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let checkpoint = dir.join("last-good.ckpt");
+    trainer.save_checkpoint(&checkpoint).unwrap();
     match trainer.iteration() {
         Err(TrainError::NonFinite { what, env, .. }) => {
             assert_eq!(what, "task reward");
             assert_eq!(env, 2);
         }
         other => panic!("{other:?}"),
+    }
+    // The checkpoint taken before it loads and trains on.
+    let mut resumed = Trainer::load_checkpoint(&checkpoint, PointMass::new(4, 20, 1)).unwrap();
+    assert_eq!(resumed.iterations_done(), 1);
+    let m = resumed.iteration().unwrap();
+    assert!(m.policy_loss.is_finite() && m.disc_loss.is_finite());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_diverging_update_stops_training_naming_the_network_and_the_quantity() {
+    for (lr, network) in [
+        ("actor", "policy"),
+        ("critic", "value function"),
+        ("disc", "discriminator"),
+    ] {
+        let mut config = tiny(Budget::Iterations(3));
+        match lr {
+            "actor" => config.actor_lr = 1e30,
+            "critic" => config.critic_lr = 1e30,
+            _ => config.disc_lr = 1e30,
+        }
+        let mut trainer = Trainer::new(config, PointMass::new(4, 20, 1), 1).unwrap();
+        let mut stopped = None;
+        for _ in 0..3 {
+            match trainer.iteration() {
+                Ok(m) => {
+                    // Nothing non-finite ever reaches the metrics (or a checkpoint).
+                    for v in [m.policy_loss, m.value_loss, m.disc_loss, m.actor_grad_norm] {
+                        assert!(v.is_finite(), "{lr}: {m:?}");
+                    }
+                }
+                Err(e) => {
+                    stopped = Some(e);
+                    break;
+                }
+            }
+        }
+        match stopped {
+            Some(TrainError::Diverged {
+                network: n,
+                iteration,
+                quantity,
+            }) => {
+                assert_eq!(n, network, "{lr}: {quantity}");
+                assert!(iteration <= 2, "{lr}: iteration {iteration}");
+            }
+            other => panic!("{lr}: {other:?}"),
+        }
     }
 }
