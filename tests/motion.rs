@@ -334,3 +334,58 @@ fn a_bad_dataset_names_the_entry_and_exits_2() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A package index that serves another file as `pybullet==3.2.7` (a wheel of that name and
+/// version, with one clip in it): stride refuses it by its sha256 with exit 2, and writes
+/// nothing to the cache.
+#[test]
+fn a_wheel_that_is_not_the_one_stride_accepts_is_refused() {
+    use std::io::Write;
+    let root = std::env::temp_dir().join(format!("stride-tampered-{}", std::process::id()));
+    let links = root.join("links");
+    std::fs::create_dir_all(&links).unwrap();
+    let wheel =
+        links.join("pybullet-3.2.7-cp311-cp311-manylinux_2_17_x86_64.manylinux2014_x86_64.whl");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&wheel).unwrap());
+    let options = zip::write::SimpleFileOptions::default();
+    let clip = include_bytes!("../assets/motions/humanoid3d_jog.txt");
+    for (name, bytes) in [
+        ("pybullet_data/data/motions/humanoid3d_walk.txt", &clip[..]),
+        (
+            "pybullet-3.2.7.dist-info/METADATA",
+            b"Metadata-Version: 2.1\nName: pybullet\nVersion: 3.2.7\n",
+        ),
+        (
+            "pybullet-3.2.7.dist-info/WHEEL",
+            b"Wheel-Version: 1.0\nGenerator: stride-test\nRoot-Is-Purelib: false\nTag: cp311-cp311-manylinux_2_17_x86_64\n",
+        ),
+        ("pybullet-3.2.7.dist-info/RECORD", b""),
+    ] {
+        zip.start_file(name, options).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+    let cache = root.join("cache");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_stride"))
+        .args(["motion", "info", "walk"])
+        .env_remove("STRIDE_MOTION_PATH")
+        .env_remove("STRIDE_OFFLINE")
+        .env("STRIDE_CACHE_DIR", &cache)
+        .env("PIP_FIND_LINKS", &links)
+        .env("PIP_NO_INDEX", "1")
+        .output()
+        .unwrap();
+    let said = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("has sha256 ")
+            && said.contains(
+                "expected 5d858abf7c12a21ef3ed351cf81dac1b5e486ec25c9ab59bfc84beb89034edff"
+            )
+            && said.contains("nothing was taken from it"),
+        "{said}"
+    );
+    let cached = std::fs::read_dir(cache.join("motions")).map_or(0, |d| d.count());
+    assert_eq!(cached, 0, "nothing reaches the cache");
+    std::fs::remove_dir_all(root).unwrap();
+}

@@ -150,12 +150,20 @@ fn ensure_library(lib_dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn wheel_platform() -> Result<&'static str, String> {
+/// The wheel's platform tag and the sha256 of the one wheel stride accepts for it (PyPI's
+/// `mujoco-3.17.0-cp311-cp311-manylinux_2_27_<arch>.manylinux_2_28_<arch>.whl`).
+fn wheel_platform() -> Result<(&'static str, &'static str), String> {
     let os = env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
     let arch = env::var("CARGO_CFG_TARGET_ARCH").unwrap_or_default();
     match (os.as_str(), arch.as_str()) {
-        ("linux", "x86_64") => Ok("manylinux_2_28_x86_64"),
-        ("linux", "aarch64") => Ok("manylinux_2_28_aarch64"),
+        ("linux", "x86_64") => Ok((
+            "manylinux_2_28_x86_64",
+            "d66928d86a2d1b601bbaa4dc11db50214d17d5301bb8afd84721313b67ff0874",
+        )),
+        ("linux", "aarch64") => Ok((
+            "manylinux_2_28_aarch64",
+            "91a70ed9979c383ff1f5c03f25cc2e1280a8254c1a8e558d5dd7f4184f01efc9",
+        )),
         _ => Err(format!(
             "fetching MuJoCo {MUJOCO_VERSION} from PyPI is only set up for Linux on x86_64 and \
              aarch64, not {os}/{arch}.\n       Install MuJoCo {MUJOCO_VERSION} and set \
@@ -165,7 +173,7 @@ fn wheel_platform() -> Result<&'static str, String> {
 }
 
 fn download_and_extract(download_dir: &Path, lib_dir: &Path) -> Result<(), String> {
-    let platform = wheel_platform()?;
+    let (platform, sha256) = wheel_platform()?;
     let python = wheel::find_python().map_err(|e| {
         format!(
             "MuJoCo {MUJOCO_VERSION} is needed and is fetched from PyPI with `python3 -m pip`, \
@@ -187,6 +195,7 @@ fn download_and_extract(download_dir: &Path, lib_dir: &Path) -> Result<(), Strin
              absolute path of the directory that holds libmujoco.so."
         )
     })?;
+    wheel::verify_sha256(&wheel, sha256)?;
     let written = wheel::extract_members(&wheel, lib_dir, |name| {
         (name == WHEEL_MEMBER).then(|| LIB_FILE.to_string())
     })?;

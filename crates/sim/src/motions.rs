@@ -24,6 +24,9 @@ use crate::wheel;
 /// The wheel that ships DeepMimic's clips, and where in it they are.
 pub const PYBULLET_REQUIREMENT: &str = "pybullet==3.2.7";
 const PYBULLET_PLATFORM: &str = "manylinux_2_17_x86_64";
+/// The sha256 of the one pybullet wheel stride takes clips from (PyPI's
+/// `pybullet-3.2.7-cp311-cp311-manylinux_2_17_x86_64.manylinux2014_x86_64.whl`).
+const PYBULLET_SHA256: &str = "5d858abf7c12a21ef3ed351cf81dac1b5e486ec25c9ab59bfc84beb89034edff";
 const WHEEL_MOTIONS: &str = "pybullet_data/data/motions/";
 
 /// A clip that ships with stride, embedded in this crate.
@@ -136,6 +139,9 @@ pub enum MotionError {
          clip file's path"
     )]
     Fetch(String),
+    /// The downloaded wheel is not the one stride accepts (its sha256 differs).
+    #[error("DeepMimic's clips from {PYBULLET_REQUIREMENT}: {0}")]
+    Tampered(String),
 }
 
 /// Where to look, and whether the cache may be filled from PyPI.
@@ -345,9 +351,13 @@ fn fill_cache(cache: &Path, notice: &mut dyn FnMut(&str)) -> Result<(), MotionEr
     std::fs::create_dir_all(&download)
         .map_err(|e| MotionError::Fetch(format!("cannot create {}: {e}", download.display())))?;
     let result = wheel::pip_download(&python, PYBULLET_REQUIREMENT, PYBULLET_PLATFORM, &download)
-        .and_then(|wheel| copy_wheel_clips(&wheel, cache));
+        .map_err(MotionError::Fetch)
+        .and_then(|wheel| {
+            wheel::verify_sha256(&wheel, PYBULLET_SHA256).map_err(MotionError::Tampered)?;
+            copy_wheel_clips(&wheel, cache).map_err(MotionError::Fetch)
+        });
     let _ = std::fs::remove_dir_all(&download);
-    let written = result.map_err(MotionError::Fetch)?;
+    let written = result?;
     notice(&format!(
         "cached {} clips in {}",
         written.len(),

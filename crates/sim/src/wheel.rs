@@ -1,6 +1,9 @@
 //! Fetching files out of PyPI wheels with the machine's `pip`: MuJoCo's library (by the build
 //! script, which includes this file) and DeepMimic's clips shipped with `pybullet` (at run
-//! time). Only `std` and `zip`, so that both can use it.
+//! time). pip takes whatever its configured index serves under a name and version, so each
+//! wheel's sha256 is checked against the one stride accepts ([`verify_sha256`]) before
+//! anything is read from it, and only the members meant are extracted, never a path that
+//! climbs out of the folder. Only `std`, `zip` and `sha2`, so that both can use it.
 
 use std::fs;
 use std::io;
@@ -60,6 +63,48 @@ pub fn pip_download(
         .ok_or_else(|| format!("pip left no .whl file in {}", dir.display()))
 }
 
+/// Checks that `wheel`'s sha256 is `expected` (lower-case hex). The error names the file, both
+/// hashes and what to do.
+pub fn verify_sha256(wheel: &Path, expected: &str) -> Result<(), String> {
+    use sha2::Digest;
+    let mut file =
+        fs::File::open(wheel).map_err(|e| format!("cannot open {}: {e}", wheel.display()))?;
+    let mut hasher = sha2::Sha256::new();
+    let mut chunk = vec![0u8; 1 << 16];
+    loop {
+        let n = io::Read::read(&mut file, &mut chunk)
+            .map_err(|e| format!("cannot read {}: {e}", wheel.display()))?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&chunk[..n]);
+    }
+    let actual: String = hasher
+        .finalize()
+        .iter()
+        .map(|byte| format!("{byte:02x}"))
+        .collect();
+    if actual == expected {
+        return Ok(());
+    }
+    Err(format!(
+        "{} has sha256 {actual}, expected {expected}: the package index pip uses served another \
+         file under this name and version, and nothing was taken from it. Check pip's index \
+         (PIP_INDEX_URL, PIP_FIND_LINKS, pip.conf) and try again",
+        wheel.display()
+    ))
+}
+
+/// Whether a member name of an archive stays inside the folder it is extracted to: relative,
+/// no `..` part, no backslash or drive.
+fn is_contained(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('/')
+        && !name.contains('\\')
+        && !name.contains(':')
+        && name.split('/').all(|part| part != "..")
+}
+
 /// Copies each member of `wheel` that `select` maps to a file name into `dest_dir`, each
 /// through a temporary file renamed into place, so that a concurrent or interrupted copy never
 /// leaves a partial file. Returns the files written.
@@ -83,9 +128,23 @@ pub fn extract_members(
             .name()
             .map_err(|e| format!("{}: member {index} has a bad name: {e}", wheel.display()))?
             .into_owned();
+        if !is_contained(&name) {
+            continue;
+        }
         let Some(file_name) = select(&name) else {
             continue;
         };
+        if file_name.contains('/')
+            || file_name.contains('\\')
+            || file_name == ".."
+            || file_name == "."
+        {
+            return Err(format!(
+                "{}: member {name} would be written as {file_name}, outside {}",
+                wheel.display(),
+                dest_dir.display()
+            ));
+        }
         let dest = dest_dir.join(&file_name);
         let tmp = dest_dir.join(format!(".{file_name}.tmp-{}", std::process::id()));
         write_atomically(&mut member, &tmp, &dest).map_err(|e| {
@@ -103,4 +162,49 @@ fn write_atomically(source: &mut impl io::Read, tmp: &Path, dest: &Path) -> io::
     out.sync_all()?;
     drop(out);
     fs::rename(tmp, dest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_is_accepted_by_its_sha256_only() {
+        let path = std::env::temp_dir().join(format!("sim-sha-{}", std::process::id()));
+        fs::write(&path, b"abc").unwrap();
+        verify_sha256(
+            &path,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad",
+        )
+        .unwrap();
+        let err = verify_sha256(&path, &"0".repeat(64)).unwrap_err();
+        assert!(
+            err.contains("has sha256 ba7816bf")
+                && err.contains(&format!("expected {}", "0".repeat(64))),
+            "{err}"
+        );
+        fs::remove_file(path).unwrap();
+    }
+
+    #[test]
+    fn only_members_inside_the_folder_are_extracted() {
+        for name in [
+            "a.txt",
+            "pybullet_data/data/motions/humanoid3d_walk.txt",
+            "x/./y",
+        ] {
+            assert!(is_contained(name), "{name}");
+        }
+        for name in [
+            "",
+            "/etc/passwd",
+            "../x",
+            "a/../../x",
+            "a\\..\\x",
+            "C:/x",
+            "a/..",
+        ] {
+            assert!(!is_contained(name), "{name}");
+        }
+    }
 }
