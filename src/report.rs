@@ -34,7 +34,8 @@ use crate::run_dir::{CONFIG_FILE, METRICS_FILE, Metrics, RunSummary};
 pub const FINAL_LOGS: usize = 10;
 /// The metrics column of Figure 1's training-loss panel.
 pub const LOSS_COLUMN: &str = "disc_loss";
-/// The motion whose loss curves Figure 1 shows.
+/// The motion whose loss curves Figure 1 shows, as the paper's does; a report without it
+/// shows its first motion's.
 const LOSS_MOTION: &str = "run";
 
 /// A swept key's value in a run, where it is not the value the run would have without it.
@@ -1128,7 +1129,8 @@ where
     Ok(())
 }
 
-/// (a) Training-loss curves on `run`, one line per scheme (mean over seeds at each log).
+/// (a) Training-loss curves on `run` (else the first motion), one line per scheme (mean over
+/// seeds at each log).
 fn draw_loss_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     runs: &[RunResult],
@@ -1137,7 +1139,15 @@ where
     DB::ErrorType: 'static,
 {
     let mut curves: BTreeMap<(usize, String), BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
-    for r in runs.iter().filter(|r| r.motion == LOSS_MOTION) {
+    let motion = if runs.iter().any(|r| r.motion == LOSS_MOTION) {
+        LOSS_MOTION.to_owned()
+    } else {
+        runs.iter()
+            .map(|r| r.motion.clone())
+            .min_by_key(|m| (motion_rank(m), m.clone()))
+            .unwrap_or_else(|| LOSS_MOTION.to_owned())
+    };
+    for r in runs.iter().filter(|r| r.motion == motion) {
         let curve = curves
             .entry((scheme_rank(&r.scheme), r.scheme.clone()))
             .or_default();
@@ -1166,10 +1176,7 @@ where
         (0.0, 1.0)
     };
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!("(a) {LOSS_COLUMN} on {LOSS_MOTION}"),
-            ("sans-serif", 22),
-        )
+        .caption(format!("(a) {LOSS_COLUMN} on {motion}"), ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(56)
