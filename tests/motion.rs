@@ -389,3 +389,28 @@ fn a_wheel_that_is_not_the_one_stride_accepts_is_refused() {
     assert_eq!(cached, 0, "nothing reaches the cache");
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// A `stride` copied out of `target/`, as `cargo install` puts one in `~/.cargo/bin`, finds
+/// MuJoCo through its absolute run path to the user cache (no loader path of cargo's helps it).
+#[test]
+fn a_copied_binary_finds_mujoco() {
+    let dir = std::env::temp_dir().join(format!("stride-copied-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let copy = dir.join("stride");
+    std::fs::copy(env!("CARGO_BIN_EXE_stride"), &copy).unwrap();
+    let out = std::process::Command::new(&copy)
+        .args(["motion", "info", "jog"])
+        .env_remove("LD_LIBRARY_PATH")
+        .env_remove("STRIDE_MOTION_PATH")
+        .env("STRIDE_OFFLINE", "1")
+        .env("STRIDE_CACHE_DIR", dir.join("clips"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("frames    26"),
+        "{}",
+        text(&out.stdout)
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

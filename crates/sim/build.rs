@@ -68,6 +68,8 @@ fn run() -> Result<(), String> {
     // library's own targets; `.cargo/config.toml` gives every other binary its run path.)
     println!("cargo::rustc-link-search=native={}", lib_dir.display());
     println!("cargo::rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
+    // For the `stride` package's build script, which keeps a copy for installed binaries.
+    println!("cargo::metadata=lib_dir={}", lib_dir.display());
     Ok(())
 }
 
