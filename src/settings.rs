@@ -34,6 +34,11 @@ impl Assignment {
     }
 }
 
+/// Every `--set KEY=VALUE` of a command line.
+pub fn parse_all(texts: &[String]) -> anyhow::Result<Vec<Assignment>> {
+    texts.iter().map(|text| Assignment::parse(text)).collect()
+}
+
 /// `KEY=V1,V2,…` as given to `ablate --set`: the key and its values, split at the commas that
 /// are not inside braces, brackets or quotes.
 pub fn parse_sweep(text: &str) -> anyhow::Result<(String, Vec<toml::Value>)> {

@@ -20,7 +20,6 @@ use crate::output::{self, write_atomically};
 use crate::plot;
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
 use crate::run_lock::{self, RunLock};
-use crate::settings::Assignment;
 
 /// Set by Ctrl-C: the run stops after the current iteration and writes a checkpoint.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -53,11 +52,7 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
         ),
         None => (RunConfig::default(), false, false),
     };
-    let assignments = args
-        .set
-        .iter()
-        .map(|text| Assignment::parse(text))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let assignments = crate::settings::parse_all(&args.set)?;
     let mut config = crate::settings::apply(&config, &assignments)?;
     let sets = |key: &str| assignments.iter().any(|a| a.key == key);
     let file_sets_budget = file_sets_budget || sets("train.budget");
@@ -175,11 +170,7 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
     if let Some(threads) = args.threads {
         config.run.threads = threads;
     }
-    let assignments = args
-        .set
-        .iter()
-        .map(|text| Assignment::parse(text))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let assignments = crate::settings::parse_all(&args.set)?;
     if let Some(other) = assignments
         .iter()
         .find(|a| !RESUMABLE_KEYS.contains(&a.key.as_str()))
@@ -467,9 +458,7 @@ impl Setup {
             Ok(Outcome::Interrupted)
         }
     }
-}
 
-impl Setup {
     /// Training stopped on `error` (the networks diverged, or the environment returned a
     /// non-finite value): nothing of the trainer's state is saved, `summary.json` says why,
     /// and the error says which checkpoint is left and what to try.
