@@ -225,9 +225,7 @@ impl Grid {
             let mut next = Vec::new();
             for done in &combinations {
                 for value in &sweep.values {
-                    let parsed = crate::settings::Assignment::parse(&format!("x={value}"))
-                        .map(|a| crate::settings::value_label(&a.value))
-                        .unwrap_or_else(|_| value.clone());
+                    let parsed = crate::settings::value_label(&crate::settings::parse_value(value));
                     let mut combination: Vec<Setting> = done.clone();
                     combination.push(Setting {
                         key: sweep.key.clone(),
