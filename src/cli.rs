@@ -173,6 +173,10 @@ pub struct TrainArgs {
     #[arg(long)]
     pub quiet: bool,
 
+    /// Write no TensorBoard event files (`run.tensorboard = false`).
+    #[arg(long)]
+    pub no_tensorboard: bool,
+
     /// Set a configuration key (repeatable), as in a config file: `balancer.beta=0.85`,
     /// `train.style_reward=log`, `balancer.bounds={min=0.2,max=0.8}`. Applied after
     /// --config and before the other flags.

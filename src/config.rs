@@ -31,6 +31,8 @@ pub struct RunSection {
     pub log_every: u64,
     /// Iterations between checkpoints (one is also written at the end and on Ctrl-C).
     pub checkpoint_every: u64,
+    /// Also write every metrics.csv row to TensorBoard event files in the run's `tb/`.
+    pub tensorboard: bool,
 }
 
 impl Default for RunSection {
@@ -43,6 +45,7 @@ impl Default for RunSection {
             num_envs: 32,
             log_every: 1,
             checkpoint_every: 100,
+            tensorboard: true,
         }
     }
 }

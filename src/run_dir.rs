@@ -17,6 +17,8 @@ pub const METRICS_FILE: &str = "metrics.csv";
 pub const METRICS_ARCHIVE: &str = "metrics.csv.gz";
 pub const CONFIG_FILE: &str = "config.toml";
 pub const CHECKPOINT_FILE: &str = "checkpoint.ckpt";
+/// The folder of a run's TensorBoard event files.
+pub const TENSORBOARD_DIR: &str = "tb";
 
 /// `summary.json`: written when a run starts (incomplete) and again when it ends.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

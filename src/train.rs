@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use amp::tensorboard::EventLog;
 use amp::{Budget, HumanoidTask, IterationMetrics, Trainer};
 use anyhow::Context;
 use balancer::{Bounds, Scheme};
@@ -18,7 +19,7 @@ use crate::error::bad_input;
 use crate::motion::resolve_motions;
 use crate::output::{self, write_atomically};
 use crate::plot;
-use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary};
+use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, RunSummary, TENSORBOARD_DIR};
 use crate::run_lock::{self, RunLock};
 
 /// Set by Ctrl-C: the run stops after the current iteration and writes a checkpoint.
@@ -79,6 +80,9 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
     if let Some(threads) = args.threads {
         config.run.threads = threads;
     }
+    if args.no_tensorboard {
+        config.run.tensorboard = false;
+    }
     if let Some(budget) = args.budget()? {
         config.train.budget = budget;
     }
@@ -134,7 +138,13 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
         setup.config.run.seed,
         dir.display()
     );
-    let metrics = MetricsLog::create(&dir.join(METRICS_FILE))?;
+    let events = setup
+        .config
+        .run
+        .tensorboard
+        .then(|| EventLog::create(&dir.join(TENSORBOARD_DIR), &setup.config.to_toml()))
+        .transpose()?;
+    let metrics = MetricsLog::create(&dir.join(METRICS_FILE), events)?;
     setup.train(trainer, &dir, metrics)
 }
 
@@ -208,7 +218,21 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         write_atomically(&config_path, updated.to_toml().as_bytes())?;
     }
     let done = trainer.iterations_done();
-    let metrics = MetricsLog::truncate(&dir.join(METRICS_FILE), done)?;
+    // A logging choice, not the run's learning: --no-tensorboard may turn it off on a resume.
+    let events = (setup.config.run.tensorboard && !args.no_tensorboard)
+        .then(|| {
+            // As recorded, a new budget or learning rates included.
+            let config = std::fs::read_to_string(&config_path)
+                .with_context(|| format!("cannot read {}", config_path.display()))?;
+            let samples = trainer.samples_done();
+            Ok::<_, anyhow::Error>(EventLog::resume(
+                &dir.join(TENSORBOARD_DIR),
+                samples,
+                &config,
+            )?)
+        })
+        .transpose()?;
+    let metrics = MetricsLog::truncate(&dir.join(METRICS_FILE), done, events)?;
     if trainer.is_done() {
         eprintln!(
             "stride: {} is complete ({done} iterations); pass --iterations or --samples to train further",
@@ -621,20 +645,23 @@ fn prepare_new_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
 }
 
-/// `metrics.csv`: a header, then one row per log, flushed as it is written.
+/// `metrics.csv`: a header, then one row per log, flushed as it is written; and the same rows
+/// as TensorBoard events when the run writes them.
 struct MetricsLog {
     file: std::fs::File,
+    events: Option<EventLog>,
     columns: Option<Vec<String>>,
     /// The last row written, by column.
     last: Option<Vec<(String, f64)>>,
 }
 
 impl MetricsLog {
-    fn create(path: &Path) -> anyhow::Result<MetricsLog> {
+    fn create(path: &Path, events: Option<EventLog>) -> anyhow::Result<MetricsLog> {
         let file = std::fs::File::create(path)
             .with_context(|| format!("cannot create {}", path.display()))?;
         Ok(MetricsLog {
             file,
+            events,
             columns: None,
             last: None,
         })
@@ -642,7 +669,11 @@ impl MetricsLog {
 
     /// Keeps the rows up to `iteration` (later ones came after the checkpoint and are made
     /// again), rewriting the file atomically, and appends from there.
-    fn truncate(path: &Path, iteration: u64) -> anyhow::Result<MetricsLog> {
+    fn truncate(
+        path: &Path,
+        iteration: u64,
+        events: Option<EventLog>,
+    ) -> anyhow::Result<MetricsLog> {
         let text = std::fs::read_to_string(path).unwrap_or_default();
         let mut lines = text.lines();
         let header = lines.next().filter(|h| h.starts_with("iteration,"));
@@ -670,6 +701,7 @@ impl MetricsLog {
             .with_context(|| format!("cannot open {}", path.display()))?;
         Ok(MetricsLog {
             file,
+            events,
             columns,
             last,
         })
@@ -691,6 +723,9 @@ impl MetricsLog {
             .write_all(text.as_bytes())
             .context("writing metrics.csv")?;
         self.file.flush().context("writing metrics.csv")?;
+        if let Some(events) = &mut self.events {
+            events.append(metrics)?;
+        }
         self.last = Some(named);
         Ok(())
     }

@@ -265,7 +265,57 @@ fn a_resumed_run_repeats_the_unbroken_one() {
     ])
     .unwrap());
     assert_same_rows(&whole, &parts);
+    // The TensorBoard events too: the resumed run's continue its own file, no step repeated.
+    let (whole_events, parts_events) = (scalar_events(&whole), scalar_events(&parts));
+    assert_eq!(whole_events.len(), 4);
+    assert_eq!(whole_events, parts_events);
+    let samples = column(&whole, "samples");
+    let alpha = column(&whole, "alpha");
+    for ((step, scalars), (samples, alpha)) in whole_events.iter().zip(samples.iter().zip(&alpha)) {
+        assert_eq!(*step as f64, *samples);
+        let logged = f32::from_bits(
+            scalars
+                .iter()
+                .find(|(t, _)| t == "balancer/alpha")
+                .unwrap()
+                .1,
+        );
+        assert!(
+            (f64::from(logged) - alpha).abs() < 1e-6,
+            "{logged} vs {alpha}"
+        );
+    }
     std::fs::remove_dir_all(root).unwrap();
+}
+
+/// A run's TensorBoard scalars (but the clocks') by step, from its one event file, every
+/// record's CRCs checked; the configuration is there as text, the latest last (a resume to a
+/// new budget records it again).
+/// Values are bit patterns, so that a NaN (no episode ended) equals itself.
+fn scalar_events(dir: &Path) -> Vec<(i64, Vec<(String, u32)>)> {
+    let files = amp::tensorboard::event_files(&dir.join("tb")).unwrap();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let events = amp::tensorboard::read_events(&files[0]).unwrap();
+    let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    let texts: Vec<String> = events
+        .iter()
+        .filter_map(|e| e.text(amp::tensorboard::CONFIG_TAG))
+        .collect();
+    assert!(!texts.is_empty() && texts.len() <= 2, "{texts:?}");
+    assert!(texts.last().unwrap().contains(config.trim()));
+    events
+        .iter()
+        .filter(|e| e.scalars().next().is_some())
+        .map(|e| {
+            let scalars = e
+                .scalars()
+                .filter(|(t, _)| !t.starts_with("time/time_") && !t.starts_with("time/cpu_"))
+                .filter(|(t, _)| *t != "time/samples_per_s")
+                .map(|(t, v)| (t.to_owned(), v.to_bits()))
+                .collect();
+            (e.step, scalars)
+        })
+        .collect()
 }
 
 /// Two writers started together on one run directory, as new runs and as resumes, many
@@ -626,6 +676,7 @@ fn alpha_follows_the_scheme() {
     };
     ok(&out);
     assert!(column(&fixed, "alpha").iter().all(|a| *a == 0.5));
+    assert!(fixed.join("tb").is_dir());
     let bounded = root.join("bounded");
     ok(&stride(&[
         "train",
@@ -635,10 +686,15 @@ fn alpha_follows_the_scheme() {
         "bounded",
         "--config",
         QUICK,
+        "--no-tensorboard",
         "--out",
         bounded.to_str().unwrap(),
     ])
     .unwrap());
+    // --no-tensorboard: no event files, and the run's record says so.
+    assert!(!bounded.join("tb").exists());
+    let config = std::fs::read_to_string(bounded.join("config.toml")).unwrap();
+    assert!(config.contains("tensorboard = false"), "{config}");
     assert!(
         column(&bounded, "alpha")
             .iter()

@@ -9,8 +9,11 @@
 //! `α·r_task + (1−α)·r_style` with α from the balancer.
 //!
 //! What it is not: it has no simulator (the `sim` crate has it; [`humanoid::HumanoidTask`]
-//! puts it behind the traits, and the tests use a pure-Rust toy task), no command line, no metrics files, progress bars or signal handling (the CLI's job: it gets an
-//! [`IterationMetrics`] per iteration with stable column names), and no GPU support.
+//! puts it behind the traits, and the tests use a pure-Rust toy task), no command line,
+//! progress bars or signal handling (the CLI's job: it gets an [`IterationMetrics`] per
+//! iteration with stable column names, writes them to `metrics.csv` and, in the format
+//! [`tensorboard`] defines here so that tests and other tools can read it back, to TensorBoard
+//! event files), and no GPU support.
 //!
 //! # One iteration ([`Trainer::iteration`])
 //!
@@ -88,6 +91,7 @@ pub mod normalizer;
 pub mod ppo;
 pub mod rng;
 mod rollout;
+pub mod tensorboard;
 pub mod time_warp;
 pub mod timeline;
 pub mod trainer;
