@@ -34,6 +34,12 @@ pub enum Command {
     /// (trajectory-random.csv): time, qpos, reference qpos.
     Eval(EvalArgs),
 
+    /// Write a trained policy as ONNX with its contract: policy.onnx (raw observation in,
+    /// mean action out, the normaliser inside) and policy.json (every observation and action
+    /// number, the PD gains and limits, the rates, the clips and configuration, the file's
+    /// sha256). `stride eval --policy policy.onnx` runs it from those files alone.
+    Export(ExportArgs),
+
     /// Run the paper's grid: every motion × scheme × seed, each a `stride train` in
     /// OUT/<motion>-<scheme>-<seed>. Complete runs are skipped and stopped ones resumed, so
     /// running the same command again continues a stopped ablation. `--slurm` submits the
@@ -298,10 +304,40 @@ impl AblateArgs {
 }
 
 #[derive(Debug, Args)]
-pub struct EvalArgs {
+pub struct ExportArgs {
     /// A run directory, or a checkpoint file inside one.
     #[arg(value_name = "RUN_DIR|CHECKPOINT")]
     pub run: PathBuf,
+
+    /// The ONNX file to write (default: RUN_DIR/policy.onnx); the contract goes beside it
+    /// with the extension .json.
+    #[arg(long, value_name = "FILE.onnx")]
+    pub out: Option<PathBuf>,
+
+    /// Also output the value function, as a second output `value`.
+    #[arg(long)]
+    pub with_value: bool,
+
+    /// Also write the discriminator, to NAME-disc.onnx beside the policy (input `amp_obs`,
+    /// output `logit`); `eval --policy` then reports the discriminator reward.
+    #[arg(long)]
+    pub with_disc: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A run directory, or a checkpoint file inside one.
+    #[arg(value_name = "RUN_DIR|CHECKPOINT", required_unless_present = "policy")]
+    pub run: Option<PathBuf>,
+
+    /// Evaluate an exported policy instead (`stride export`'s FILE.onnx, its FILE.json
+    /// contract beside it), run by tract; writes FILE-eval.json beside it.
+    #[arg(long, value_name = "FILE.onnx", conflicts_with = "run")]
+    pub policy: Option<PathBuf>,
+
+    /// With --policy: the motion to run it on (default: the one it was trained on).
+    #[arg(long, value_name = "NAME|PATH", requires = "policy")]
+    pub motion: Option<String>,
 
     /// Episodes to evaluate.
     #[arg(long, default_value_t = 10, value_name = "K")]
@@ -321,10 +357,17 @@ pub struct EvalArgs {
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// A run directory or checkpoint (its policy, run as `eval` runs it), or a clip's name or
-    /// path (its kinematic playback).
-    #[arg(value_name = "RUN_DIR|CHECKPOINT|CLIP")]
-    pub source: String,
+    /// A run directory or checkpoint (its policy, run as `eval` runs it), an exported
+    /// FILE.onnx, or a clip's name or path (its kinematic playback).
+    #[arg(
+        value_name = "RUN_DIR|CHECKPOINT|FILE.onnx|CLIP",
+        required_unless_present = "policy"
+    )]
+    pub source: Option<String>,
+
+    /// An exported policy (`stride export`'s FILE.onnx with its contract), run by tract.
+    #[arg(long, value_name = "FILE.onnx", conflicts_with = "source")]
+    pub policy: Option<PathBuf>,
 
     /// The picture to write: .gif (animated, looping), .png (a filmstrip of --frames frames
     /// side by side) or .mp4 (needs ffmpeg). Default: RUN_DIR/render.gif, or CLIP.gif.

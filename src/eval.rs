@@ -65,7 +65,8 @@ struct EvalFile {
     /// The seed of the random start times; `null` for `start`, which draws none.
     seed: Option<u64>,
     episodes: usize,
-    disc_reward: f64,
+    /// `null` for an exported policy without its discriminator.
+    disc_reward: Option<f64>,
     task_reward: f64,
     pose_error: Option<f64>,
     /// The AMP paper's time-warped position error (metres): the mean distance of the joints
@@ -128,19 +129,19 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if args.episodes == 0 {
         return Err(bad_input("--episodes must be at least 1"));
     }
-    let Loaded {
-        dir,
-        checkpoint,
-        motion_name,
-        clip,
-        setup,
-        trainer,
-    } = load(&args.run, args.episodes_from.clip.as_deref())?;
+    let clip_asked = args.episodes_from.clip.as_deref();
+    let subject = match (&args.run, &args.policy) {
+        (_, Some(policy)) => Subject::exported(policy, args.motion.as_deref(), clip_asked)?,
+        (Some(run), None) => Subject::run(load(run, clip_asked)?),
+        (None, None) => return Err(bad_input("give a run directory or --policy FILE.onnx")),
+    };
+    let setup = &subject.setup;
+    let clip = &subject.clip;
     // One episode per environment where it can be (each environment owes the evaluation an
     // equal share of the episodes).
     let num_envs = args.episodes.min(MAX_EVAL_ENVS);
     let mut env = eval_task(
-        &setup,
+        setup,
         num_envs,
         args.episodes_from.phase,
         args.episodes_from.seed,
@@ -153,14 +154,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         .unwrap_or(rounds * ((setup.config.env.episode_seconds * policy_hz).ceil() as usize + 1));
     eprintln!(
         "stride: evaluating {} (iteration {}) on {} for {} episodes {}",
-        checkpoint.display(),
-        trainer.iterations_done(),
-        clip.describe(&motion_name),
+        subject.source.display(),
+        subject.iterations,
+        clip.describe(&subject.motion_name),
         args.episodes,
         args.episodes_from.phase.describe(args.episodes_from.seed)
     );
-    let report = on_global_pool(|| trainer.evaluate(&mut env, args.episodes, max_steps))
-        .map_err(|e| anyhow::anyhow!("evaluation: {e}"))?;
+    let report = subject.evaluate(&mut env, args.episodes, max_steps)?;
     let pose_error = report
         .extra
         .iter()
@@ -168,13 +168,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         .map(|(_, v)| *v);
     let paths = report.path_figures();
     let result = EvalFile {
-        checkpoint: checkpoint.display().to_string(),
-        iterations: trainer.iterations_done(),
+        checkpoint: subject.source.display().to_string(),
+        iterations: subject.iterations,
         phase: args.episodes_from.phase,
         clip: setup.motions.name(clip.index).to_owned(),
         seed: (args.episodes_from.phase == Phase::Random).then_some(args.episodes_from.seed),
         episodes: report.episodes,
-        disc_reward: report.disc_reward,
+        disc_reward: report.disc_reward.is_finite().then_some(report.disc_reward),
         task_reward: report.task_reward,
         pose_error,
         time_warped_error_m: report.time_warped_error(),
@@ -216,7 +216,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         "falls           {} of {}",
         result.falls, result.episodes
     );
-    let _ = writeln!(summary, "disc reward     {:.4}", result.disc_reward);
+    let _ = writeln!(
+        summary,
+        "disc reward     {}",
+        show(result.disc_reward, |d| format!("{d:.4}"))
+    );
     let _ = writeln!(summary, "task reward     {:.4}", result.task_reward);
     let _ = writeln!(
         summary,
@@ -254,14 +258,15 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     );
     let json = serde_json::to_string_pretty(&result)?;
     let suffix = format!("{}{}", args.episodes_from.phase.suffix(), clip.suffix);
+    let (dir, prefix) = (&subject.out_dir, &subject.file_prefix);
     let (eval_path, trajectory_path) = (
-        dir.join(format!("eval{suffix}.json")),
-        dir.join(format!("trajectory{suffix}.csv")),
+        dir.join(format!("{prefix}eval{suffix}.json")),
+        dir.join(format!("{prefix}trajectory{suffix}.csv")),
     );
     write_atomically(&eval_path, format!("{json}\n").as_bytes())?;
     write_atomically(
         &trajectory_path,
-        trajectory_csv(&setup, &report.trajectory).as_bytes(),
+        trajectory_csv(setup, &report.trajectory).as_bytes(),
     )?;
     eprintln!(
         "stride: wrote {} and {}",
@@ -269,7 +274,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         trajectory_path.display()
     );
     if args.render {
-        let gif_path = dir.join(format!("eval{suffix}.gif"));
+        let gif_path = dir.join(format!("{prefix}eval{suffix}.gif"));
         let frames = Frames::from_trajectory(&report.trajectory, setup.humanoid.nq());
         let (width, height) = EVAL_RENDER_SIZE;
         let bytes = crate::render::draw(
@@ -292,18 +297,105 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
 const EVAL_RENDER_SIZE: (u32, u32) = (320, 180);
 
 /// A run's checkpoint, loaded with everything evaluating it needs.
-struct Loaded {
-    dir: PathBuf,
-    checkpoint: PathBuf,
+pub struct Loaded {
+    pub dir: PathBuf,
+    pub checkpoint: PathBuf,
     motion_name: String,
     clip: PickedClip,
+    pub setup: Setup,
+    pub trainer: Trainer<HumanoidTask>,
+}
+
+/// What `eval` and `render` run: a run's own networks, or an exported policy through tract,
+/// with the environments' setup and where the outputs go.
+struct Subject {
     setup: Setup,
-    trainer: Trainer<HumanoidTask>,
+    motion_name: String,
+    clip: PickedClip,
+    /// The checkpoint or ONNX file, for messages and eval.json.
+    source: PathBuf,
+    iterations: u64,
+    /// Outputs go to `out_dir`, their names starting with `file_prefix` (`policy-` beside an
+    /// exported `policy.onnx`, so that a run directory's own eval.json is not overwritten).
+    out_dir: PathBuf,
+    file_prefix: String,
+    policy: SubjectPolicy,
+}
+
+enum SubjectPolicy {
+    Run(Box<Trainer<HumanoidTask>>),
+    Exported(Box<crate::export::ExportedPolicy>),
+}
+
+impl Subject {
+    fn run(loaded: Loaded) -> Subject {
+        Subject {
+            iterations: loaded.trainer.iterations_done(),
+            setup: loaded.setup,
+            motion_name: loaded.motion_name,
+            clip: loaded.clip,
+            source: loaded.checkpoint,
+            out_dir: loaded.dir,
+            file_prefix: String::new(),
+            policy: SubjectPolicy::Run(Box::new(loaded.trainer)),
+        }
+    }
+
+    /// An exported policy from its files alone: the environments from its contract's
+    /// configuration, on `motion` (default: the one it trained on).
+    fn exported(path: &Path, motion: Option<&str>, clip: Option<&str>) -> anyhow::Result<Subject> {
+        let policy = crate::export::ExportedPolicy::load(path)?;
+        let contract = &policy.contract;
+        let source = format!("{}'s config_toml", path.with_extension("json").display());
+        let mut config = RunConfig::from_toml(&contract.config_toml, &source)?;
+        if let Some(motion) = motion {
+            config.run.motion = motion.to_owned();
+        }
+        let motion = resolve_motions(&config.run.motion)?;
+        let clip = pick_clip(&motion.set, clip, &motion.name)?;
+        let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
+        let folder = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+        Ok(Subject {
+            setup,
+            motion_name: motion.name,
+            clip,
+            source: path.to_owned(),
+            iterations: contract.iterations,
+            out_dir: folder.to_owned(),
+            file_prefix: format!("{stem}-"),
+            policy: SubjectPolicy::Exported(Box::new(policy)),
+        })
+    }
+
+    fn evaluate(
+        &self,
+        env: &mut HumanoidTask,
+        episodes: usize,
+        max_steps: usize,
+    ) -> anyhow::Result<amp::EvalReport> {
+        let report = match &self.policy {
+            SubjectPolicy::Run(trainer) => {
+                on_global_pool(|| trainer.evaluate(env, episodes, max_steps))
+            }
+            SubjectPolicy::Exported(policy) => amp::evaluate_with(
+                env,
+                episodes,
+                max_steps,
+                |obs, rows| policy.actions(obs, rows),
+                policy.style(),
+            ),
+        };
+        report.map_err(|e| anyhow::anyhow!("evaluation: {e}"))
+    }
 }
 
 /// The run that `path` names (a run directory or a checkpoint in one), loaded, with `clip`
 /// picked from its motions.
-fn load(path: &Path, clip: Option<&str>) -> anyhow::Result<Loaded> {
+pub fn load(path: &Path, clip: Option<&str>) -> anyhow::Result<Loaded> {
     let (dir, checkpoint) = locate(path)?;
     let config = RunConfig::from_run_file(&dir.join(CONFIG_FILE))?;
     let motion = resolve_motions(&config.run.motion)?;
@@ -327,18 +419,19 @@ fn load(path: &Path, clip: Option<&str>) -> anyhow::Result<Loaded> {
 /// One evaluation episode of the run at `path` (mean action), at most `steps` policy steps:
 /// its frames, and what was run, for messages. What `stride render` draws.
 pub fn rollout(
-    path: &Path,
+    source: RolloutSource<'_>,
     steps: usize,
     phase: Phase,
     seed: u64,
     clip: Option<&str>,
 ) -> anyhow::Result<(Frames, String)> {
-    let loaded = load(path, clip)?;
-    let mut env = eval_task(&loaded.setup, 1, phase, seed, loaded.clip.index)?;
-    let trainer = &loaded.trainer;
-    let report = on_global_pool(|| trainer.evaluate(&mut env, 1, steps))
-        .map_err(|e| anyhow::anyhow!("evaluation: {e}"))?;
-    let frames = Frames::from_trajectory(&report.trajectory, loaded.setup.humanoid.nq());
+    let subject = match source {
+        RolloutSource::Run(path) => Subject::run(load(path, clip)?),
+        RolloutSource::Exported(path) => Subject::exported(path, None, clip)?,
+    };
+    let mut env = eval_task(&subject.setup, 1, phase, seed, subject.clip.index)?;
+    let report = subject.evaluate(&mut env, 1, steps)?;
+    let frames = Frames::from_trajectory(&report.trajectory, subject.setup.humanoid.nq());
     let ended = if frames.poses.len() + 1 < steps {
         format!(
             ", which fell after {:.1} s",
@@ -349,12 +442,19 @@ pub fn rollout(
     };
     let what = format!(
         "{} (iteration {}) on {} {}{ended}",
-        loaded.checkpoint.display(),
-        loaded.trainer.iterations_done(),
-        loaded.clip.describe(&loaded.motion_name),
+        subject.source.display(),
+        subject.iterations,
+        subject.clip.describe(&subject.motion_name),
         phase.describe(seed)
     );
     Ok((frames, what))
+}
+
+/// What [`rollout`] runs: a run directory or checkpoint, or an exported `.onnx` policy.
+#[derive(Clone, Copy)]
+pub enum RolloutSource<'a> {
+    Run(&'a Path),
+    Exported(&'a Path),
 }
 
 /// The clip an evaluation runs on.

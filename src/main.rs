@@ -6,6 +6,7 @@ mod cli;
 mod config;
 mod error;
 mod eval;
+mod export;
 // Generated inputs for the readers' tests, shared with sim's.
 #[cfg(test)]
 #[path = "../crates/sim/tests/common/fuzz.rs"]
@@ -85,6 +86,7 @@ fn run(cli: Cli) -> anyhow::Result<Finished> {
             train::Outcome::Interrupted => Finished::Interrupted,
         }),
         Command::Eval(args) => done(eval::run(&args)),
+        Command::Export(args) => done(export::run(&args)),
         Command::Ablate(args) => Ok(if ablate::run(&args)? {
             Finished::Done
         } else {

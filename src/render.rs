@@ -72,10 +72,21 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     if args.frames == 0 {
         return Err(bad_input("--frames must be at least 1"));
     }
-    let source = Path::new(&args.source);
+    let source_text = match (&args.policy, &args.source) {
+        (Some(policy), _) => policy.display().to_string(),
+        (None, Some(source)) => source.clone(),
+        (None, None) => return Err(bad_input("give a run, a clip or --policy FILE.onnx")),
+    };
+    let source = Path::new(&source_text);
+    let exported = args.policy.is_some() || source.extension().is_some_and(|e| e == "onnx");
     let is_run = source.is_dir() || source.extension().is_some_and(|e| e == "ckpt");
     let out = args.out.clone().unwrap_or_else(|| {
-        if is_run {
+        if exported {
+            source.with_file_name(format!(
+                "{}-render.gif",
+                source.file_stem().unwrap_or_default().to_string_lossy()
+            ))
+        } else if is_run {
             let dir = if source.is_dir() {
                 source
             } else {
@@ -100,9 +111,14 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     }
     let humanoid = std::sync::Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
     let steps = (args.seconds * FPS).round().max(1.0) as usize;
-    let frames = if is_run {
+    let frames = if is_run || exported {
+        let rolled = if exported {
+            crate::eval::RolloutSource::Exported(source)
+        } else {
+            crate::eval::RolloutSource::Run(source)
+        };
         let (frames, what) = crate::eval::rollout(
-            source,
+            rolled,
             steps,
             args.episodes_from.phase,
             args.episodes_from.seed,
@@ -111,7 +127,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         eprintln!("stride: rendering {what}");
         frames
     } else {
-        let motion = crate::motion::resolve(&args.source)?;
+        let motion = crate::motion::resolve(&source_text)?;
         eprintln!(
             "stride: rendering the playback of {} ({})",
             motion.name, motion.origin

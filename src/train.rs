@@ -372,7 +372,7 @@ impl Setup {
         .map_err(|e| bad_input(format!("env: {e}")))
     }
 
-    fn new_trainer(&self) -> anyhow::Result<Trainer<HumanoidTask>> {
+    pub fn new_trainer(&self) -> anyhow::Result<Trainer<HumanoidTask>> {
         Trainer::new(
             self.config.train.clone(),
             self.task(false)?,

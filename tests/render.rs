@@ -220,6 +220,41 @@ fn a_policy_is_drawn_beside_its_ghost_and_eval_renders_its_episode() {
     // The character itself is drawn in both (the rest of the picture is the same).
     assert!(differing_pixels(&ghost, &alone) < ghost.len() / 3 / 4);
 
+    // The run's exported policy, drawn from its ONNX file and contract alone: the same picture.
+    let export = stride(&root, &["export", "run"]);
+    assert!(export.status.success(), "{}", text(&export.stderr));
+    let exported = render(&["--policy", "run/policy.onnx"], "exported.png");
+    // `render` takes the policy by --policy, so the positional run is dropped for it.
+    assert_eq!(
+        exported.status.code(),
+        Some(2),
+        "{}",
+        text(&exported.stderr)
+    );
+    let exported = stride(
+        &root,
+        &[
+            "render",
+            "--policy",
+            "run/policy.onnx",
+            "--seconds",
+            "0.3",
+            "--size",
+            "160x90",
+            "--frames",
+            "1",
+            "--out",
+            "exported.png",
+        ],
+    );
+    assert!(exported.status.success(), "{}", text(&exported.stderr));
+    let (_, _, from_onnx) = read_png(&root.join("exported.png"));
+    assert!(
+        differing_pixels(&ghost, &from_onnx) < ghost.len() / 3 / 100,
+        "{} pixels differ",
+        differing_pixels(&ghost, &from_onnx)
+    );
+
     let eval = stride(&root, &["eval", "run", "--episodes", "1", "--render"]);
     assert!(eval.status.success(), "{}", text(&eval.stderr));
     let gif = std::fs::read(root.join("run/eval.gif")).unwrap();

@@ -226,124 +226,178 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                 });
             }
         }
-        let n = dims.num_envs;
-        let n_extra = dims.extra_metrics.len();
         let actor = InferenceMlp::new(&self.learners.actor.mean);
         let disc = InferenceMlp::new(&self.learners.disc);
-        let mut obs = vec![0.0f32; n * dims.obs_dim];
-        env.reset(&mut obs)?;
-        let mut buffers = StepBuffers::new(env);
-        let mut running = vec![
-            Running {
-                extra: vec![0.0; n_extra],
-                ..Running::default()
-            };
-            n
-        ];
-        let mut report = EvalReport {
-            extra: dims
-                .extra_metrics
-                .iter()
-                .map(|n| (n.clone(), 0.0))
-                .collect(),
-            ..EvalReport::default()
+        let (obs_norm, amp_norm) = (&self.learners.obs_norm, &self.learners.amp_norm);
+        let form = self.config.style_reward;
+        evaluate_with(
+            env,
+            episodes,
+            max_steps,
+            |obs, rows| Ok(actor.forward_host(&obs_norm.normalize(obs), rows)),
+            Some(|amp: &[f32], rows| {
+                let logits = disc.forward_host(&amp_norm.normalize(amp), rows);
+                Ok(style_reward(&logits, form))
+            }),
+        )
+    }
+}
+
+/// What [`evaluate_with`] asks of a policy: the actions (`[rows, action_dim]`) for raw
+/// observations (`[rows, obs_dim]`), or why there are none.
+pub type PolicyResult = Result<Vec<f32>, TrainError>;
+
+/// [`Trainer::evaluate`]'s episodes with any policy: `act` gives the actions for raw
+/// observations, and `style` (when there is a discriminator) the style rewards of raw AMP
+/// observations; without one the report's `disc_reward` is NaN. An exported policy run by
+/// another runtime is scored by exactly the loop the trainer's own networks are.
+///
+/// # Errors
+///
+/// The environment fails, or `act` or `style` does, or returns other than one number per
+/// action (or one per environment).
+pub fn evaluate_with<V: VecEnv>(
+    env: &mut V,
+    episodes: usize,
+    max_steps: usize,
+    mut act: impl FnMut(&[f32], usize) -> PolicyResult,
+    mut style: Option<impl FnMut(&[f32], usize) -> PolicyResult>,
+) -> Result<EvalReport, TrainError> {
+    let dims = Dims::of(env);
+    let n = dims.num_envs;
+    let n_extra = dims.extra_metrics.len();
+    let mut obs = vec![0.0f32; n * dims.obs_dim];
+    env.reset(&mut obs)?;
+    let mut buffers = StepBuffers::new(env);
+    let mut running = vec![
+        Running {
+            extra: vec![0.0; n_extra],
+            ..Running::default()
         };
-        // Each environment's current episode start; the end comes from the terminal
-        // positions, since the environment has already reset when `done` is read.
-        let mut starts: Vec<Option<Start>> = (0..n)
-            .map(|e| env.root_positions(e).map(start_of))
-            .collect();
-        let mut tracks: Vec<JointTrack> = (0..n)
-            .map(|e| {
-                let mut track = JointTrack::default();
-                track.push(env.joint_positions(e));
-                track
-            })
-            .collect();
-        let mut recording = true;
-        if let Some(frame) = env.trajectory_frame(0) {
-            report.trajectory.push(frame);
-        }
-        let (mut steps_counted, mut length_sum) = (0u64, 0u64);
-        // Each environment owes a fixed share of the episodes. Counting whichever episodes
-        // finish first instead would favour short ones: falls end before time-outs do.
-        let mut owed: Vec<usize> = (0..n)
-            .map(|e| episodes / n + usize::from(e < episodes % n))
-            .collect();
-        let mut step = 0;
-        while report.episodes < episodes && step < max_steps {
-            step += 1;
-            let x = self.learners.obs_norm.normalize(&obs);
-            let actions = actor.forward_host(&x, n);
-            env.step(&actions, &mut buffers)?;
-            let amp = self.learners.amp_norm.normalize(&buffers.amp_obs);
-            let style = style_reward(&disc.forward_host(&amp, n), self.config.style_reward);
-            for e in 0..n {
-                let r = &mut running[e];
-                r.steps += 1;
-                r.style += f64::from(style[e]);
-                r.task += f64::from(buffers.task_reward[e]);
-                for (k, s) in r.extra.iter_mut().enumerate() {
-                    *s += f64::from(buffers.extra[e * n_extra + k]);
-                }
-                let done = buffers.done[e];
-                if e == 0 && recording {
-                    if done.is_done() {
-                        recording = false;
-                    } else if let Some(frame) = env.trajectory_frame(0) {
-                        report.trajectory.push(frame);
-                    }
-                }
-                if !done.is_done() {
-                    tracks[e].push(env.joint_positions(e));
-                }
+        n
+    ];
+    let mut report = EvalReport {
+        extra: dims
+            .extra_metrics
+            .iter()
+            .map(|n| (n.clone(), 0.0))
+            .collect(),
+        ..EvalReport::default()
+    };
+    // Each environment's current episode start; the end comes from the terminal
+    // positions, since the environment has already reset when `done` is read.
+    let mut starts: Vec<Option<Start>> = (0..n)
+        .map(|e| env.root_positions(e).map(start_of))
+        .collect();
+    let mut tracks: Vec<JointTrack> = (0..n)
+        .map(|e| {
+            let mut track = JointTrack::default();
+            track.push(env.joint_positions(e));
+            track
+        })
+        .collect();
+    let mut recording = true;
+    if let Some(frame) = env.trajectory_frame(0) {
+        report.trajectory.push(frame);
+    }
+    let (mut steps_counted, mut length_sum) = (0u64, 0u64);
+    // Each environment owes a fixed share of the episodes. Counting whichever episodes
+    // finish first instead would favour short ones: falls end before time-outs do.
+    let mut owed: Vec<usize> = (0..n)
+        .map(|e| episodes / n + usize::from(e < episodes % n))
+        .collect();
+    let mut step = 0;
+    while report.episodes < episodes && step < max_steps {
+        step += 1;
+        let actions = act(&obs, n)?;
+        check_len("policy actions", actions.len(), n * dims.action_dim)?;
+        env.step(&actions, &mut buffers)?;
+        let style = match style.as_mut() {
+            Some(style) => {
+                let rewards = style(&buffers.amp_obs, n)?;
+                check_len("style rewards", rewards.len(), n)?;
+                rewards
+            }
+            None => vec![f32::NAN; n],
+        };
+        for e in 0..n {
+            let r = &mut running[e];
+            r.steps += 1;
+            r.style += f64::from(style[e]);
+            r.task += f64::from(buffers.task_reward[e]);
+            for (k, s) in r.extra.iter_mut().enumerate() {
+                *s += f64::from(buffers.extra[e * n_extra + k]);
+            }
+            let done = buffers.done[e];
+            if e == 0 && recording {
                 if done.is_done() {
-                    // The environment has reset: its joints are the next episode's first.
-                    let ended = std::mem::take(&mut tracks[e]);
-                    tracks[e].push(env.joint_positions(e));
-                    if owed[e] > 0 {
-                        report.time_warped_errors.extend(ended.error());
-                        owed[e] -= 1;
-                        report.episodes += 1;
-                        report.falls += usize::from(done == Done::Failure);
-                        steps_counted += r.steps;
-                        length_sum += r.steps;
-                        report.disc_reward += r.style;
-                        report.task_reward += r.task;
-                        for (k, s) in r.extra.iter().enumerate() {
-                            report.extra[k].1 += s;
-                        }
-                        if let (Some((start, reference_start)), Some(now)) =
-                            (starts[e], env.root_positions(e))
-                        {
-                            report.paths.push(RootPath {
-                                start,
-                                reference_start,
-                                end: now.terminal_root,
-                                reference_end: now.terminal_reference,
-                            });
-                        }
-                    }
-                    starts[e] = env.root_positions(e).map(start_of);
-                    *r = Running {
-                        extra: vec![0.0; n_extra],
-                        ..Running::default()
-                    };
+                    recording = false;
+                } else if let Some(frame) = env.trajectory_frame(0) {
+                    report.trajectory.push(frame);
                 }
             }
-            obs.copy_from_slice(&buffers.obs);
-        }
-        report.truncated = report.episodes < episodes;
-        if steps_counted > 0 {
-            let s = steps_counted as f64;
-            report.disc_reward /= s;
-            report.task_reward /= s;
-            for (_, v) in &mut report.extra {
-                *v /= s;
+            if !done.is_done() {
+                tracks[e].push(env.joint_positions(e));
             }
-            report.episode_length = length_sum as f64 / report.episodes as f64;
+            if done.is_done() {
+                // The environment has reset: its joints are the next episode's first.
+                let ended = std::mem::take(&mut tracks[e]);
+                tracks[e].push(env.joint_positions(e));
+                if owed[e] > 0 {
+                    report.time_warped_errors.extend(ended.error());
+                    owed[e] -= 1;
+                    report.episodes += 1;
+                    report.falls += usize::from(done == Done::Failure);
+                    steps_counted += r.steps;
+                    length_sum += r.steps;
+                    report.disc_reward += r.style;
+                    report.task_reward += r.task;
+                    for (k, s) in r.extra.iter().enumerate() {
+                        report.extra[k].1 += s;
+                    }
+                    if let (Some((start, reference_start)), Some(now)) =
+                        (starts[e], env.root_positions(e))
+                    {
+                        report.paths.push(RootPath {
+                            start,
+                            reference_start,
+                            end: now.terminal_root,
+                            reference_end: now.terminal_reference,
+                        });
+                    }
+                }
+                starts[e] = env.root_positions(e).map(start_of);
+                *r = Running {
+                    extra: vec![0.0; n_extra],
+                    ..Running::default()
+                };
+            }
         }
-        Ok(report)
+        obs.copy_from_slice(&buffers.obs);
+    }
+    report.truncated = report.episodes < episodes;
+    if steps_counted > 0 {
+        let s = steps_counted as f64;
+        report.disc_reward /= s;
+        report.task_reward /= s;
+        for (_, v) in &mut report.extra {
+            *v /= s;
+        }
+        report.episode_length = length_sum as f64 / report.episodes as f64;
+    }
+    Ok(report)
+}
+
+/// A policy's or discriminator's output of the wrong length is refused, not indexed past.
+fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), TrainError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(TrainError::Shape {
+            what,
+            expected: expected.to_string(),
+            got: got.to_string(),
+        })
     }
 }
 

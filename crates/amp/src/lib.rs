@@ -103,7 +103,7 @@ pub use config::{Budget, ConfigError, StyleReward, TrainConfig};
 pub use env::{
     Done, EnvError, JointPositions, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart,
 };
-pub use eval::{EvalReport, PathFigures, RootPath};
+pub use eval::{EvalReport, PathFigures, PolicyResult, RootPath, evaluate_with};
 pub use humanoid::HumanoidTask;
 pub use metrics::IterationMetrics;
-pub use trainer::{Dims, TrainError, Trainer};
+pub use trainer::{Dims, ExportedNetwork, TrainError, Trainer};

@@ -171,6 +171,42 @@ impl Actor {
     }
 }
 
+/// One layer of an [`Mlp`] as host numbers: `y = x·W + b` with `W` `[d_in, d_out]` row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenseLayer {
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub d_in: usize,
+    pub d_out: usize,
+}
+
+impl Mlp {
+    /// The layers' current weights and biases on the host (ReLU follows all but the last).
+    pub fn dense_layers(&self) -> Vec<DenseLayer> {
+        self.layers
+            .iter()
+            .map(|layer| {
+                let weight = layer.weight.val();
+                let [d_in, d_out] = weight.dims();
+                let bias = match &layer.bias {
+                    Some(b) => b
+                        .val()
+                        .into_data()
+                        .try_into_vec::<f32>()
+                        .expect("the crate's tensors are f32"),
+                    None => vec![0.0; d_out],
+                };
+                DenseLayer {
+                    weight: to_vec(weight),
+                    bias,
+                    d_in,
+                    d_out,
+                }
+            })
+            .collect()
+    }
+}
+
 /// Reads a float tensor back into a `Vec<f32>`.
 ///
 /// # Panics
@@ -281,12 +317,15 @@ impl InferenceMlp {
     /// A copy of `net`'s current weights.
     pub fn new(net: &Mlp) -> Self {
         let layers = net
-            .layers
-            .iter()
+            .dense_layers()
+            .into_iter()
             .map(|layer| {
-                let weight = layer.weight.val();
-                let [d_in, d_out] = weight.dims();
-                let values = to_vec(weight);
+                let DenseLayer {
+                    weight,
+                    bias,
+                    d_in,
+                    d_out,
+                } = layer;
                 let stride = if d_out >= PADDED_MIN_WIDTH {
                     d_out + ROW_PADDING
                 } else {
@@ -295,18 +334,10 @@ impl InferenceMlp {
                 let mut padded = vec![0.0f32; d_in * stride];
                 for (to, from) in padded
                     .chunks_exact_mut(stride)
-                    .zip(values.chunks_exact(d_out))
+                    .zip(weight.chunks_exact(d_out))
                 {
                     to[..d_out].copy_from_slice(from);
                 }
-                let bias = match &layer.bias {
-                    Some(b) => b
-                        .val()
-                        .into_data()
-                        .try_into_vec::<f32>()
-                        .expect("the crate's tensors are f32"),
-                    None => vec![0.0; d_out],
-                };
                 HostLayer {
                     weight: padded,
                     stride,

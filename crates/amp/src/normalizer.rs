@@ -117,8 +117,14 @@ impl Normalizer {
         out
     }
 
-    /// Mean and inverse standard deviation as `f32`, computed once per batch.
-    fn shift_scale(&self) -> (Vec<f32>, Vec<f32>) {
+    /// The clip: normalised features are clamped into `[−clip, clip]`.
+    pub fn clip(&self) -> f32 {
+        self.clip
+    }
+
+    /// Mean and inverse standard deviation as `f32`, computed once per batch: a feature is
+    /// normalised to `((x − shift)·scale).clamp(−clip, clip)` in `f32`.
+    pub fn shift_scale(&self) -> (Vec<f32>, Vec<f32>) {
         let var = self.variance();
         let shift = self.mean.iter().map(|&m| m as f32).collect();
         let scale = var

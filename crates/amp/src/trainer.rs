@@ -54,6 +54,9 @@ pub enum TrainError {
         network: &'static str,
         quantity: &'static str,
     },
+    /// A policy run by another runtime (an exported file) failed.
+    #[error("the policy could not be run: {0}")]
+    Inference(String),
 }
 
 /// The sizes of the environment a trainer was built for.
@@ -99,6 +102,29 @@ impl Dims {
             }
         }
         Ok(())
+    }
+}
+
+/// A trained network with its input normalisation, as plain numbers for another runtime:
+/// `x ↦ ((x − shift)·scale).clamp(−clip, clip)` in `f32`, then the layers with ReLU between
+/// them — what [`Trainer::mean_actions`] computes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportedNetwork {
+    pub shift: Vec<f32>,
+    pub scale: Vec<f32>,
+    pub clip: f32,
+    pub layers: Vec<crate::nets::DenseLayer>,
+}
+
+impl ExportedNetwork {
+    fn new(norm: &Normalizer, net: &Mlp) -> Self {
+        let (shift, scale) = norm.shift_scale();
+        ExportedNetwork {
+            shift,
+            scale,
+            clip: norm.clip(),
+            layers: net.dense_layers(),
+        }
     }
 }
 
@@ -347,6 +373,21 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             Budget::Iterations(n) => self.progress.iteration >= n,
             Budget::Samples(n) => self.progress.samples >= n,
         }
+    }
+
+    /// The policy's mean network with its observation normaliser, as host numbers.
+    pub fn exported_policy(&self) -> ExportedNetwork {
+        ExportedNetwork::new(&self.learners.obs_norm, &self.learners.actor.mean)
+    }
+
+    /// The value function with the observation normaliser, as host numbers.
+    pub fn exported_value(&self) -> ExportedNetwork {
+        ExportedNetwork::new(&self.learners.obs_norm, &self.learners.critic)
+    }
+
+    /// The discriminator (logits) with its AMP-observation normaliser, as host numbers.
+    pub fn exported_discriminator(&self) -> ExportedNetwork {
+        ExportedNetwork::new(&self.learners.amp_norm, &self.learners.disc)
     }
 
     /// The policy's mean actions for raw observations (`[rows, obs_dim]`), normalised with the

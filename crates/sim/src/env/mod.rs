@@ -44,6 +44,7 @@
 //! functions the environment uses.
 
 mod features;
+mod layout;
 mod reference;
 mod reward;
 mod vec;
@@ -61,6 +62,7 @@ pub use features::{
     CLIP_VELOCITY_WINDOW, ClipScratch, Data, clip_phase, clip_state, write_clip_qvel,
     write_clip_state, write_local_body_positions,
 };
+pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
 pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};

@@ -1,0 +1,103 @@
+//! What each number of the policy observation is — its name, unit and frame — in the order
+//! [`OBS_DIM`]'s table gives and `features::write_policy_obs` writes. An exported policy's
+//! contract lists it, and a program running that policy elsewhere (or a later stride) compares
+//! it with its own before trusting the file.
+
+use super::{NUM_BODIES, OBS_DIM};
+use crate::Humanoid;
+
+/// One number of the policy observation.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ObservationEntry {
+    /// Its index in the observation.
+    pub index: usize,
+    /// What it is, e.g. `chest.position.x`, `root.rotation.normal.z`, `phase.sin`.
+    pub name: String,
+    /// `m`, `m/s`, `rad/s` or `1` (a unit vector's component, a cosine or sine).
+    pub unit: String,
+    /// `world` (the height above the floor), `heading` (the root's heading frame: x along the
+    /// root's facing projected on the floor, z up; positions relative to the root) or `clip`
+    /// (the clip's phase φ in [0, 1) as sin 2πφ and cos 2πφ).
+    pub frame: String,
+}
+
+/// The policy observation's layout for `humanoid` (its body names, in model order).
+pub fn observation_layout(humanoid: &Humanoid) -> Vec<ObservationEntry> {
+    let root = humanoid.root_body();
+    let bodies: Vec<String> = (root..root + NUM_BODIES)
+        .map(|b| humanoid.body_name(b).unwrap_or("body").to_owned())
+        .collect();
+    let mut out = Vec::with_capacity(OBS_DIM);
+    let mut push = |name: String, unit: &str, frame: &str| {
+        out.push(ObservationEntry {
+            index: out.len(),
+            name,
+            unit: unit.to_owned(),
+            frame: frame.to_owned(),
+        });
+    };
+    push("root.height".into(), "m", "world");
+    for body in &bodies[1..] {
+        for axis in ["x", "y", "z"] {
+            push(format!("{body}.position_from_root.{axis}"), "m", "heading");
+        }
+    }
+    for body in &bodies {
+        for part in ["tangent", "normal"] {
+            for axis in ["x", "y", "z"] {
+                push(format!("{body}.rotation.{part}.{axis}"), "1", "heading");
+            }
+        }
+    }
+    for body in &bodies {
+        for axis in ["x", "y", "z"] {
+            push(format!("{body}.linear_velocity.{axis}"), "m/s", "heading");
+        }
+    }
+    for body in &bodies {
+        for axis in ["x", "y", "z"] {
+            push(
+                format!("{body}.angular_velocity.{axis}"),
+                "rad/s",
+                "heading",
+            );
+        }
+    }
+    push("reference_root.offset.x".into(), "m", "heading");
+    push("reference_root.offset.y".into(), "m", "heading");
+    push("reference_root.heading.cos".into(), "1", "heading");
+    push("reference_root.heading.sin".into(), "1", "heading");
+    push("phase.sin".into(), "1", "clip");
+    push("phase.cos".into(), "1", "clip");
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_layout_names_every_number_once_at_the_table_offsets() {
+        let humanoid = Humanoid::new().unwrap();
+        let layout = observation_layout(&humanoid);
+        assert_eq!(layout.len(), OBS_DIM);
+        assert!(layout.iter().enumerate().all(|(i, e)| e.index == i));
+        let names: std::collections::HashSet<&str> =
+            layout.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(names.len(), OBS_DIM, "a name is used twice");
+        // The offsets of OBS_DIM's table.
+        for (index, name) in [
+            (0, "root.height"),
+            (1, "chest.position_from_root.x"),
+            (43, "root.rotation.tangent.x"),
+            (133, "root.linear_velocity.x"),
+            (178, "root.angular_velocity.x"),
+            (223, "reference_root.offset.x"),
+            (225, "reference_root.heading.cos"),
+            (227, "phase.sin"),
+        ] {
+            assert_eq!(layout[index].name, name, "index {index}");
+        }
+    }
+}

@@ -1,0 +1,690 @@
+//! `stride export`: a trained policy as an ONNX file with a contract beside it, and the same
+//! files loaded back (`eval --policy`, `render --policy`).
+//!
+//! `policy.onnx` computes the policy's mean action from the raw observation: the observation
+//! normaliser as nodes (`Sub`, `Mul`, `Clip`), then the layers (`MatMul`, `Add`, `Relu`), opset
+//! 17, a symbolic batch dimension, input `obs` and output `action` (with `--with-value` a
+//! second output `value`). `--with-disc` writes the discriminator beside it to `NAME-disc.onnx`
+//! (input `amp_obs`, output `logit`). The graph is built as ONNX's own protobuf messages — tract's
+//! prost-generated `onnx.proto` — and encoded by prost. `policy.json` is the contract: what
+//! every observation and action number is (names, units, frames; PD gains, torque limits,
+//! ranges, what an action is added to), the rates, the clips and configuration the run trained
+//! with, and each ONNX file's sha256. [`ExportedPolicy::load`] reads only those files, refuses
+//! a file whose hash, observation layout or actuators differ from this stride's, and runs the
+//! graph with tract, so an evaluation of it shows that the contract is enough.
+
+use std::path::{Path, PathBuf};
+
+use amp::ExportedNetwork;
+use anyhow::Context;
+use prost::Message;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use tract_onnx::pb;
+use tract_onnx::prelude::*;
+
+use crate::cli::ExportArgs;
+use crate::error::bad_input;
+use crate::output::write_atomically;
+
+/// The contract's format; a later stride refuses a contract it does not know.
+const CONTRACT_VERSION: u32 = 1;
+/// The ONNX operator set the graphs use.
+const OPSET: i64 = 17;
+/// ONNX IR version 8 is the one that goes with opset 17.
+const IR_VERSION: i64 = 8;
+/// The symbolic batch dimension's name.
+const BATCH: &str = "batch";
+
+/// `policy.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contract {
+    pub format: u32,
+    pub stride_version: String,
+    /// The policy graph.
+    pub policy: OnnxFile,
+    /// The discriminator graph, with `--with-disc`.
+    pub discriminator: Option<OnnxFile>,
+    /// The discriminator's reward form (`lsgan` or `log`), as training scored it.
+    pub style_reward: String,
+    /// Policy steps per second; each holds its action for `substeps` physics steps.
+    pub control_hz: f64,
+    pub physics_hz: f64,
+    pub substeps: usize,
+    pub observation: Vec<sim::env::ObservationEntry>,
+    pub action: ActionContract,
+    /// The run's motion (a name or a clip file's path) and its clips' names.
+    pub motion: String,
+    pub clips: Vec<String>,
+    pub iterations: u64,
+    pub samples: u64,
+    /// The run's `config.toml`, whole.
+    pub config_toml: String,
+}
+
+/// One ONNX file of an export.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OnnxFile {
+    /// Its name, beside `policy.json`.
+    pub file: String,
+    pub sha256: String,
+    pub opset: i64,
+    pub input: String,
+    pub outputs: Vec<String>,
+}
+
+/// What the actions are.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionContract {
+    /// `reference` (added to the clip's hinge angles at the end of the step) or `none` (the
+    /// PD targets themselves).
+    pub offset: String,
+    pub meaning: String,
+    /// `total` (the whole PD torque is limited) or `proportional`.
+    pub torque_limit: String,
+    pub entries: Vec<ActionEntry>,
+}
+
+/// One action number: the PD target of one hinge.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionEntry {
+    pub index: usize,
+    /// The actuator (and hinge) name in the MJCF model.
+    pub actuator: String,
+    /// Its index in MuJoCo's `qpos`.
+    pub qpos: usize,
+    pub unit: String,
+    pub kp: f64,
+    pub kd: f64,
+    /// N·m; `null` for none.
+    pub torque_limit: Option<f64>,
+    /// The hinge's range (rad); targets are clamped into it.
+    pub range: [f64; 2],
+}
+
+/// `stride export`.
+pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
+    let loaded = crate::eval::load(&args.run, None)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| loaded.dir.join("policy.onnx"));
+    if out.extension().and_then(|e| e.to_str()) != Some("onnx") {
+        return Err(bad_input(format!(
+            "--out {}: the policy's file name must end in .onnx (policy.json goes beside it)",
+            out.display()
+        )));
+    }
+    let folder = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(folder)
+        .with_context(|| format!("cannot create {}", folder.display()))?;
+    let trainer = &loaded.trainer;
+    let value = args.with_value.then(|| trainer.exported_value());
+    let policy_bytes = policy_graph(&trainer.exported_policy(), value.as_ref()).encode_to_vec();
+    let mut outputs = vec!["action".to_owned()];
+    if value.is_some() {
+        outputs.push("value".to_owned());
+    }
+    let policy = OnnxFile {
+        file: file_name(&out),
+        sha256: sha256_hex(&policy_bytes),
+        opset: OPSET,
+        input: "obs".into(),
+        outputs,
+    };
+    let disc = if args.with_disc {
+        let bytes = network_graph(
+            "discriminator",
+            &[("amp_obs", "logit", &trainer.exported_discriminator())],
+        )
+        .encode_to_vec();
+        let path = out.with_file_name(format!("{}-disc.onnx", file_stem(&out)));
+        Some((path, bytes))
+    } else {
+        None
+    };
+    let contract = contract(&loaded, policy, disc.as_ref())?;
+    let contract_path = out.with_extension("json");
+    write_atomically(&out, &policy_bytes)?;
+    if let Some((path, bytes)) = &disc {
+        write_atomically(path, bytes)?;
+    }
+    let json = serde_json::to_string_pretty(&contract)?;
+    write_atomically(&contract_path, format!("{json}\n").as_bytes())?;
+    let mut written = vec![out.display().to_string()];
+    written.extend(disc.map(|(p, _)| p.display().to_string()));
+    written.push(contract_path.display().to_string());
+    eprintln!(
+        "stride: exported {} (iteration {}) to {}",
+        loaded.checkpoint.display(),
+        trainer.iterations_done(),
+        written.join(", ")
+    );
+    Ok(())
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+fn file_stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The contract of the run `loaded` holds, for the files given.
+fn contract(
+    loaded: &crate::eval::Loaded,
+    policy: OnnxFile,
+    disc: Option<&(PathBuf, Vec<u8>)>,
+) -> anyhow::Result<Contract> {
+    let setup = &loaded.setup;
+    let config = &setup.config;
+    let env = config.env.env_config(true);
+    let physics_hz = 1.0 / setup.humanoid.timestep();
+    let discriminator = disc.map(|(path, bytes)| OnnxFile {
+        file: file_name(path),
+        sha256: sha256_hex(bytes),
+        opset: OPSET,
+        input: "amp_obs".into(),
+        outputs: vec!["logit".into()],
+    });
+    let offset = toml_word(&config.env.action_offset)?;
+    let meaning = match config.env.action_offset {
+        sim::ActionOffset::Reference => {
+            "radians added to the clip's hinge angle at the end of the step (the reference \
+             pose's qpos at this index, at the motion time one control step ahead); the sum is \
+             the PD target, clamped into the hinge's range"
+        }
+        sim::ActionOffset::None => {
+            "the PD target itself, in radians, clamped into the hinge's range"
+        }
+    };
+    Ok(Contract {
+        format: CONTRACT_VERSION,
+        stride_version: env!("CARGO_PKG_VERSION").into(),
+        policy,
+        discriminator,
+        style_reward: toml_word(&config.train.style_reward)?,
+        control_hz: physics_hz / env.substeps as f64,
+        physics_hz,
+        substeps: env.substeps,
+        observation: sim::env::observation_layout(&setup.humanoid),
+        action: ActionContract {
+            offset,
+            meaning: meaning.into(),
+            torque_limit: toml_word(&config.env.torque_limit)?,
+            entries: action_entries(&setup.humanoid),
+        },
+        motion: config.run.motion.clone(),
+        clips: setup.motions.names().to_vec(),
+        iterations: loaded.trainer.iterations_done(),
+        samples: loaded.trainer.samples_done(),
+        config_toml: config.to_toml(),
+    })
+}
+
+/// A setting's word as `config.toml` spells it (`reference`, `total`, `lsgan`).
+fn toml_word(value: &impl Serialize) -> anyhow::Result<String> {
+    Ok(serde_json::to_value(value)?
+        .as_str()
+        .unwrap_or_default()
+        .to_owned())
+}
+
+fn action_entries(humanoid: &sim::Humanoid) -> Vec<ActionEntry> {
+    humanoid
+        .actuators()
+        .iter()
+        .enumerate()
+        .map(|(index, a)| ActionEntry {
+            index,
+            actuator: a.name.clone(),
+            qpos: a.qpos,
+            unit: "rad".into(),
+            kp: a.kp,
+            kd: a.kd,
+            torque_limit: a.torque_limit.is_finite().then_some(a.torque_limit),
+            range: a.range,
+        })
+        .collect()
+}
+
+/// The policy graph: `obs → action` and, with `value`, `obs → value` beside it.
+fn policy_graph(policy: &ExportedNetwork, value: Option<&ExportedNetwork>) -> pb::ModelProto {
+    let mut nets = vec![("obs", "action", policy)];
+    nets.extend(value.map(|v| ("obs", "value", v)));
+    network_graph("policy", &nets)
+}
+
+/// A model of one or more networks `(input, output, network)`; networks that share an input
+/// name share the graph input.
+fn network_graph(name: &str, nets: &[(&str, &str, &ExportedNetwork)]) -> pb::ModelProto {
+    let mut graph = pb::GraphProto {
+        name: name.into(),
+        ..Default::default()
+    };
+    for (input, output, net) in nets {
+        if !graph.input.iter().any(|i| i.name == *input) {
+            graph.input.push(value_info(input, net.shift.len()));
+        }
+        let out_dim = net.layers.last().map_or(0, |l| l.d_out);
+        graph.output.push(value_info(output, out_dim));
+        add_network(&mut graph, input, output, net);
+    }
+    pb::ModelProto {
+        ir_version: IR_VERSION,
+        opset_import: vec![pb::OperatorSetIdProto {
+            domain: String::new(),
+            version: OPSET,
+        }],
+        producer_name: "stride".into(),
+        producer_version: env!("CARGO_PKG_VERSION").into(),
+        graph: Some(graph),
+        ..Default::default()
+    }
+}
+
+/// The nodes and weights of `net` from `input` to `output`, its names prefixed by `output`.
+fn add_network(graph: &mut pb::GraphProto, input: &str, output: &str, net: &ExportedNetwork) {
+    let p = output;
+    let dim = net.shift.len() as i64;
+    graph
+        .initializer
+        .push(float_tensor(&format!("{p}/shift"), &[dim], &net.shift));
+    graph
+        .initializer
+        .push(float_tensor(&format!("{p}/scale"), &[dim], &net.scale));
+    graph
+        .initializer
+        .push(float_tensor(&format!("{p}/clip_min"), &[], &[-net.clip]));
+    graph
+        .initializer
+        .push(float_tensor(&format!("{p}/clip_max"), &[], &[net.clip]));
+    let mut node = |op: &str, inputs: &[String], out: String| {
+        graph.node.push(pb::NodeProto {
+            name: out.clone(),
+            op_type: op.into(),
+            input: inputs.to_vec(),
+            output: vec![out.clone()],
+            ..Default::default()
+        });
+        out
+    };
+    let centred = node(
+        "Sub",
+        &[input.into(), format!("{p}/shift")],
+        format!("{p}/centred"),
+    );
+    let scaled = node(
+        "Mul",
+        &[centred, format!("{p}/scale")],
+        format!("{p}/scaled"),
+    );
+    let mut x = node(
+        "Clip",
+        &[scaled, format!("{p}/clip_min"), format!("{p}/clip_max")],
+        format!("{p}/normalised"),
+    );
+    let last = net.layers.len() - 1;
+    let mut weights = Vec::new();
+    for (k, layer) in net.layers.iter().enumerate() {
+        let (w, b) = (format!("{p}/layer{k}/weight"), format!("{p}/layer{k}/bias"));
+        weights.push(float_tensor(
+            &w,
+            &[layer.d_in as i64, layer.d_out as i64],
+            &layer.weight,
+        ));
+        weights.push(float_tensor(&b, &[layer.d_out as i64], &layer.bias));
+        let product = node("MatMul", &[x, w], format!("{p}/layer{k}/product"));
+        if k == last {
+            node("Add", &[product, b], output.into());
+            break;
+        }
+        let sum = node("Add", &[product, b], format!("{p}/layer{k}/sum"));
+        x = node("Relu", &[sum], format!("{p}/layer{k}/relu"));
+    }
+    graph.initializer.extend(weights);
+}
+
+fn float_tensor(name: &str, dims: &[i64], values: &[f32]) -> pb::TensorProto {
+    pb::TensorProto {
+        name: name.into(),
+        dims: dims.to_vec(),
+        data_type: pb::tensor_proto::DataType::Float as i32,
+        raw_data: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        ..Default::default()
+    }
+}
+
+/// A `[batch, width]` float input or output.
+fn value_info(name: &str, width: usize) -> pb::ValueInfoProto {
+    use pb::tensor_shape_proto::{Dimension, dimension::Value};
+    let dims = vec![
+        Dimension {
+            value: Some(Value::DimParam(BATCH.into())),
+            ..Default::default()
+        },
+        Dimension {
+            value: Some(Value::DimValue(width as i64)),
+            ..Default::default()
+        },
+    ];
+    pb::ValueInfoProto {
+        name: name.into(),
+        r#type: Some(pb::TypeProto {
+            value: Some(pb::type_proto::Value::TensorType(pb::type_proto::Tensor {
+                elem_type: pb::tensor_proto::DataType::Float as i32,
+                shape: Some(pb::TensorShapeProto { dim: dims }),
+            })),
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+}
+
+type Plan = Arc<TypedRunnableModel>;
+
+/// An exported policy loaded back from its files alone, checked against this stride.
+pub struct ExportedPolicy {
+    pub contract: Contract,
+    policy: Plan,
+    disc: Option<Plan>,
+}
+
+impl ExportedPolicy {
+    /// `path` (an `.onnx` file with its `.json` contract beside it), checked: the files'
+    /// sha256 against the contract, the contract's observation layout and actuators against
+    /// this stride's, and the graphs loaded by tract.
+    pub fn load(path: &Path) -> anyhow::Result<ExportedPolicy> {
+        let contract_path = path.with_extension("json");
+        let text = std::fs::read_to_string(&contract_path).map_err(|e| {
+            bad_input(format!(
+                "cannot read {} (the contract `stride export` writes beside {}): {e}",
+                contract_path.display(),
+                path.display()
+            ))
+        })?;
+        let contract: Contract = serde_json::from_str(&text)
+            .map_err(|e| bad_input(format!("{}: {e}", contract_path.display())))?;
+        if contract.format != CONTRACT_VERSION {
+            return Err(bad_input(format!(
+                "{}: contract format {}, this stride reads format {CONTRACT_VERSION}",
+                contract_path.display(),
+                contract.format
+            )));
+        }
+        let humanoid = sim::Humanoid::new().map_err(|e| anyhow::anyhow!("{e}"))?;
+        check_layout(&contract, &humanoid, &contract_path)?;
+        let policy = load_graph(path, &contract.policy)?;
+        let disc = match &contract.discriminator {
+            Some(file) => Some(load_graph(&path.with_file_name(&file.file), file)?),
+            None => None,
+        };
+        Ok(ExportedPolicy {
+            contract,
+            policy,
+            disc,
+        })
+    }
+
+    /// The mean actions for raw observations (`[rows, obs_dim]`).
+    pub fn actions(&self, obs: &[f32], rows: usize) -> amp::PolicyResult {
+        run_plan(&self.policy, obs, rows)
+    }
+
+    /// The style rewards of raw AMP observations, when the export has a discriminator.
+    pub fn style(&self) -> Option<impl Fn(&[f32], usize) -> amp::PolicyResult + '_> {
+        let form = match self.contract.style_reward.as_str() {
+            "log" => amp::StyleReward::Log,
+            _ => amp::StyleReward::Lsgan,
+        };
+        self.disc.as_ref().map(move |plan| {
+            move |amp_obs: &[f32], rows: usize| {
+                let logits = run_plan(plan, amp_obs, rows)?;
+                Ok(amp::disc::style_reward(&logits, form))
+            }
+        })
+    }
+}
+
+/// The contract's observation and actions against this stride's: the first difference named.
+fn check_layout(
+    contract: &Contract,
+    humanoid: &sim::Humanoid,
+    contract_path: &Path,
+) -> anyhow::Result<()> {
+    let ours = sim::env::observation_layout(humanoid);
+    if contract.observation.len() != ours.len() {
+        return Err(bad_input(format!(
+            "{}: the observation has {} numbers; this stride's has {}",
+            contract_path.display(),
+            contract.observation.len(),
+            ours.len()
+        )));
+    }
+    if let Some((theirs, mine)) = contract.observation.iter().zip(&ours).find(|(a, b)| a != b) {
+        return Err(bad_input(format!(
+            "{}: observation {} is `{}` ({}, {} frame); this stride's is `{}` ({}, {} frame)",
+            contract_path.display(),
+            mine.index,
+            theirs.name,
+            theirs.unit,
+            theirs.frame,
+            mine.name,
+            mine.unit,
+            mine.frame
+        )));
+    }
+    let actuators = action_entries(humanoid);
+    let names = |entries: &[ActionEntry]| -> Vec<String> {
+        entries.iter().map(|e| e.actuator.clone()).collect()
+    };
+    if names(&contract.action.entries) != names(&actuators) {
+        return Err(bad_input(format!(
+            "{}: the actions drive {}; this stride's drive {}",
+            contract_path.display(),
+            names(&contract.action.entries).join(", "),
+            names(&actuators).join(", ")
+        )));
+    }
+    Ok(())
+}
+
+/// One graph of an export: its bytes checked against the contract's sha256, then loaded.
+fn load_graph(path: &Path, file: &OnnxFile) -> anyhow::Result<Plan> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
+    let hash = sha256_hex(&bytes);
+    if hash != file.sha256 {
+        return Err(bad_input(format!(
+            "{}: its sha256 is {hash}, but its contract says {}; the file is not the one \
+             exported with that contract",
+            path.display(),
+            file.sha256
+        )));
+    }
+    let plan = tract_onnx::onnx()
+        .model_for_read(&mut bytes.as_slice())
+        .and_then(|m| m.into_optimized())
+        .and_then(|m| m.into_runnable())
+        .map_err(|e| {
+            bad_input(format!(
+                "{}: not an ONNX graph tract can run: {e}",
+                path.display()
+            ))
+        })?;
+    Ok(plan)
+}
+
+fn run_plan(plan: &Plan, input: &[f32], rows: usize) -> amp::PolicyResult {
+    let inference = |e: TractError| amp::TrainError::Inference(e.to_string());
+    let width = input.len() / rows.max(1);
+    let tensor = Tensor::from_shape(&[rows, width], input).map_err(inference)?;
+    let outputs = plan.run(tvec!(tensor.into())).map_err(inference)?;
+    let first = outputs
+        .first()
+        .ok_or_else(|| amp::TrainError::Inference("the graph has no output".into()))?;
+    let view = first.to_plain_array_view::<f32>().map_err(inference)?;
+    Ok(view.iter().copied().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::RunConfig;
+    use crate::train::Setup;
+    use amp::VecEnv;
+
+    /// A run's policy of a few iterations (normalisers that have seen real states), the
+    /// observations of its own rollouts, and the same policy through ONNX and tract.
+    #[test]
+    fn tract_runs_the_exported_policy_as_stride_does() {
+        let mut config = RunConfig::from_toml(
+            &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml"))
+                .unwrap(),
+            "quick.toml",
+        )
+        .unwrap();
+        config.run.motion = "jog".into();
+        config.run.threads = 1;
+        // The default networks' widths: the products whose sums tract orders its own way.
+        let defaults = RunConfig::default();
+        config.train.actor_hidden = defaults.train.actor_hidden;
+        config.train.critic_hidden = defaults.train.critic_hidden;
+        let motion = crate::motion::resolve_motions("jog").unwrap();
+        let setup = Setup::new(config, motion.name.clone(), motion.set, true).unwrap();
+        let mut trainer = setup.new_trainer().unwrap();
+        for _ in 0..3 {
+            trainer.iteration().unwrap();
+        }
+        // 1,024 observations of the policy's own episodes.
+        let mut env = setup.task_of(true, 32).unwrap();
+        let dims = amp::Dims::of(&env);
+        let mut obs = vec![0.0; 32 * dims.obs_dim];
+        env.reset(&mut obs).unwrap();
+        let mut buffers = amp::StepBuffers::new(&env);
+        let mut observed = Vec::new();
+        for _ in 0..32 {
+            observed.extend_from_slice(&obs);
+            let actions = trainer.mean_actions(&obs);
+            env.step(&actions, &mut buffers).unwrap();
+            obs.copy_from_slice(&buffers.obs);
+        }
+        let rows = observed.len() / dims.obs_dim;
+        assert_eq!(rows, 1024);
+        let bytes = policy_graph(&trainer.exported_policy(), Some(&trainer.exported_value()))
+            .encode_to_vec();
+        let plan = tract_onnx::onnx()
+            .model_for_read(&mut bytes.as_slice())
+            .unwrap()
+            .into_optimized()
+            .unwrap()
+            .into_runnable()
+            .unwrap();
+        let expected = trainer.mean_actions(&observed);
+        let values = trainer.values(&observed);
+        for batch in [1, 256, 1024] {
+            for start in (0..rows).step_by(batch) {
+                let input = &observed[start * dims.obs_dim..(start + batch) * dims.obs_dim];
+                let tensor = Tensor::from_shape(&[batch, dims.obs_dim], input).unwrap();
+                let out = plan.run(tvec!(tensor.into())).unwrap();
+                let actions: Vec<f32> = out[0]
+                    .to_plain_array_view::<f32>()
+                    .unwrap()
+                    .iter()
+                    .copied()
+                    .collect();
+                let value: Vec<f32> = out[1]
+                    .to_plain_array_view::<f32>()
+                    .unwrap()
+                    .iter()
+                    .copied()
+                    .collect();
+                let want = &expected[start * dims.action_dim..(start + batch) * dims.action_dim];
+                assert_close(&actions, want, "action");
+                assert_close(&value, &values[start..start + batch], "value");
+                if batch == 1 && start > 4 {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Within 1e-5 relative to the larger of the number and the output's largest magnitude.
+    fn assert_close(got: &[f32], want: &[f32], what: &str) {
+        assert_eq!(got.len(), want.len());
+        let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
+        for (i, (g, w)) in got.iter().zip(want).enumerate() {
+            assert!(
+                (g - w).abs() <= 1e-5 * w.abs().max(scale),
+                "{what} {i}: tract {g}, stride {w}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_contract_that_differs_from_this_stride_is_named() {
+        let humanoid = sim::Humanoid::new().unwrap();
+        let mut contract = Contract {
+            format: CONTRACT_VERSION,
+            stride_version: "0".into(),
+            policy: OnnxFile {
+                file: "policy.onnx".into(),
+                sha256: String::new(),
+                opset: OPSET,
+                input: "obs".into(),
+                outputs: vec!["action".into()],
+            },
+            discriminator: None,
+            style_reward: "lsgan".into(),
+            control_hz: 30.0,
+            physics_hz: 120.0,
+            substeps: 4,
+            observation: sim::env::observation_layout(&humanoid),
+            action: ActionContract {
+                offset: "reference".into(),
+                meaning: String::new(),
+                torque_limit: "total".into(),
+                entries: action_entries(&humanoid),
+            },
+            motion: "jog".into(),
+            clips: vec!["jog".into()],
+            iterations: 1,
+            samples: 1,
+            config_toml: String::new(),
+        };
+        let path = Path::new("policy.json");
+        check_layout(&contract, &humanoid, path).unwrap();
+        contract.observation[227].name = "phase.cos".into();
+        let message = check_layout(&contract, &humanoid, path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("observation 227 is `phase.cos`"),
+            "{message}"
+        );
+        contract.observation.pop();
+        let message = check_layout(&contract, &humanoid, path)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("has 228 numbers"), "{message}");
+    }
+}
