@@ -4,39 +4,15 @@
 
 mod support;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-use support::text;
+use support::{ok, shipped_only, text};
 
 const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("stride-export-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// stride with only the clips shipped with it: no search path, no cache, no network.
 fn stride(root: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stride"))
-        .args(args)
-        .env_remove("STRIDE_MOTION_PATH")
-        .env("STRIDE_OFFLINE", "1")
-        .env("STRIDE_CACHE_DIR", root.join("no-cache"))
-        .output()
-        .unwrap()
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
-        out.status,
-        text(&out.stdout),
-        text(&out.stderr)
-    );
+    shipped_only(root, args)
 }
 
 fn refused(out: &Output, says: &str) {
@@ -50,7 +26,7 @@ fn json(path: &Path) -> serde_json::Value {
 
 #[test]
 fn an_exported_policy_evaluates_as_its_run_does_and_damaged_files_are_refused() {
-    let root = scratch("jog");
+    let root = support::scratch("export", "jog");
     let run = root.join("run");
     let run_s = run.to_str().unwrap();
     ok(&stride(

@@ -2,32 +2,21 @@
 //! read back and checked. Needs offscreen OpenGL (EGL and Mesa); where there is none the
 //! drawing tests say so and stop, unless `STRIDE_REQUIRE_GL` is set (as CI sets it).
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use support::{shipped_only, text};
 
 const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("stride-render-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("render", name)
 }
 
-/// stride with only the shipped clips (jog), so nothing is downloaded.
 fn stride(root: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stride"))
-        .args(args)
-        .current_dir(root)
-        .env_remove("STRIDE_MOTION_PATH")
-        .env("STRIDE_OFFLINE", "1")
-        .env("STRIDE_CACHE_DIR", root.join("no-cache"))
-        .output()
-        .unwrap()
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
+    shipped_only(root, args)
 }
 
 /// Whether the render succeeded; `false` (skip) where this machine has no offscreen GL.
@@ -185,10 +174,11 @@ fn a_policy_is_drawn_beside_its_ghost_and_eval_renders_its_episode() {
         ],
     );
     assert!(train.status.success(), "{}", text(&train.stderr));
-    let render = |extra: &[&str], out: &str| {
-        let mut args = vec![
-            "render",
-            "run",
+    // `render SOURCE… --seconds 0.3 … --out OUT`.
+    let render = |source: &[&str], out: &str| {
+        let mut args = vec!["render"];
+        args.extend_from_slice(source);
+        args.extend_from_slice(&[
             "--seconds",
             "0.3",
             "--size",
@@ -197,14 +187,13 @@ fn a_policy_is_drawn_beside_its_ghost_and_eval_renders_its_episode() {
             "1",
             "--out",
             out,
-        ];
-        args.extend_from_slice(extra);
+        ]);
         stride(&root, &args)
     };
-    if !drawn(&render(&[], "ghost.png")) {
+    if !drawn(&render(&["run"], "ghost.png")) {
         return;
     }
-    assert!(render(&["--no-ghost"], "alone.png").status.success());
+    assert!(render(&["run", "--no-ghost"], "alone.png").status.success());
     let (_, _, ghost) = read_png(&root.join("ghost.png"));
     let (_, _, alone) = read_png(&root.join("alone.png"));
     assert!(
@@ -223,30 +212,15 @@ fn a_policy_is_drawn_beside_its_ghost_and_eval_renders_its_episode() {
     // The run's exported policy, drawn from its ONNX file and contract alone: the same picture.
     let export = stride(&root, &["export", "run"]);
     assert!(export.status.success(), "{}", text(&export.stderr));
-    let exported = render(&["--policy", "run/policy.onnx"], "exported.png");
-    // `render` takes the policy by --policy, so the positional run is dropped for it.
+    let exported = render(&["run", "--policy", "run/policy.onnx"], "exported.png");
+    // A run and a policy file at once: which to draw is not guessed.
     assert_eq!(
         exported.status.code(),
         Some(2),
         "{}",
         text(&exported.stderr)
     );
-    let exported = stride(
-        &root,
-        &[
-            "render",
-            "--policy",
-            "run/policy.onnx",
-            "--seconds",
-            "0.3",
-            "--size",
-            "160x90",
-            "--frames",
-            "1",
-            "--out",
-            "exported.png",
-        ],
-    );
+    let exported = render(&["--policy", "run/policy.onnx"], "exported.png");
     assert!(exported.status.success(), "{}", text(&exported.stderr));
     let (_, _, from_onnx) = read_png(&root.join("exported.png"));
     assert!(

@@ -5,6 +5,7 @@
 #[path = "../../crates/sim/tests/common/mod.rs"]
 pub mod common;
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Runs stride with DeepMimic's clips on `STRIDE_MOTION_PATH` and an empty cache that is never
@@ -46,4 +47,36 @@ pub fn assert_said_once(stderr: &str) {
             );
         }
     }
+}
+
+/// An empty scratch folder of this test process: `stride-SUITE-NAME-PID` in the temp folder.
+pub fn scratch(suite: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stride-{suite}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// stride run in `root` with only the clips shipped with it (jog): no search path, no cache,
+/// no network, so nothing is downloaded and DeepMimic's files are not needed.
+pub fn shipped_only(root: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stride"))
+        .args(args)
+        .current_dir(root)
+        .env_remove("STRIDE_MOTION_PATH")
+        .env("STRIDE_OFFLINE", "1")
+        .env("STRIDE_CACHE_DIR", root.join("no-cache"))
+        .output()
+        .unwrap()
+}
+
+/// Asserts that stride succeeded, showing what it printed where it did not.
+pub fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        text(&out.stdout),
+        text(&out.stderr)
+    );
 }
