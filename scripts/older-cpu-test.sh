@@ -77,4 +77,9 @@ echo "older-cpu-test: two training iterations on an emulated Haswell"
 LD_LIBRARY_PATH="$(pwd)/target/mujoco/lib" emulate Haswell "$stride" train --motion jog \
   --config configs/quick.toml --iterations 2 --quiet --out "$work/run"
 [ -f "$work/run/checkpoint.ckpt" ] || { echo "older-cpu-test: the emulated run wrote no checkpoint" >&2; exit 1; }
+echo "older-cpu-test: its exported policy run by tract on an emulated Haswell"
+LD_LIBRARY_PATH="$(pwd)/target/mujoco/lib" "$stride" export "$work/run"
+LD_LIBRARY_PATH="$(pwd)/target/mujoco/lib" emulate Haswell "$stride" eval \
+  --policy "$work/run/policy.onnx" --episodes 1 > /dev/null
+[ -f "$work/run/policy-eval.json" ] || { echo "older-cpu-test: the emulated eval of the export wrote nothing" >&2; exit 1; }
 echo "older-cpu-test: passed"

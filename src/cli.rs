@@ -331,8 +331,10 @@ pub struct EvalArgs {
     pub run: Option<PathBuf>,
 
     /// Evaluate an exported policy instead (`stride export`'s FILE.onnx, its FILE.json
-    /// contract beside it), run by tract; writes FILE-eval.json beside it.
-    #[arg(long, value_name = "FILE.onnx", conflicts_with = "run")]
+    /// contract beside it), run by tract; writes FILE-eval.json beside it. `pretrained`: the
+    /// policy shipped with stride for --motion (walk, jog or run; default jog), writing
+    /// pretrained-MOTION-eval.json in the working folder.
+    #[arg(long, value_name = "FILE.onnx|pretrained", conflicts_with = "run")]
     pub policy: Option<PathBuf>,
 
     /// With --policy: the motion to run it on (default: the one it was trained on).
@@ -358,15 +360,17 @@ pub struct EvalArgs {
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// A run directory or checkpoint (its policy, run as `eval` runs it), an exported
-    /// FILE.onnx, or a clip's name or path (its kinematic playback).
+    /// FILE.onnx, or a clip's name or path (its kinematic playback); with `--policy
+    /// pretrained`, the motion whose shipped policy to draw (walk, jog or run).
     #[arg(
         value_name = "RUN_DIR|CHECKPOINT|FILE.onnx|CLIP",
         required_unless_present = "policy"
     )]
     pub source: Option<String>,
 
-    /// An exported policy (`stride export`'s FILE.onnx with its contract), run by tract.
-    #[arg(long, value_name = "FILE.onnx", conflicts_with = "source")]
+    /// An exported policy (`stride export`'s FILE.onnx with its contract), run by tract;
+    /// `pretrained`: the policy shipped with stride for the motion given (default jog).
+    #[arg(long, value_name = "FILE.onnx|pretrained")]
     pub policy: Option<PathBuf>,
 
     /// The picture to write: .gif (animated, looping), .png (a filmstrip of --frames frames

@@ -131,7 +131,18 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     }
     let clip_asked = args.episodes_from.clip.as_deref();
     let subject = match (&args.run, &args.policy) {
-        (_, Some(policy)) => Subject::exported(policy, args.motion.as_deref(), clip_asked)?,
+        (_, Some(policy)) if policy.as_os_str() == crate::pretrained::PRETRAINED => {
+            let motion = args
+                .motion
+                .as_deref()
+                .unwrap_or(crate::pretrained::DEFAULT_MOTION);
+            Subject::load(RolloutSource::Pretrained(motion), None, clip_asked)?
+        }
+        (_, Some(policy)) => Subject::load(
+            RolloutSource::Exported(policy),
+            args.motion.as_deref(),
+            clip_asked,
+        )?,
         (Some(run), None) => Subject::run(load(run, clip_asked)?),
         (None, None) => return Err(bad_input("give a run directory or --policy FILE.onnx")),
     };
@@ -341,10 +352,44 @@ impl Subject {
         }
     }
 
-    /// An exported policy from its files alone: the environments from its contract's
-    /// configuration, on `motion` (default: the one it trained on).
-    fn exported(path: &Path, motion: Option<&str>, clip: Option<&str>) -> anyhow::Result<Subject> {
-        let policy = crate::export::ExportedPolicy::load(path)?;
+    /// What `source` names: a run as [`Subject::run`] has it, or an exported policy from its
+    /// files alone (or a shipped one), the environments from its contract's configuration, on
+    /// `motion` (default: the one it trained on).
+    fn load(
+        source: RolloutSource<'_>,
+        motion: Option<&str>,
+        clip: Option<&str>,
+    ) -> anyhow::Result<Subject> {
+        // A shipped policy runs on the motion it was asked for.
+        let motion = match source {
+            RolloutSource::Pretrained(name) => motion.or(Some(name)),
+            _ => motion,
+        };
+        let (policy, path, out_dir, file_prefix) = match source {
+            RolloutSource::Exported(path) => {
+                let folder = path
+                    .parent()
+                    .filter(|p| !p.as_os_str().is_empty())
+                    .unwrap_or(Path::new("."));
+                let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+                (
+                    crate::export::ExportedPolicy::load(path)?,
+                    path.to_owned(),
+                    folder.to_owned(),
+                    format!("{stem}-"),
+                )
+            }
+            RolloutSource::Pretrained(name) => {
+                let (policy, path) = crate::pretrained::load(name)?;
+                (
+                    policy,
+                    path,
+                    PathBuf::from("."),
+                    format!("pretrained-{name}-"),
+                )
+            }
+            RolloutSource::Run(path) => return Ok(Subject::run(load(path, clip)?)),
+        };
         let contract = &policy.contract;
         let source = format!("{}'s config_toml", path.with_extension("json").display());
         let mut config = RunConfig::from_toml(&contract.config_toml, &source)?;
@@ -354,19 +399,14 @@ impl Subject {
         let motion = resolve_motions(&config.run.motion)?;
         let clip = pick_clip(&motion.set, clip, &motion.name)?;
         let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
-        let folder = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
         Ok(Subject {
             setup,
             motion_name: motion.name,
             clip,
-            source: path.to_owned(),
+            source: path,
             iterations: contract.iterations,
-            out_dir: folder.to_owned(),
-            file_prefix: format!("{stem}-"),
+            out_dir,
+            file_prefix,
             policy: SubjectPolicy::Exported(Box::new(policy)),
         })
     }
@@ -425,10 +465,7 @@ pub fn rollout(
     seed: u64,
     clip: Option<&str>,
 ) -> anyhow::Result<(Frames, String)> {
-    let subject = match source {
-        RolloutSource::Run(path) => Subject::run(load(path, clip)?),
-        RolloutSource::Exported(path) => Subject::exported(path, None, clip)?,
-    };
+    let subject = Subject::load(source, None, clip)?;
     let mut env = eval_task(&subject.setup, 1, phase, seed, subject.clip.index)?;
     let report = subject.evaluate(&mut env, 1, steps)?;
     let frames = Frames::from_trajectory(&report.trajectory, subject.setup.humanoid.nq());
@@ -450,11 +487,13 @@ pub fn rollout(
     Ok((frames, what))
 }
 
-/// What [`rollout`] runs: a run directory or checkpoint, or an exported `.onnx` policy.
+/// What [`rollout`] runs: a run directory or checkpoint, an exported `.onnx` policy, or the
+/// policy shipped for a motion.
 #[derive(Clone, Copy)]
 pub enum RolloutSource<'a> {
     Run(&'a Path),
     Exported(&'a Path),
+    Pretrained(&'a str),
 }
 
 /// The clip an evaluation runs on.

@@ -422,21 +422,46 @@ impl ExportedPolicy {
                 path.display()
             ))
         })?;
-        let contract: Contract = serde_json::from_str(&text)
-            .map_err(|e| bad_input(format!("{}: {e}", contract_path.display())))?;
-        if contract.format != CONTRACT_VERSION {
-            return Err(bad_input(format!(
-                "{}: contract format {}, this stride reads format {CONTRACT_VERSION}",
-                contract_path.display(),
-                contract.format
-            )));
-        }
-        let humanoid = sim::Humanoid::new().map_err(|e| anyhow::anyhow!("{e}"))?;
-        check_layout(&contract, &humanoid, &contract_path)?;
-        let policy = load_graph(path, &contract.policy)?;
+        let read = |path: &Path| {
+            std::fs::read(path)
+                .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))
+        };
+        let policy = read(path)?;
+        let contract = parse_contract(&text, &contract_path)?;
         let disc = match &contract.discriminator {
-            Some(file) => Some(load_graph(&path.with_file_name(&file.file), file)?),
+            Some(file) => Some(read(&path.with_file_name(&file.file))?),
             None => None,
+        };
+        Self::from_parts(contract, &contract_path, path, &policy, disc.as_deref())
+    }
+
+    /// A policy from its bytes (the shipped ones are in the binary); `contract_path` and
+    /// `path` name them in messages.
+    pub fn from_bytes(
+        policy: &[u8],
+        contract_text: &str,
+        path: &Path,
+    ) -> anyhow::Result<ExportedPolicy> {
+        let contract_path = path.with_extension("json");
+        let contract = parse_contract(contract_text, &contract_path)?;
+        Self::from_parts(contract, &contract_path, path, policy, None)
+    }
+
+    fn from_parts(
+        contract: Contract,
+        contract_path: &Path,
+        path: &Path,
+        policy: &[u8],
+        disc: Option<&[u8]>,
+    ) -> anyhow::Result<ExportedPolicy> {
+        let humanoid = sim::Humanoid::new().map_err(|e| anyhow::anyhow!("{e}"))?;
+        check_layout(&contract, &humanoid, contract_path)?;
+        let policy = load_graph(path, policy, &contract.policy)?;
+        let disc = match (&contract.discriminator, disc) {
+            (Some(file), Some(bytes)) => {
+                Some(load_graph(&path.with_file_name(&file.file), bytes, file)?)
+            }
+            _ => None,
         };
         Ok(ExportedPolicy {
             contract,
@@ -463,6 +488,19 @@ impl ExportedPolicy {
             }
         })
     }
+}
+
+fn parse_contract(text: &str, contract_path: &Path) -> anyhow::Result<Contract> {
+    let contract: Contract = serde_json::from_str(text)
+        .map_err(|e| bad_input(format!("{}: {e}", contract_path.display())))?;
+    if contract.format != CONTRACT_VERSION {
+        return Err(bad_input(format!(
+            "{}: contract format {}, this stride reads format {CONTRACT_VERSION}",
+            contract_path.display(),
+            contract.format
+        )));
+    }
+    Ok(contract)
 }
 
 /// The contract's observation and actions against this stride's: the first difference named.
@@ -508,11 +546,10 @@ fn check_layout(
     Ok(())
 }
 
-/// One graph of an export: its bytes checked against the contract's sha256, then loaded.
-fn load_graph(path: &Path, file: &OnnxFile) -> anyhow::Result<Plan> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
-    let hash = sha256_hex(&bytes);
+/// One graph of an export (`bytes`, from `path`): checked against the contract's sha256, then
+/// loaded.
+fn load_graph(path: &Path, bytes: &[u8], file: &OnnxFile) -> anyhow::Result<Plan> {
+    let hash = sha256_hex(bytes);
     if hash != file.sha256 {
         return Err(bad_input(format!(
             "{}: its sha256 is {hash}, but its contract says {}; the file is not the one \
@@ -522,7 +559,7 @@ fn load_graph(path: &Path, file: &OnnxFile) -> anyhow::Result<Plan> {
         )));
     }
     let plan = tract_onnx::onnx()
-        .model_for_read(&mut bytes.as_slice())
+        .model_for_read(&mut &bytes[..])
         .and_then(|m| m.into_optimized())
         .and_then(|m| m.into_runnable())
         .map_err(|e| {

@@ -15,6 +15,7 @@ mod motion;
 mod output;
 mod paper;
 mod plot;
+mod pretrained;
 mod render;
 mod report;
 mod run_dir;

@@ -72,16 +72,33 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     if args.frames == 0 {
         return Err(bad_input("--frames must be at least 1"));
     }
+    let pretrained = args
+        .policy
+        .as_ref()
+        .is_some_and(|p| p.as_os_str() == crate::pretrained::PRETRAINED);
     let source_text = match (&args.policy, &args.source) {
-        (Some(policy), _) => policy.display().to_string(),
+        (Some(_), Some(motion)) if pretrained => motion.clone(),
+        (Some(_), None) if pretrained => crate::pretrained::DEFAULT_MOTION.to_owned(),
+        (Some(policy), None) => policy.display().to_string(),
+        (Some(policy), Some(source)) => {
+            return Err(bad_input(format!(
+                "--policy {} draws that file; drop `{source}` (a motion goes with --policy {})",
+                policy.display(),
+                crate::pretrained::PRETRAINED
+            )));
+        }
         (None, Some(source)) => source.clone(),
         (None, None) => return Err(bad_input("give a run, a clip or --policy FILE.onnx")),
     };
     let source = Path::new(&source_text);
-    let exported = args.policy.is_some() || source.extension().is_some_and(|e| e == "onnx");
-    let is_run = source.is_dir() || source.extension().is_some_and(|e| e == "ckpt");
+    let exported =
+        !pretrained && (args.policy.is_some() || source.extension().is_some_and(|e| e == "onnx"));
+    let is_run =
+        !pretrained && (source.is_dir() || source.extension().is_some_and(|e| e == "ckpt"));
     let out = args.out.clone().unwrap_or_else(|| {
-        if exported {
+        if pretrained {
+            PathBuf::from(format!("pretrained-{source_text}.gif"))
+        } else if exported {
             source.with_file_name(format!(
                 "{}-render.gif",
                 source.file_stem().unwrap_or_default().to_string_lossy()
@@ -111,8 +128,10 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     }
     let humanoid = std::sync::Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
     let steps = (args.seconds * FPS).round().max(1.0) as usize;
-    let frames = if is_run || exported {
-        let rolled = if exported {
+    let frames = if is_run || exported || pretrained {
+        let rolled = if pretrained {
+            crate::eval::RolloutSource::Pretrained(&source_text)
+        } else if exported {
             crate::eval::RolloutSource::Exported(source)
         } else {
             crate::eval::RolloutSource::Run(source)
