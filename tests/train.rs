@@ -5,25 +5,12 @@ mod support;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use support::{assert_said_once, stride, text};
+use support::{assert_said_once, ok, stride, text};
 
 const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("stride-train-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
-        out.status,
-        text(&out.stdout),
-        text(&out.stderr)
-    );
+    support::scratch("train", name)
 }
 
 /// stride with only the clips shipped with it (jog): no search path, no cache, no network, so
