@@ -367,10 +367,7 @@ impl Subject {
         };
         let (policy, path, out_dir, file_prefix) = match source {
             RolloutSource::Exported(path) => {
-                let folder = path
-                    .parent()
-                    .filter(|p| !p.as_os_str().is_empty())
-                    .unwrap_or(Path::new("."));
+                let folder = crate::output::folder_of(path);
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
                 (
                     crate::export::ExportedPolicy::load(path)?,
@@ -602,10 +599,7 @@ fn locate(path: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
     let (dir, checkpoint) = if path.is_dir() {
         (path.to_path_buf(), path.join(CHECKPOINT_FILE))
     } else if path.is_file() {
-        let dir = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
+        let dir = crate::output::folder_of(path);
         (dir.to_path_buf(), path.to_path_buf())
     } else {
         return Err(bad_input(format!("{} does not exist", path.display())));

@@ -47,7 +47,7 @@ pub struct Contract {
     /// The discriminator graph, with `--with-disc`.
     pub discriminator: Option<OnnxFile>,
     /// The discriminator's reward form (`lsgan` or `log`), as training scored it.
-    pub style_reward: String,
+    pub style_reward: amp::StyleReward,
     /// Policy steps per second; each holds its action for `substeps` physics steps.
     pub control_hz: f64,
     pub physics_hz: f64,
@@ -81,10 +81,10 @@ pub struct OnnxFile {
 pub struct ActionContract {
     /// `reference` (added to the clip's hinge angles at the end of the step) or `none` (the
     /// PD targets themselves).
-    pub offset: String,
+    pub offset: sim::ActionOffset,
     pub meaning: String,
     /// `total` (the whole PD torque is limited) or `proportional`.
-    pub torque_limit: String,
+    pub torque_limit: sim::TorqueLimit,
     pub entries: Vec<ActionEntry>,
 }
 
@@ -119,10 +119,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
             out.display()
         )));
     }
-    let folder = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let folder = crate::output::folder_of(&out);
     std::fs::create_dir_all(folder)
         .with_context(|| format!("cannot create {}", folder.display()))?;
     let trainer = &loaded.trainer;
@@ -206,7 +203,6 @@ fn contract(
         input: "amp_obs".into(),
         outputs: vec!["logit".into()],
     });
-    let offset = toml_word(&config.env.action_offset)?;
     let meaning = match config.env.action_offset {
         sim::ActionOffset::Reference => {
             "radians added to the clip's hinge angle at the end of the step (the reference \
@@ -222,15 +218,15 @@ fn contract(
         stride_version: env!("CARGO_PKG_VERSION").into(),
         policy,
         discriminator,
-        style_reward: toml_word(&config.train.style_reward)?,
+        style_reward: config.train.style_reward,
         control_hz: physics_hz / env.substeps as f64,
         physics_hz,
         substeps: env.substeps,
         observation: sim::env::observation_layout(&setup.humanoid),
         action: ActionContract {
-            offset,
+            offset: config.env.action_offset,
             meaning: meaning.into(),
-            torque_limit: toml_word(&config.env.torque_limit)?,
+            torque_limit: config.env.torque_limit,
             entries: action_entries(&setup.humanoid),
         },
         motion: config.run.motion.clone(),
@@ -239,14 +235,6 @@ fn contract(
         samples: loaded.trainer.samples_done(),
         config_toml: config.to_toml(),
     })
-}
-
-/// A setting's word as `config.toml` spells it (`reference`, `total`, `lsgan`).
-fn toml_word(value: &impl Serialize) -> anyhow::Result<String> {
-    Ok(serde_json::to_value(value)?
-        .as_str()
-        .unwrap_or_default()
-        .to_owned())
 }
 
 fn action_entries(humanoid: &sim::Humanoid) -> Vec<ActionEntry> {
@@ -477,10 +465,7 @@ impl ExportedPolicy {
 
     /// The style rewards of raw AMP observations, when the export has a discriminator.
     pub fn style(&self) -> Option<impl Fn(&[f32], usize) -> amp::PolicyResult + '_> {
-        let form = match self.contract.style_reward.as_str() {
-            "log" => amp::StyleReward::Log,
-            _ => amp::StyleReward::Lsgan,
-        };
+        let form = self.contract.style_reward;
         self.disc.as_ref().map(move |plan| {
             move |amp_obs: &[f32], rows: usize| {
                 let logits = run_plan(plan, amp_obs, rows)?;
@@ -691,15 +676,15 @@ mod tests {
                 outputs: vec!["action".into()],
             },
             discriminator: None,
-            style_reward: "lsgan".into(),
+            style_reward: amp::StyleReward::Lsgan,
             control_hz: 30.0,
             physics_hz: 120.0,
             substeps: 4,
             observation: sim::env::observation_layout(&humanoid),
             action: ActionContract {
-                offset: "reference".into(),
+                offset: sim::ActionOffset::Reference,
                 meaning: String::new(),
-                torque_limit: "total".into(),
+                torque_limit: sim::TorqueLimit::Total,
                 entries: action_entries(&humanoid),
             },
             motion: "jog".into(),

@@ -21,6 +21,13 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// The folder a file path is in: its parent, or `.` for a bare file name.
+pub fn folder_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
 /// The temporary file `path` is written through: `.NAME.tmp-PID` plus `extension` (for
 /// writers that pick a format by it), in the same folder so that the rename is atomic.
 fn temporary_sibling(path: &Path, extension: &str) -> anyhow::Result<PathBuf> {
