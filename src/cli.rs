@@ -183,6 +183,11 @@ pub struct TrainArgs {
     #[arg(long)]
     pub no_tensorboard: bool,
 
+    /// Steer: the reference turns to commanded headings drawn during training, and the policy
+    /// sees the command (`steer.enabled = true`; the `[steer]` section sets the rest).
+    #[arg(long)]
+    pub steer: bool,
+
     /// Set a configuration key (repeatable), as in a config file: `balancer.beta=0.85`,
     /// `train.style_reward=log`, `balancer.bounds={min=0.2,max=0.8}`. Applied after
     /// --config and before the other flags.

@@ -115,6 +115,75 @@ impl EnvSection {
     }
 }
 
+/// Steering (`[steer]`, or `train --steer`): the reference's path turns to commanded headings
+/// drawn during training, and the policy sees the command (`sim::env::steer`). Off, the run is
+/// the clip's straight imitation, as runs without the section were.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SteerSection {
+    /// Steer the reference (and observe the command).
+    pub enabled: bool,
+    /// The reference's largest rate of turn, degrees per second.
+    pub turn_rate: f64,
+    /// A new command is drawn within this many degrees of the current one (at most 180).
+    pub max_turn: f64,
+    /// Seconds between commands: drawn uniformly between the two.
+    pub interval: [f64; 2],
+}
+
+impl Default for SteerSection {
+    fn default() -> Self {
+        let steer = sim::SteerConfig::default();
+        SteerSection {
+            enabled: false,
+            turn_rate: steer.turn_rate.to_degrees(),
+            max_turn: steer.max_turn.to_degrees(),
+            interval: steer.interval,
+        }
+    }
+}
+
+impl SteerSection {
+    /// The simulator's steering when enabled: commands drawn at random (training) or set from
+    /// outside (`external`, an evaluation's schedule).
+    pub fn steer_config(&self, external: bool) -> Option<sim::SteerConfig> {
+        self.enabled.then(|| sim::SteerConfig {
+            turn_rate: self.turn_rate.to_radians(),
+            max_turn: self.max_turn.to_radians(),
+            interval: self.interval,
+            commands: if external {
+                sim::Commands::External
+            } else {
+                sim::Commands::Random
+            },
+        })
+    }
+
+    /// The first key out of range, with what is expected, named as in a config file.
+    fn invalid(&self) -> Option<(&'static str, String)> {
+        if !(self.turn_rate.is_finite() && self.turn_rate > 0.0) {
+            return Some((
+                "steer.turn_rate",
+                format!("is {}, expected degrees per second > 0", self.turn_rate),
+            ));
+        }
+        if !(self.max_turn.is_finite() && (0.0..=180.0).contains(&self.max_turn)) {
+            return Some((
+                "steer.max_turn",
+                format!("is {}, expected 0 to 180 degrees", self.max_turn),
+            ));
+        }
+        let [lo, hi] = self.interval;
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+            return Some((
+                "steer.interval",
+                format!("is [{lo}, {hi}], expected seconds with 0 < first ≤ second"),
+            ));
+        }
+        None
+    }
+}
+
 /// Changes to the scheme's preset numbers, from the `[balancer]` section or from flags.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
@@ -262,6 +331,7 @@ pub struct RunConfig {
     pub run: RunSection,
     pub env: EnvSection,
     pub balancer: BalancerOverrides,
+    pub steer: SteerSection,
     pub train: TrainConfig,
 }
 
@@ -293,6 +363,7 @@ impl Default for RunConfig {
             run: RunSection::default(),
             env: EnvSection::default(),
             balancer: BalancerOverrides::default(),
+            steer: SteerSection::default(),
             train: TrainConfig {
                 budget: amp::Budget::Samples(DEFAULT_SAMPLES),
                 steps_per_env: 32,
@@ -412,6 +483,9 @@ impl RunConfig {
                 "is empty, expected a motion name or a clip path".into(),
             );
         }
+        if let Some((key, message)) = self.steer.invalid() {
+            return fail(key, message);
+        }
         if let Err(e) = self.env.env_config(false).validate() {
             return fail("env", e.to_string());
         }
@@ -423,6 +497,15 @@ impl RunConfig {
             return fail(&format!("train.{}", e.field()), e.to_string());
         }
         Ok(())
+    }
+
+    /// The simulator's configuration for training or evaluation ([`EnvSection::env_config`]),
+    /// steered by `[steer]` when it is enabled (an evaluation sets the commands itself).
+    pub fn env_config(&self, evaluation: bool) -> sim::EnvConfig {
+        sim::EnvConfig {
+            steer: self.steer.steer_config(evaluation),
+            ..self.env.env_config(evaluation)
+        }
     }
 
     /// The configuration as a TOML table, without the trainer's `motion` and `scheme` (which

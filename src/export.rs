@@ -194,7 +194,7 @@ fn contract(
 ) -> anyhow::Result<Contract> {
     let setup = &loaded.setup;
     let config = &setup.config;
-    let env = config.env.env_config(true);
+    let env = config.env_config(true);
     let physics_hz = 1.0 / setup.humanoid.timestep();
     let discriminator = disc.map(|(path, bytes)| OnnxFile {
         file: file_name(path),
@@ -222,7 +222,7 @@ fn contract(
         control_hz: physics_hz / env.substeps as f64,
         physics_hz,
         substeps: env.substeps,
-        observation: sim::env::observation_layout(&setup.humanoid),
+        observation: sim::env::observation_layout(&setup.humanoid, env.steer.is_some()),
         action: ActionContract {
             offset: config.env.action_offset,
             meaning: meaning.into(),
@@ -494,7 +494,9 @@ fn check_layout(
     humanoid: &sim::Humanoid,
     contract_path: &Path,
 ) -> anyhow::Result<()> {
-    let ours = sim::env::observation_layout(humanoid);
+    // A steered policy's contract lists the command after the imitation's numbers.
+    let steered = contract.observation.len() > sim::OBS_DIM;
+    let ours = sim::env::observation_layout(humanoid, steered);
     if contract.observation.len() != ours.len() {
         return Err(bad_input(format!(
             "{}: the observation has {} numbers; this stride's has {}",
@@ -680,7 +682,7 @@ mod tests {
             control_hz: 30.0,
             physics_hz: 120.0,
             substeps: 4,
-            observation: sim::env::observation_layout(&humanoid),
+            observation: sim::env::observation_layout(&humanoid, false),
             action: ActionContract {
                 offset: sim::ActionOffset::Reference,
                 meaning: String::new(),

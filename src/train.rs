@@ -83,6 +83,9 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
     if args.no_tensorboard {
         config.run.tensorboard = false;
     }
+    if args.steer {
+        config.steer.enabled = true;
+    }
     if let Some(budget) = args.budget()? {
         config.train.budget = budget;
     }
@@ -156,6 +159,7 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         (args.seed.is_some(), "--seed"),
         (args.out.is_some(), "--out"),
         (args.overrides != Default::default(), "the balancing flags"),
+        (args.steer, "--steer"),
     ] {
         if given {
             return Err(bad_input(format!(
@@ -357,7 +361,7 @@ impl Setup {
     /// `num_envs` environments of this run's clips.
     pub fn task_of(&self, evaluation: bool, num_envs: usize) -> anyhow::Result<HumanoidTask> {
         let config = sim::env::VecEnvConfig {
-            env: self.config.env.env_config(evaluation),
+            env: self.config.env_config(evaluation),
             num_envs,
             seed: self.config.run.seed,
             // The global pool, sized to the run's threads in `Setup::new`: stepping on the

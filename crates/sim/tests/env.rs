@@ -381,7 +381,7 @@ fn observations_do_not_depend_on_heading_or_position_on_the_floor_but_the_refere
     let t = 0.37;
     let (qpos, qvel) = clip_state(&h, &jog, t);
     env.set_state(&qpos, &qvel, t).unwrap();
-    let (obs, amp) = (*env.observation(), *env.amp_frame());
+    let (obs, amp) = (env.observation().to_vec(), *env.amp_frame());
     // On the reference: no offset, the same heading.
     let reference = OBS_DIM - 6..OBS_DIM - 2;
     let at_reference = &obs[reference.clone()];

@@ -3,7 +3,7 @@
 //! contract lists it, and a program running that policy elsewhere (or a later stride) compares
 //! it with its own before trusting the file.
 
-use super::{NUM_BODIES, OBS_DIM};
+use super::{NUM_BODIES, OBS_DIM, STEER_OBS_DIM};
 use crate::Humanoid;
 
 /// One number of the policy observation.
@@ -18,17 +18,19 @@ pub struct ObservationEntry {
     pub unit: String,
     /// `world` (the height above the floor), `heading` (the root's heading frame: x along the
     /// root's facing projected on the floor, z up; positions relative to the root) or `clip`
-    /// (the clip's phase φ in [0, 1) as sin 2πφ and cos 2πφ).
+    /// (the clip's phase φ in [0, 1) as sin 2πφ and cos 2πφ). A steered environment's command
+    /// (`command.direction.*`) is the commanded direction of travel in the heading frame.
     pub frame: String,
 }
 
-/// The policy observation's layout for `humanoid` (its body names, in model order).
-pub fn observation_layout(humanoid: &Humanoid) -> Vec<ObservationEntry> {
+/// The policy observation's layout for `humanoid` (its body names, in model order), with
+/// steering's [`STEER_OBS_DIM`] numbers after the imitation's when `steered`.
+pub fn observation_layout(humanoid: &Humanoid, steered: bool) -> Vec<ObservationEntry> {
     let root = humanoid.root_body();
     let bodies: Vec<String> = (root..root + NUM_BODIES)
         .map(|b| humanoid.body_name(b).unwrap_or("body").to_owned())
         .collect();
-    let mut out = Vec::with_capacity(OBS_DIM);
+    let mut out = Vec::with_capacity(OBS_DIM + STEER_OBS_DIM);
     let mut push = |name: String, unit: &str, frame: &str| {
         out.push(ObservationEntry {
             index: out.len(),
@@ -70,6 +72,10 @@ pub fn observation_layout(humanoid: &Humanoid) -> Vec<ObservationEntry> {
     push("reference_root.heading.sin".into(), "1", "heading");
     push("phase.sin".into(), "1", "clip");
     push("phase.cos".into(), "1", "clip");
+    if steered {
+        push("command.direction.cos".into(), "1", "heading");
+        push("command.direction.sin".into(), "1", "heading");
+    }
     out
 }
 
@@ -80,7 +86,7 @@ mod tests {
     #[test]
     fn the_layout_names_every_number_once_at_the_table_offsets() {
         let humanoid = Humanoid::new().unwrap();
-        let layout = observation_layout(&humanoid);
+        let layout = observation_layout(&humanoid, false);
         assert_eq!(layout.len(), OBS_DIM);
         assert!(layout.iter().enumerate().all(|(i, e)| e.index == i));
         let names: std::collections::HashSet<&str> =
@@ -99,5 +105,10 @@ mod tests {
         ] {
             assert_eq!(layout[index].name, name, "index {index}");
         }
+        let steered = observation_layout(&humanoid, true);
+        assert_eq!(steered.len(), OBS_DIM + STEER_OBS_DIM);
+        assert_eq!(steered[..OBS_DIM], layout[..]);
+        assert_eq!(steered[OBS_DIM].name, "command.direction.cos");
+        assert_eq!(steered[OBS_DIM + 1].name, "command.direction.sin");
     }
 }

@@ -47,6 +47,7 @@ mod features;
 mod layout;
 mod reference;
 mod reward;
+mod steer;
 mod vec;
 
 use std::sync::Arc;
@@ -56,6 +57,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::clip::{Clip, LoopMode};
 use crate::humanoid::Humanoid;
+use crate::math::{self, Quat};
 use crate::motion_set::MotionSet;
 
 pub use features::{
@@ -65,6 +67,7 @@ pub use features::{
 pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
+pub use steer::{Commands, STEER_OBS_DIM, SteerConfig, Steering, clip_direction, wrap_angle};
 pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 
 use features::Snapshot;
@@ -103,7 +106,9 @@ pub const NUM_BODIES: usize = 15;
 /// | 227 | 2 | clip phase φ as sin(2πφ), cos(2πφ) |
 ///
 /// Body order is [`NUM_BODIES`]'s. Velocities are world velocities rotated into the heading
-/// frame (not relative to the root's velocity), as DeepMimic's state has them.
+/// frame (not relative to the root's velocity), as DeepMimic's state has them. A steered
+/// environment ([`EnvConfig::steer`]) appends [`STEER_OBS_DIM`] numbers at 229: the commanded
+/// direction of travel in the heading frame, cos then sin ([`Env::obs_dim`]).
 pub const OBS_DIM: usize = 1 + 3 * (NUM_BODIES - 1) + 6 * NUM_BODIES + 3 * NUM_BODIES * 2 + 4 + 2;
 
 /// Size of one AMP frame, 105 (DESIGN §5), heading frame throughout:
@@ -216,6 +221,9 @@ pub struct EnvConfig {
     pub torque_limit: TorqueLimit,
     /// The imitation reward.
     pub reward: RewardConfig,
+    /// Steering (see [`steer`](self::SteerConfig)): the reference's path turns to commanded
+    /// headings and the observation carries the command. `None`: the clip's own path.
+    pub steer: Option<SteerConfig>,
 }
 
 /// Which part of a joint's PD torque `kp·(target − q) − kd·q̇` its torque limit bounds.
@@ -258,6 +266,7 @@ impl Default for EnvConfig {
             action_offset: ActionOffset::None,
             torque_limit: TorqueLimit::Total,
             reward: RewardConfig::default(),
+            steer: None,
         }
     }
 }
@@ -298,6 +307,9 @@ impl EnvConfig {
                 field,
                 message: "must be a finite number ≥ 0".into(),
             });
+        }
+        if let Some(steer) = &self.steer {
+            steer.validate()?;
         }
         Ok(())
     }
@@ -351,9 +363,12 @@ pub struct Env {
     max_policy_steps: u64,
     sim_snapshot: Snapshot,
     ref_snapshot: Snapshot,
-    obs: [f32; OBS_DIM],
+    /// The policy observation: [`OBS_DIM`], then steering's part when steered.
+    obs: Vec<f32>,
     amp_prev: [f32; AMP_FRAME_DIM],
     amp_frame: [f32; AMP_FRAME_DIM],
+    /// The steered path and its command, when [`EnvConfig::steer`] is set.
+    steering: Option<Steering>,
 }
 
 impl std::fmt::Debug for Env {
@@ -381,6 +396,7 @@ pub(crate) struct EnvSnapshot {
     amp_prev: [f32; AMP_FRAME_DIM],
     rng: EnvRng,
     clip_index: usize,
+    steering: Option<Steering>,
 }
 
 /// Checks that `humanoid` has the body and actuator layout the observation sizes assume.
@@ -428,6 +444,9 @@ impl Env {
         let policy_dt = config.substeps as f64 * humanoid.timestep();
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
         let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
+        let steering = config
+            .steer
+            .map(|steer| Steering::new(steer, clip_direction(motions.clip(0))));
         let mut env = Env {
             sim: humanoid.new_data(),
             reference: humanoid.new_data(),
@@ -447,21 +466,22 @@ impl Env {
             max_policy_steps,
             sim_snapshot: Snapshot::default(),
             ref_snapshot: Snapshot::default(),
-            obs: [0.0; OBS_DIM],
+            obs: vec![0.0; OBS_DIM + config.steer.map_or(0, |_| STEER_OBS_DIM)],
             amp_prev: [0.0; AMP_FRAME_DIM],
             amp_frame: [0.0; AMP_FRAME_DIM],
+            steering,
         };
         env.reset();
         Ok(env)
     }
 
     /// Starts a new episode by the configured [`ResetMode`]; returns the first observation.
-    pub fn reset(&mut self) -> &[f32; OBS_DIM] {
+    pub fn reset(&mut self) -> &[f32] {
         self.reset_with(self.config.reset_mode)
     }
 
     /// Starts a new episode by `mode`; returns the first observation.
-    pub fn reset_with(&mut self, mode: ResetMode) -> &[f32; OBS_DIM] {
+    pub fn reset_with(&mut self, mode: ResetMode) -> &[f32] {
         let index = match (self.fixed_clip, mode) {
             (Some(index), _) => index,
             (None, ResetMode::ClipStart) => 0,
@@ -484,7 +504,7 @@ impl Env {
 
     /// Starts a new episode from the clip's state at motion time `time` (seconds; non-finite
     /// times count as 0), lifted off the floor if a geom would start below it.
-    pub fn reset_at(&mut self, time: f64) -> &[f32; OBS_DIM] {
+    pub fn reset_at(&mut self, time: f64) -> &[f32] {
         let time = if time.is_finite() { time } else { 0.0 };
         // mj_resetData clears warm starts and warnings: an episode depends only on its start.
         self.sim.reset();
@@ -511,7 +531,7 @@ impl Env {
         qpos: &[f64],
         qvel: &[f64],
         motion_time: f64,
-    ) -> Result<&[f32; OBS_DIM], EnvError> {
+    ) -> Result<&[f32], EnvError> {
         for (what, values, expected) in [
             ("qpos", qpos, self.humanoid.nq()),
             ("qvel", qvel, self.humanoid.nv()),
@@ -556,6 +576,12 @@ impl Env {
         self.sim.ctrl_mut().copy_from_slice(&targets[..nu]);
         self.sim.forward();
         self.sim.subtree_vel();
+        if let Some(steering) = &mut self.steering {
+            let clip = self.motions.clip(self.clip_index);
+            let root = clip.pose_at(time).root_pos;
+            let dt = self.config.substeps as f64 * self.humanoid.timestep();
+            steering.begin(clip_direction(clip), [root[0], root[1]], &mut self.rng, dt);
+        }
         self.update_reference();
         self.read_sim_features();
         self.amp_prev = self.amp_frame;
@@ -585,9 +611,12 @@ impl Env {
         out.extend(self.rng.get_stream().to_le_bytes());
         out.extend(self.rng.get_word_pos().to_le_bytes());
         // Only a set of several clips has an episode clip to record (a one-clip snapshot keeps
-        // the layout it always had).
+        // the layout it always had), and only a steered environment a steering state.
         if self.motions.len() > 1 {
             out.extend((self.clip_index as u64).to_le_bytes());
+        }
+        if let Some(steering) = &self.steering {
+            steering.write(out);
         }
     }
 
@@ -673,6 +702,15 @@ impl Env {
         } else {
             0
         };
+        let steering = match &self.steering {
+            Some(steering) => {
+                let state: [u8; Steering::SNAPSHOT_BYTES] = take(bytes, Steering::SNAPSHOT_BYTES)?
+                    .try_into()
+                    .expect("the length taken");
+                Some(steering.read(&state).map_err(bad)?)
+            }
+            None => None,
+        };
         Ok(EnvSnapshot {
             qpos,
             qvel,
@@ -686,6 +724,7 @@ impl Env {
             amp_prev,
             rng,
             clip_index,
+            steering,
         })
     }
 
@@ -705,6 +744,7 @@ impl Env {
         self.physics_steps = state.physics_steps;
         self.policy_steps = state.policy_steps;
         self.rng = state.rng;
+        self.steering = state.steering;
         // The derived quantities, as a step leaves them: kinematics, features, the reference.
         features::update_kinematics(&mut self.sim);
         self.update_reference();
@@ -780,6 +820,10 @@ impl Env {
             }
         }
         self.policy_steps += 1;
+        if let Some(steering) = &mut self.steering {
+            let dt = self.config.substeps as f64 * self.humanoid.timestep();
+            steering.advance(self.policy_steps, &mut self.rng, dt);
+        }
 
         if broken {
             self.obs.fill(0.0);
@@ -850,8 +894,14 @@ impl Env {
             &self.sim_snapshot,
             &self.ref_snapshot,
             phase,
-            &mut self.obs,
+            &mut self.obs[..OBS_DIM],
         );
+        if let Some(steering) = &self.steering {
+            steering.write_obs(
+                self.sim_snapshot.root_rot.heading(),
+                &mut self.obs[OBS_DIM..],
+            );
+        }
         features::write_amp_frame(
             &self.humanoid,
             &self.sim,
@@ -870,6 +920,9 @@ impl Env {
             &mut self.scratch,
             &mut self.reference,
         );
+        if let Some(steering) = &mut self.steering {
+            steering.apply(&mut self.reference);
+        }
         features::update_kinematics(&mut self.reference);
         self.ref_snapshot = Snapshot::read(&self.humanoid, &self.reference);
     }
@@ -878,13 +931,25 @@ impl Env {
         reward::imitation_reward(
             &self.config.reward,
             &self.joint_weights,
-            self.motions.clip(self.clip_index).cycle_offset(),
+            self.travel(),
             &self.humanoid,
             &self.sim_snapshot,
             &self.sim,
             &self.ref_snapshot,
             &self.reference,
         )
+    }
+
+    /// The reference's horizontal direction of travel over a cycle: the clip's cycle offset,
+    /// turned with the steered path.
+    fn travel(&self) -> math::Vec3 {
+        let offset = self.motions.clip(self.clip_index).cycle_offset();
+        match &self.steering {
+            Some(steering) => {
+                Quat::from_axis_angle([0.0, 0.0, 1.0], steering.turn()).rotate(offset)
+            }
+            None => offset,
+        }
     }
 
     /// The reward terms and pose error of the current state against the reference at the
@@ -896,9 +961,46 @@ impl Env {
         )
     }
 
-    /// The current policy observation ([`OBS_DIM`]).
-    pub fn observation(&self) -> &[f32; OBS_DIM] {
+    /// The current policy observation ([`Env::obs_dim`] numbers).
+    pub fn observation(&self) -> &[f32] {
         &self.obs
+    }
+
+    /// Size of the policy observation: [`OBS_DIM`], plus [`STEER_OBS_DIM`] when steered.
+    pub fn obs_dim(&self) -> usize {
+        self.obs.len()
+    }
+
+    /// The steered path and its command, when steered.
+    pub fn steering(&self) -> Option<&Steering> {
+        self.steering.as_ref()
+    }
+
+    /// Sets the commanded rotation of the clip's path (radians about z, relative to the
+    /// clip's direction of travel); the reference turns toward it from the next step on.
+    ///
+    /// # Errors
+    ///
+    /// [`EnvError::Config`] when the environment is not steered or `radians` is not finite.
+    pub fn set_command(&mut self, radians: f64) -> Result<(), EnvError> {
+        let Some(steering) = &mut self.steering else {
+            return Err(EnvError::Config {
+                field: "steer",
+                message: "is not set: this environment follows its clip's path".into(),
+            });
+        };
+        if !radians.is_finite() {
+            return Err(EnvError::Config {
+                field: "command",
+                message: format!("is {radians}, expected a finite angle"),
+            });
+        }
+        steering.set_command(radians);
+        steering.write_obs(
+            self.sim_snapshot.root_rot.heading(),
+            &mut self.obs[OBS_DIM..],
+        );
+        Ok(())
     }
 
     /// The current AMP frame ([`AMP_FRAME_DIM`]).

@@ -53,9 +53,9 @@ const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
 ///
 /// After [`VecEnv::step`] the buffers hold, row-major `[num_envs, dim]`:
 ///
-/// * [`observations`](VecEnv::observations) `[N, OBS_DIM]`: the observation to act on next —
+/// * [`observations`](VecEnv::observations) `[N, obs_dim]`: the observation to act on next —
 ///   for an environment whose episode just ended, the first observation of the new episode;
-/// * [`terminal_observations`](VecEnv::terminal_observations) `[N, OBS_DIM]`: the last
+/// * [`terminal_observations`](VecEnv::terminal_observations) `[N, obs_dim]`: the last
 ///   observation of the episode that ended at this step (for bootstrapping at a time limit);
 ///   rows of environments that did not finish hold their observation as well;
 /// * [`rewards`](VecEnv::rewards) `[N]` (task reward), [`dones`](VecEnv::dones) `[N]`,
@@ -97,6 +97,11 @@ impl std::fmt::Debug for VecEnv {
             .field("threads", &self.threads())
             .finish_non_exhaustive()
     }
+}
+
+/// The observation size of `envs` (all alike): [`OBS_DIM`], more when steered.
+fn obs_dim(envs: &[Env]) -> usize {
+    envs.first().map_or(OBS_DIM, Env::obs_dim)
 }
 
 /// Runs `work` on `pool`, or on the caller's pool without one.
@@ -166,11 +171,12 @@ impl VecEnv {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let n = config.num_envs;
+        let dim = obs_dim(&envs);
         let mut vec_env = VecEnv {
             envs,
             pool,
-            obs: vec![0.0; n * OBS_DIM],
-            terminal_obs: vec![0.0; n * OBS_DIM],
+            obs: vec![0.0; n * dim],
+            terminal_obs: vec![0.0; n * dim],
             amp_obs: vec![0.0; n * AMP_OBS_DIM],
             rewards: vec![0.0; n],
             dones: vec![Done::No; n],
@@ -187,9 +193,10 @@ impl VecEnv {
 
     /// Copies every environment's current observation and AMP sample into the buffers.
     fn copy_observations(&mut self) {
+        let dim = obs_dim(&self.envs);
         for (i, env) in self.envs.iter().enumerate() {
-            self.obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
-            self.terminal_obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(env.observation());
+            self.obs[i * dim..(i + 1) * dim].copy_from_slice(env.observation());
+            self.terminal_obs[i * dim..(i + 1) * dim].copy_from_slice(env.observation());
             env.write_amp_observation(&mut self.amp_obs[i * AMP_OBS_DIM..(i + 1) * AMP_OBS_DIM]);
             let rows = i * ROOT_POS_DIM..(i + 1) * ROOT_POS_DIM;
             write_root_positions(
@@ -325,13 +332,14 @@ impl VecEnv {
     /// row-major), resetting those whose episode ended. On an error nothing is stepped.
     pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
         check_actions(actions, self.envs.len())?;
+        let dim = obs_dim(&self.envs);
         // A tuple of parallel iterators zips them (rayon's `MultiZip`): no per-step
         // allocation, one task per environment.
         let parts = (
             self.envs.par_iter_mut(),
             actions.par_chunks_exact(ACTION_DIM),
-            self.obs.par_chunks_exact_mut(OBS_DIM),
-            self.terminal_obs.par_chunks_exact_mut(OBS_DIM),
+            self.obs.par_chunks_exact_mut(dim),
+            self.terminal_obs.par_chunks_exact_mut(dim),
             self.amp_obs.par_chunks_exact_mut(AMP_OBS_DIM),
             self.rewards.par_iter_mut(),
             self.dones.par_iter_mut(),
@@ -387,6 +395,11 @@ impl VecEnv {
         self.envs.len()
     }
 
+    /// Size of one observation row: [`OBS_DIM`], more when steered ([`Env::obs_dim`]).
+    pub fn obs_dim(&self) -> usize {
+        obs_dim(&self.envs)
+    }
+
     /// Worker threads in use: the vector's own pool's, or the caller's current pool's.
     pub fn threads(&self) -> usize {
         self.pool.as_ref().map_or_else(
@@ -406,12 +419,12 @@ impl VecEnv {
         &mut self.envs
     }
 
-    /// `[num_envs, OBS_DIM]`: the observations to act on.
+    /// `[num_envs, obs_dim]`: the observations to act on.
     pub fn observations(&self) -> &[f32] {
         &self.obs
     }
 
-    /// `[num_envs, OBS_DIM]`: the last observation of each episode that ended at the last
+    /// `[num_envs, obs_dim]`: the last observation of each episode that ended at the last
     /// step (before the automatic reset).
     pub fn terminal_observations(&self) -> &[f32] {
         &self.terminal_obs
@@ -545,9 +558,10 @@ impl<'a> VecEnvPart<'a> {
     ///
     /// If `mid > num_envs`.
     pub fn split_at(self, mid: usize) -> (VecEnvPart<'a>, VecEnvPart<'a>) {
+        let dim = obs_dim(self.envs);
         let (envs_a, envs_b) = self.envs.split_at_mut(mid);
-        let (obs_a, obs_b) = self.obs.split_at_mut(mid * OBS_DIM);
-        let (term_a, term_b) = self.terminal_obs.split_at_mut(mid * OBS_DIM);
+        let (obs_a, obs_b) = self.obs.split_at_mut(mid * dim);
+        let (term_a, term_b) = self.terminal_obs.split_at_mut(mid * dim);
         let (amp_a, amp_b) = self.amp_obs.split_at_mut(mid * AMP_OBS_DIM);
         let (rewards_a, rewards_b) = self.rewards.split_at_mut(mid);
         let (dones_a, dones_b) = self.dones.split_at_mut(mid);
@@ -600,6 +614,7 @@ impl VecEnvPart<'_> {
     /// their rows of `actions` (`[num_envs, ACTION_DIM]`).
     pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
         check_actions(actions, self.envs.len())?;
+        let dim = obs_dim(self.envs);
         for (i, (env, action)) in self
             .envs
             .iter_mut()
@@ -607,8 +622,8 @@ impl VecEnvPart<'_> {
             .enumerate()
         {
             let rows = Rows {
-                obs: &mut self.obs[i * OBS_DIM..(i + 1) * OBS_DIM],
-                terminal_obs: &mut self.terminal_obs[i * OBS_DIM..(i + 1) * OBS_DIM],
+                obs: &mut self.obs[i * dim..(i + 1) * dim],
+                terminal_obs: &mut self.terminal_obs[i * dim..(i + 1) * dim],
                 amp_obs: &mut self.amp_obs[i * AMP_OBS_DIM..(i + 1) * AMP_OBS_DIM],
                 reward: &mut self.rewards[i],
                 done: &mut self.dones[i],

@@ -1,0 +1,448 @@
+//! Steering: the reference keeps playing its clip, but its root path turns toward a commanded
+//! heading at a bounded rate, and the policy sees the command.
+//!
+//! The commanded heading is a rotation of the clip's path about world z, relative to the
+//! clip's own direction of travel ([`clip_direction`]: the way one cycle carries the root,
+//! or the root's facing at the clip's start for a clip that does not travel). The reference's
+//! rotation `turn` follows the command at most [`SteerConfig::turn_rate`] per second, one
+//! policy step at a time; each step the reference root moves by the clip's own displacement
+//! rotated by `turn`, so its path bends without a jump and its speed along the path is the
+//! clip's. Poses, joint velocities and the clip's phase are the clip's: only the root is
+//! rotated (and its world velocity with it). Commands are drawn at each reset and then every
+//! [`SteerConfig::interval`] seconds, within ±[`SteerConfig::max_turn`] of the current one
+//! ([`Commands::Random`], training), or set from outside ([`Commands::External`], an
+//! evaluation's schedule). The policy observation gains [`STEER_OBS_DIM`] numbers: the
+//! commanded direction of travel in the root's heading frame (cos, sin).
+
+use std::f64::consts::PI;
+
+use rand::RngExt;
+
+use crate::clip::Clip;
+use crate::math::{Quat, Vec3};
+
+use super::{EnvError, EnvRng, features::Data};
+
+/// Numbers steering adds to the policy observation, after the imitation's [`super::OBS_DIM`]:
+/// cos and sin of the commanded direction of travel relative to the root's heading.
+pub const STEER_OBS_DIM: usize = 2;
+
+/// Where commands come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Commands {
+    /// Drawn from the environment's generator at each reset and then every
+    /// [`SteerConfig::interval`] seconds (training).
+    #[default]
+    Random,
+    /// Only [`super::Env::set_command`] changes the command; a reset sets it to 0 (the clip's
+    /// own direction). An evaluation's schedule.
+    External,
+}
+
+/// How the reference turns and how commands are drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteerConfig {
+    /// The reference's largest rate of turn (rad/s).
+    pub turn_rate: f64,
+    /// A drawn command is within this angle of the current one (rad).
+    pub max_turn: f64,
+    /// Seconds between drawn commands: uniform in `[interval[0], interval[1]]`.
+    pub interval: [f64; 2],
+    /// Where commands come from.
+    pub commands: Commands,
+}
+
+impl Default for SteerConfig {
+    fn default() -> Self {
+        SteerConfig {
+            turn_rate: 90f64.to_radians(),
+            max_turn: 90f64.to_radians(),
+            interval: [2.0, 6.0],
+            commands: Commands::Random,
+        }
+    }
+}
+
+impl SteerConfig {
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        let bad = |field: &'static str, message: String| Err(EnvError::Config { field, message });
+        if !(self.turn_rate.is_finite() && self.turn_rate > 0.0) {
+            return bad(
+                "steer.turn_rate",
+                format!("is {}, expected a positive rate", self.turn_rate),
+            );
+        }
+        if !(self.max_turn.is_finite() && (0.0..=PI).contains(&self.max_turn)) {
+            return bad(
+                "steer.max_turn",
+                format!("is {} rad, expected 0 to π (180°)", self.max_turn),
+            );
+        }
+        let [lo, hi] = self.interval;
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+            return bad(
+                "steer.interval",
+                format!("is [{lo}, {hi}] s, expected 0 < first ≤ second"),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The direction (yaw, rad) in which `clip` travels: its cycle's root displacement, or for a
+/// clip that does not travel (or loop), the way its root faces at the start.
+pub fn clip_direction(clip: &Clip) -> f64 {
+    let offset = clip.cycle_offset();
+    if offset[0].hypot(offset[1]) > 1e-3 {
+        return offset[1].atan2(offset[0]);
+    }
+    let frames = clip.frames();
+    let (first, last) = (frames[0].root_pos, frames[frames.len() - 1].root_pos);
+    let (dx, dy) = (last[0] - first[0], last[1] - first[1]);
+    if dx.hypot(dy) > 1e-3 {
+        dy.atan2(dx)
+    } else {
+        frames[0].root_rot.heading()
+    }
+}
+
+/// `angle` wrapped into (−π, π].
+pub fn wrap_angle(angle: f64) -> f64 {
+    let wrapped = angle.rem_euclid(2.0 * PI);
+    if wrapped > PI {
+        wrapped - 2.0 * PI
+    } else {
+        wrapped
+    }
+}
+
+/// One environment's steering state. Angles are rotations of the clip's path (rad, about z).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Steering {
+    config: SteerConfig,
+    /// The clip's direction of travel ([`clip_direction`]) of this episode's clip.
+    clip_direction: f64,
+    /// The commanded rotation.
+    command: f64,
+    /// The reference's rotation now.
+    turn: f64,
+    /// How fast `turn` changed over the last step (rad/s): the reference root's extra yaw rate.
+    turn_velocity: f64,
+    /// Added to the rotated clip root (x, y) so that the reference path stays continuous.
+    shift: [f64; 2],
+    /// The clip's own root (x, y) at the last reference update: where the path pivots.
+    pivot: [f64; 2],
+    /// The policy step at which the next command is drawn ([`Commands::Random`]).
+    next_command_step: u64,
+}
+
+impl Steering {
+    /// Steering of a clip travelling along `clip_direction`, before its first episode.
+    pub fn new(config: SteerConfig, clip_direction: f64) -> Self {
+        Steering {
+            config,
+            clip_direction,
+            command: 0.0,
+            turn: 0.0,
+            turn_velocity: 0.0,
+            shift: [0.0; 2],
+            pivot: [0.0; 2],
+            next_command_step: 0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SteerConfig {
+        &self.config
+    }
+
+    /// Starts an episode of a clip travelling along `clip_direction` whose root is at `root`
+    /// (x, y): the reference is the clip itself, and a random command is drawn.
+    pub fn begin(&mut self, clip_direction: f64, root: [f64; 2], rng: &mut EnvRng, dt: f64) {
+        self.clip_direction = clip_direction;
+        self.command = 0.0;
+        self.turn = 0.0;
+        self.turn_velocity = 0.0;
+        self.shift = [0.0; 2];
+        self.pivot = root;
+        self.next_command_step = 0;
+        self.draw_if_due(0, rng, dt);
+    }
+
+    /// Draws a new command when one is due at policy step `step` ([`Commands::Random`]).
+    fn draw_if_due(&mut self, step: u64, rng: &mut EnvRng, dt: f64) {
+        if self.config.commands != Commands::Random || step < self.next_command_step {
+            return;
+        }
+        let max = self.config.max_turn;
+        if max > 0.0 {
+            self.command = wrap_angle(self.command + rng.random_range(-max..=max));
+        }
+        let [lo, hi] = self.config.interval;
+        let seconds = if hi > lo {
+            rng.random_range(lo..=hi)
+        } else {
+            lo
+        };
+        self.next_command_step = step + ((seconds / dt).round() as u64).max(1);
+    }
+
+    /// Sets the command (a rotation of the clip's path, rad).
+    pub fn set_command(&mut self, command: f64) {
+        self.command = wrap_angle(command);
+    }
+
+    /// The commanded rotation of the clip's path (rad, in (−π, π]).
+    pub fn command(&self) -> f64 {
+        self.command
+    }
+
+    /// The reference path's rotation now (rad, in (−π, π]).
+    pub fn turn(&self) -> f64 {
+        self.turn
+    }
+
+    /// The commanded direction of travel in the world (yaw, rad).
+    pub fn commanded_direction(&self) -> f64 {
+        wrap_angle(self.clip_direction + self.command)
+    }
+
+    /// The reference's direction of travel in the world now (yaw, rad).
+    pub fn reference_direction(&self) -> f64 {
+        wrap_angle(self.clip_direction + self.turn)
+    }
+
+    /// After policy step `step` (counted from the reset) of `dt` seconds: a due command is
+    /// drawn, and the reference turns toward the command by at most the turn rate.
+    pub fn advance(&mut self, step: u64, rng: &mut EnvRng, dt: f64) {
+        self.draw_if_due(step, rng, dt);
+        let remaining = wrap_angle(self.command - self.turn);
+        let limit = self.config.turn_rate * dt;
+        let change = remaining.clamp(-limit, limit);
+        if change != 0.0 {
+            // Keep the path continuous: the rotated pivot stays where it was.
+            let before = rotate_xy(self.pivot, self.turn);
+            self.turn = wrap_angle(self.turn + change);
+            let after = rotate_xy(self.pivot, self.turn);
+            self.shift = [
+                self.shift[0] + before[0] - after[0],
+                self.shift[1] + before[1] - after[1],
+            ];
+        }
+        self.turn_velocity = change / dt;
+    }
+
+    /// Turns the reference state in `data` (the clip's state, just written) onto the steered
+    /// path: the root's position, rotation and world velocity rotated by `turn` about z, the
+    /// root's yaw rate raised by the turn's. The kinematics are left to the caller.
+    pub fn apply(&mut self, data: &mut Data) {
+        let qpos = data.qpos_mut();
+        self.pivot = [qpos[0], qpos[1]];
+        let [x, y] = rotate_xy(self.pivot, self.turn);
+        qpos[0] = x + self.shift[0];
+        qpos[1] = y + self.shift[1];
+        let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], self.turn);
+        let root = Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]);
+        let turned = (yaw * root).normalized();
+        qpos[3..7].copy_from_slice(&turned.to_array());
+        let qvel = data.qvel_mut();
+        let [vx, vy] = rotate_xy([qvel[0], qvel[1]], self.turn);
+        qvel[0] = vx;
+        qvel[1] = vy;
+        // A free joint's angular velocity is in the root's frame.
+        let extra: Vec3 = turned.conjugate().rotate([0.0, 0.0, self.turn_velocity]);
+        for (v, e) in qvel[3..6].iter_mut().zip(extra) {
+            *v += e;
+        }
+    }
+
+    /// Appends the state for a checkpoint ([`Steering::read`] reads it back).
+    pub fn write(&self, out: &mut Vec<u8>) {
+        for v in [
+            self.clip_direction,
+            self.command,
+            self.turn,
+            self.turn_velocity,
+            self.shift[0],
+            self.shift[1],
+            self.pivot[0],
+            self.pivot[1],
+        ] {
+            out.extend(v.to_le_bytes());
+        }
+        out.extend(self.next_command_step.to_le_bytes());
+    }
+
+    /// Bytes [`Steering::write`] appends.
+    pub const SNAPSHOT_BYTES: usize = 9 * 8;
+
+    /// Reads a state [`Steering::write`] wrote, into a copy of `self` (its configuration kept).
+    pub fn read(&self, bytes: &[u8; Self::SNAPSHOT_BYTES]) -> Result<Steering, String> {
+        let f = |i: usize| f64::from_le_bytes(bytes[8 * i..8 * i + 8].try_into().expect("8"));
+        let values = [f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7)];
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err("the steering state is not finite".into());
+        }
+        Ok(Steering {
+            config: self.config,
+            clip_direction: values[0],
+            command: values[1],
+            turn: values[2],
+            turn_velocity: values[3],
+            shift: [values[4], values[5]],
+            pivot: [values[6], values[7]],
+            next_command_step: u64::from_le_bytes(bytes[64..72].try_into().expect("8")),
+        })
+    }
+
+    /// Writes the observation's steering part ([`STEER_OBS_DIM`]): the commanded direction of
+    /// travel relative to `root_heading` (the root's yaw), as cos and sin.
+    pub fn write_obs(&self, root_heading: f64, out: &mut [f32]) {
+        let relative = self.commanded_direction() - root_heading;
+        out[0] = relative.cos() as f32;
+        out[1] = relative.sin() as f32;
+    }
+}
+
+/// `v` rotated by `angle` in the plane.
+fn rotate_xy(v: [f64; 2], angle: f64) -> [f64; 2] {
+    let (s, c) = angle.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn wrap_angle_keeps_angles_in_the_half_open_circle() {
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
+        assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_turn_reaches_the_command_at_the_turn_rate() {
+        let config = SteerConfig {
+            commands: Commands::External,
+            ..SteerConfig::default()
+        };
+        let mut steering = Steering::new(config, 0.0);
+        let mut rng = EnvRng::seed_from_u64(0);
+        let dt = 1.0 / 30.0;
+        steering.begin(0.0, [0.0, 0.0], &mut rng, dt);
+        steering.set_command(90f64.to_radians());
+        // 90°/s: after half a second, 45°; after a second, 90° and no further.
+        for step in 1..=15 {
+            steering.advance(step, &mut rng, dt);
+        }
+        assert!((steering.turn().to_degrees() - 45.0).abs() < 1e-9);
+        for step in 16..=45 {
+            steering.advance(step, &mut rng, dt);
+        }
+        assert!((steering.turn().to_degrees() - 90.0).abs() < 1e-9);
+        // The short way round: from 90° to −150° is 120° further on, through 180°.
+        steering.set_command((-150f64).to_radians());
+        for step in 46..=60 {
+            steering.advance(step, &mut rng, dt);
+        }
+        assert!((steering.turn().to_degrees() - 135.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn random_commands_stay_within_the_largest_turn_and_come_at_the_interval() {
+        let config = SteerConfig {
+            max_turn: 30f64.to_radians(),
+            interval: [2.0, 2.0],
+            ..SteerConfig::default()
+        };
+        let dt = 1.0 / 30.0;
+        let mut steering = Steering::new(config, 0.0);
+        let mut rng = EnvRng::seed_from_u64(7);
+        steering.begin(0.0, [0.0, 0.0], &mut rng, dt);
+        let mut changes = 0;
+        let mut last = steering.command();
+        assert!(last.abs() <= config.max_turn + 1e-12);
+        for step in 1..=300 {
+            steering.advance(step, &mut rng, dt);
+            if steering.command() != last {
+                assert_eq!(
+                    step % 60,
+                    0,
+                    "a command changed at step {step}, not every 2 s"
+                );
+                assert!(wrap_angle(steering.command() - last).abs() <= config.max_turn + 1e-12);
+                last = steering.command();
+                changes += 1;
+            }
+        }
+        assert_eq!(changes, 5, "one command every 60 steps of 300");
+    }
+
+    #[test]
+    fn a_bad_configuration_is_named() {
+        for (config, field) in [
+            (
+                SteerConfig {
+                    turn_rate: 0.0,
+                    ..SteerConfig::default()
+                },
+                "steer.turn_rate",
+            ),
+            (
+                SteerConfig {
+                    max_turn: 4.0,
+                    ..SteerConfig::default()
+                },
+                "steer.max_turn",
+            ),
+            (
+                SteerConfig {
+                    interval: [3.0, 2.0],
+                    ..SteerConfig::default()
+                },
+                "steer.interval",
+            ),
+            (
+                SteerConfig {
+                    interval: [f64::NAN, 2.0],
+                    ..SteerConfig::default()
+                },
+                "steer.interval",
+            ),
+        ] {
+            match config.validate() {
+                Err(EnvError::Config { field: f, .. }) => assert_eq!(f, field),
+                other => panic!("{config:?}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn the_observation_is_the_command_in_the_heading_frame() {
+        let mut steering = Steering::new(
+            SteerConfig {
+                commands: Commands::External,
+                ..SteerConfig::default()
+            },
+            0.5,
+        );
+        steering.set_command(0.25);
+        let mut out = [0.0f32; STEER_OBS_DIM];
+        // Root facing 0.75 rad: the command (0.5 + 0.25) is straight ahead.
+        steering.write_obs(0.75, &mut out);
+        assert!(
+            (out[0] - 1.0).abs() < 1e-6 && out[1].abs() < 1e-6,
+            "{out:?}"
+        );
+        // Facing 0.75 − π/2: the command is to the left.
+        steering.write_obs(0.75 - PI / 2.0, &mut out);
+        assert!(
+            out[0].abs() < 1e-6 && (out[1] - 1.0).abs() < 1e-6,
+            "{out:?}"
+        );
+    }
+}

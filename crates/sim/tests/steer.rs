@@ -1,0 +1,206 @@
+//! Steering: the reference's path turns to the command at the stated rate and keeps the
+//! clip's speed, the command is in the observation where documented, and a steered
+//! environment's snapshot continues bit for bit.
+
+mod common;
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use sim::env::{env_rng, wrap_angle};
+use sim::math::Quat;
+use sim::{
+    ACTION_DIM, Clip, Commands, Env, EnvConfig, EnvError, Humanoid, OBS_DIM, STEER_OBS_DIM,
+    SteerConfig,
+};
+
+fn humanoid() -> Arc<Humanoid> {
+    Arc::new(Humanoid::new().expect("the embedded model loads"))
+}
+
+fn jog() -> Option<Arc<Clip>> {
+    common::clip_path("jog").map(|p| Arc::new(Clip::from_path(p).expect("clip loads")))
+}
+
+/// An evaluation environment (episodes from the clip's start) that never ends early, so the
+/// reference can be followed whatever the character does.
+fn env_of(h: &Arc<Humanoid>, clip: &Arc<Clip>, steer: Option<SteerConfig>, seed: u64) -> Env {
+    let config = EnvConfig {
+        early_termination: false,
+        episode_seconds: 60.0,
+        steer,
+        ..EnvConfig::eval()
+    };
+    Env::new(h.clone(), clip.clone(), config, env_rng(seed, 0)).unwrap()
+}
+
+fn external() -> SteerConfig {
+    SteerConfig {
+        commands: Commands::External,
+        ..SteerConfig::default()
+    }
+}
+
+fn reference_root(env: &Env) -> ([f64; 2], f64) {
+    let q = env.reference_data().qpos();
+    let yaw = Quat::new(q[3], q[4], q[5], q[6]).normalized().heading();
+    ([q[0], q[1]], yaw)
+}
+
+#[test]
+fn the_reference_turns_to_the_command_at_the_turn_rate_and_keeps_the_clips_speed() {
+    let Some(clip) = jog() else { return };
+    let h = humanoid();
+    let mut steered = env_of(&h, &clip, Some(external()), 0);
+    let mut plain = env_of(&h, &clip, None, 0);
+    assert_eq!(steered.obs_dim(), OBS_DIM + STEER_OBS_DIM);
+    assert_eq!(plain.obs_dim(), OBS_DIM);
+    // A reset starts on the clip itself.
+    assert_eq!(
+        steered.reference_data().qpos(),
+        plain.reference_data().qpos()
+    );
+    steered.set_command(90f64.to_radians()).unwrap();
+    let zeros = [0.0f32; ACTION_DIM];
+    let rate = 90f64.to_radians() / 30.0;
+    let (mut steered_path, mut clip_path) = (0.0, 0.0);
+    let (mut last_steered, _) = reference_root(&steered);
+    let (mut last_plain, _) = reference_root(&plain);
+    for step in 1..=60u32 {
+        steered.step(&zeros).unwrap();
+        plain.step(&zeros).unwrap();
+        let (at, yaw) = reference_root(&steered);
+        let (plain_at, plain_yaw) = reference_root(&plain);
+        // The turn grows by the rate each step until it reaches the command, after 1 s.
+        let turn = (f64::from(step) * rate).min(PI / 2.0);
+        let turned = wrap_angle(yaw - plain_yaw);
+        assert!(
+            (turned - turn).abs() < 1e-9,
+            "step {step}: the reference faces {turned} rad from the clip's way, expected {turn}"
+        );
+        let steering = steered.steering().expect("steered");
+        assert!((steering.turn() - turn).abs() < 1e-12);
+        steered_path += (at[0] - last_steered[0]).hypot(at[1] - last_steered[1]);
+        clip_path += (plain_at[0] - last_plain[0]).hypot(plain_at[1] - last_plain[1]);
+        (last_steered, last_plain) = (at, plain_at);
+        // Poses are the clip's: only the root turns.
+        assert_eq!(
+            steered.reference_data().qpos()[7..],
+            plain.reference_data().qpos()[7..]
+        );
+    }
+    assert!(
+        (steered_path - clip_path).abs() < 1e-9 * clip_path.max(1.0),
+        "the steered reference travelled {steered_path} m, the clip {clip_path} m"
+    );
+    assert!(clip_path > 1.0, "two seconds of jog cover {clip_path} m");
+    // After the turn the reference travels 90° from the clip's direction.
+    let (before, _) = reference_root(&steered);
+    let (plain_before, _) = reference_root(&plain);
+    for _ in 0..(clip.duration() * 30.0).round() as usize {
+        steered.step(&zeros).unwrap();
+        plain.step(&zeros).unwrap();
+    }
+    let (after, _) = reference_root(&steered);
+    let (plain_after, _) = reference_root(&plain);
+    let travelled = (after[1] - before[1]).atan2(after[0] - before[0]);
+    let clip_way = (plain_after[1] - plain_before[1]).atan2(plain_after[0] - plain_before[0]);
+    let off = wrap_angle(travelled - clip_way);
+    assert!(
+        (off - PI / 2.0).abs() < 0.02,
+        "over a cycle the reference travelled {off} rad from the clip's way"
+    );
+}
+
+#[test]
+fn the_command_is_in_the_observation_after_the_imitations_numbers() {
+    let Some(clip) = jog() else { return };
+    let h = humanoid();
+    let mut env = env_of(&h, &clip, Some(external()), 0);
+    let zeros = [0.0f32; ACTION_DIM];
+    for command in [0.0f64, 1.0, -2.5] {
+        env.set_command(command).unwrap();
+        env.step(&zeros).unwrap();
+        let q = env.data().qpos();
+        let root_yaw = Quat::new(q[3], q[4], q[5], q[6]).normalized().heading();
+        let commanded = env.steering().unwrap().commanded_direction();
+        let obs = env.observation();
+        assert_eq!(obs.len(), OBS_DIM + 2);
+        let relative = commanded - root_yaw;
+        assert!((f64::from(obs[OBS_DIM]) - relative.cos()).abs() < 1e-6);
+        assert!((f64::from(obs[OBS_DIM + 1]) - relative.sin()).abs() < 1e-6);
+    }
+    // An environment that is not steered has no command to set.
+    let mut plain = env_of(&h, &clip, None, 0);
+    assert!(matches!(
+        plain.set_command(1.0),
+        Err(EnvError::Config { field: "steer", .. })
+    ));
+    assert!(matches!(
+        env.set_command(f64::NAN),
+        Err(EnvError::Config {
+            field: "command",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn a_steered_snapshot_continues_bit_for_bit() {
+    let Some(clip) = jog() else { return };
+    let h = humanoid();
+    // Training's random commands, every 0.5–1 s, so several fall inside the run.
+    let steer = SteerConfig {
+        interval: [0.5, 1.0],
+        ..SteerConfig::default()
+    };
+    let config = EnvConfig {
+        steer: Some(steer),
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(3, 1)).unwrap();
+    let mut rng = env_rng(9, 9);
+    let mut action = || -> Vec<f32> {
+        use rand::RngExt;
+        (0..ACTION_DIM)
+            .map(|_| rng.random_range(-0.2f32..0.2))
+            .collect()
+    };
+    let actions: Vec<Vec<f32>> = (0..120).map(|_| action()).collect();
+    let run = |env: &mut Env, actions: &[Vec<f32>]| -> Vec<(Vec<f32>, f32, f64)> {
+        actions
+            .iter()
+            .map(|a| {
+                let out = env.step(a).unwrap();
+                if out.done.is_done() {
+                    env.reset();
+                }
+                (
+                    env.observation().to_vec(),
+                    out.reward,
+                    env.steering().unwrap().command(),
+                )
+            })
+            .collect()
+    };
+    run(&mut env, &actions[..40]);
+    let mut bytes = Vec::new();
+    env.write_snapshot(&mut bytes);
+    let expected = run(&mut env, &actions[40..]);
+    let commands: std::collections::BTreeSet<u64> =
+        expected.iter().map(|(_, _, c)| c.to_bits()).collect();
+    assert!(
+        commands.len() >= 3,
+        "{} commands in 80 steps",
+        commands.len()
+    );
+    let mut other = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+    other.restore_snapshot(&mut bytes.as_slice()).unwrap();
+    let got = run(&mut other, &actions[40..]);
+    assert_eq!(got, expected);
+    // A steered snapshot is longer than a plain one: a plain environment refuses it whole.
+    let mut plain = Env::new(h, clip, EnvConfig::default(), env_rng(0, 0)).unwrap();
+    let mut rest = bytes.as_slice();
+    plain.restore_snapshot(&mut rest).unwrap();
+    assert!(!rest.is_empty(), "the steering state is left unread");
+}
