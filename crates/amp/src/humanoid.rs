@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use sim::env::{ACTION_DIM, AMP_OBS_DIM, OBS_DIM, ReferenceSampler, VecEnvConfig};
+use sim::env::{ACTION_DIM, AMP_OBS_DIM, ReferenceSampler, VecEnvConfig};
 use sim::{Clip, Humanoid, MotionSet, ResetMode};
 
 use crate::env::{
@@ -125,7 +125,7 @@ impl VecEnv for HumanoidTask {
     }
 
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.envs.obs_dim()
     }
 
     fn action_dim(&self) -> usize {
