@@ -360,6 +360,17 @@ pub struct EvalArgs {
     /// Also draw the first episode beside its reference: eval.gif next to eval.json.
     #[arg(long)]
     pub render: bool,
+
+    /// For a run trained with --steer: episodes of 20 s under commands drawn from --seed as
+    /// training draws them (or --headings), scored by the heading error; writes
+    /// eval-steer.json.
+    #[arg(long)]
+    pub steer: bool,
+
+    /// With --steer: the commands as `SECONDS:DEGREES,…` (e.g. `0:0,4:90,8:-45`; degrees
+    /// from the clip's own direction of travel, times increasing) instead of random ones.
+    #[arg(long, value_name = "SCHEDULE", requires = "steer")]
+    pub headings: Option<String>,
 }
 
 #[derive(Debug, Args)]

@@ -16,6 +16,7 @@ use crate::motion::{qpos_columns, resolve_motions};
 use crate::output::write_atomically;
 use crate::render::{Format, Frames};
 use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE};
+use crate::steer_eval::{STEER_EPISODE_SECONDS, SteerFigures, SteerProbe};
 use crate::train::{Setup, on_global_pool};
 
 /// Where evaluation episodes start (`--phase`).
@@ -93,6 +94,9 @@ struct EvalFile {
     /// Each counted episode's path, in the order they finished: the means above hide whether
     /// one episode strayed far or all strayed a little.
     paths: Vec<EpisodePath>,
+    /// `--steer`'s figures: the heading error and speed under the commands, per command.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    steer: Option<SteerFigures>,
 }
 
 /// One episode's figures in `eval.json`.
@@ -130,6 +134,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         return Err(bad_input("--episodes must be at least 1"));
     }
     let clip_asked = args.episodes_from.clip.as_deref();
+    let schedule = args
+        .headings
+        .as_deref()
+        .map(crate::steer_eval::parse_headings)
+        .transpose()?;
     let subject = match (&args.run, &args.policy) {
         (_, Some(policy)) if policy.as_os_str() == crate::pretrained::PRETRAINED => {
             let motion = args
@@ -158,11 +167,44 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         args.episodes_from.seed,
         clip.index,
     )?;
+    let mut probe = None;
+    let mut episode_seconds = setup.config.env.episode_seconds;
+    if args.steer {
+        if !setup.config.steer.enabled {
+            return Err(bad_input(format!(
+                "--steer: {} was not trained with --steer; its policy has no command to follow",
+                subject.source.display()
+            )));
+        }
+        episode_seconds = STEER_EPISODE_SECONDS;
+        let external = schedule.is_some();
+        env.reconfigure(
+            |config| sim::EnvConfig {
+                episode_seconds,
+                steer: config.steer.map(|steer| sim::SteerConfig {
+                    commands: if external {
+                        sim::Commands::External
+                    } else {
+                        sim::Commands::Random
+                    },
+                    ..steer
+                }),
+                ..config
+            },
+            args.episodes_from.seed,
+        )
+        .map_err(|e| anyhow::anyhow!("env: {e}"))?;
+        let source = match &args.headings {
+            Some(text) => text.clone(),
+            None => format!("seed {}", args.episodes_from.seed),
+        };
+        probe = Some(SteerProbe::new(&env, schedule, source));
+    }
     let policy_hz = 30.0;
     let rounds = args.episodes.div_ceil(num_envs);
     let max_steps = args
         .max_steps
-        .unwrap_or(rounds * ((setup.config.env.episode_seconds * policy_hz).ceil() as usize + 1));
+        .unwrap_or(rounds * ((episode_seconds * policy_hz).ceil() as usize + 1));
     eprintln!(
         "stride: evaluating {} (iteration {}) on {} for {} episodes {}",
         subject.source.display(),
@@ -171,7 +213,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         args.episodes,
         args.episodes_from.phase.describe(args.episodes_from.seed)
     );
-    let report = subject.evaluate(&mut env, args.episodes, max_steps)?;
+    let report = match &mut probe {
+        Some(probe) => subject.evaluate(&mut env, args.episodes, max_steps, |task, buffers| {
+            probe.after_step(task, buffers)
+        })?,
+        None => subject.evaluate(&mut env, args.episodes, max_steps, |_, _| Ok(()))?,
+    };
+    let steer = probe.map(SteerProbe::finish);
     let pose_error = report
         .extra
         .iter()
@@ -204,6 +252,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             .enumerate()
             .map(|(k, path)| EpisodePath::new(path, report.time_warped_errors.get(k).copied()))
             .collect(),
+        steer,
     };
     // Short of the episodes asked for, say so: the means cover fewer episodes than expected.
     let shortfall = if result.truncated {
@@ -267,8 +316,29 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         show(result.sideways_drift_m, |d| format!("{d:.2} m")),
         show(result.drift_per_10m, |d| format!("{d:.2} m"))
     );
+    if let Some(steer) = &result.steer {
+        let _ = writeln!(
+            summary,
+            "heading error   {} after 1 s (target ≤ {}°; commands: {})",
+            show(steer.heading_error_deg, |d| format!("{d:.1}°")),
+            crate::steer_eval::HEADING_TARGET_DEG,
+            steer.commands
+        );
+        let _ = writeln!(
+            summary,
+            "steered speed   {} of the reference's (target {:.2}–{:.2})",
+            show(steer.speed_ratio, |r| format!("{r:.3}")),
+            1.0 - SPEED_TOLERANCE,
+            1.0 + SPEED_TOLERANCE
+        );
+    }
     let json = serde_json::to_string_pretty(&result)?;
-    let suffix = format!("{}{}", args.episodes_from.phase.suffix(), clip.suffix);
+    let steer_suffix = if args.steer { "-steer" } else { "" };
+    let suffix = format!(
+        "{}{steer_suffix}{}",
+        args.episodes_from.phase.suffix(),
+        clip.suffix
+    );
     let (dir, prefix) = (&subject.out_dir, &subject.file_prefix);
     let (eval_path, trajectory_path) = (
         dir.join(format!("{prefix}eval{suffix}.json")),
@@ -413,10 +483,12 @@ impl Subject {
         env: &mut HumanoidTask,
         episodes: usize,
         max_steps: usize,
+        after_step: impl FnMut(&mut HumanoidTask, &mut amp::StepBuffers) -> Result<(), amp::TrainError>
+        + Send,
     ) -> anyhow::Result<amp::EvalReport> {
         let report = match &self.policy {
             SubjectPolicy::Run(trainer) => {
-                on_global_pool(|| trainer.evaluate(env, episodes, max_steps))
+                on_global_pool(|| trainer.evaluate_observed(env, episodes, max_steps, after_step))
             }
             SubjectPolicy::Exported(policy) => amp::evaluate_with(
                 env,
@@ -424,6 +496,7 @@ impl Subject {
                 max_steps,
                 |obs, rows| policy.actions(obs, rows),
                 policy.style(),
+                after_step,
             ),
         };
         report.map_err(|e| anyhow::anyhow!("evaluation: {e}"))
@@ -464,7 +537,7 @@ pub fn rollout(
 ) -> anyhow::Result<(Frames, String)> {
     let subject = Subject::load(source, None, clip)?;
     let mut env = eval_task(&subject.setup, 1, phase, seed, subject.clip.index)?;
-    let report = subject.evaluate(&mut env, 1, steps)?;
+    let report = subject.evaluate(&mut env, 1, steps, |_, _| Ok(()))?;
     let frames = Frames::from_trajectory(&report.trajectory, subject.setup.humanoid.nq());
     let ended = if frames.poses.len() + 1 < steps {
         format!(

@@ -22,6 +22,7 @@ mod run_dir;
 mod run_lock;
 mod settings;
 mod slurm;
+mod steer_eval;
 mod train;
 
 use std::process::ExitCode;

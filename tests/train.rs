@@ -209,6 +209,94 @@ fn train_resume_and_eval_make_a_complete_run() {
 
 /// With one thread and one seed, stopping and resuming gives the rows of an unbroken run.
 #[test]
+fn a_steered_run_trains_and_evaluates_its_turns() {
+    let root = scratch("steer");
+    let run = root.join("jog");
+    let run_s = run.to_str().unwrap();
+    let Some(out) = stride(&[
+        "train", "--motion", "jog", "--config", QUICK, "--steer", "--out", run_s,
+    ]) else {
+        return;
+    };
+    ok(&out);
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("[steer]\nenabled = true"), "{config}");
+    // Random commands from the seed: a row per command of each episode, the heading figures.
+    let out = stride(&[
+        "eval",
+        run_s,
+        "--steer",
+        "--episodes",
+        "2",
+        "--max-steps",
+        "90",
+    ])
+    .unwrap();
+    ok(&out);
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("eval-steer.json")).unwrap())
+            .unwrap();
+    let steer = &eval["steer"];
+    assert_eq!(steer["commands"], "seed 0");
+    let rows = steer["rows"].as_array().unwrap();
+    assert!(!rows.is_empty());
+    for row in rows {
+        let command = row["command_deg"].as_f64().unwrap();
+        assert!(command.abs() <= 90.0 + 1e-9, "{row}");
+    }
+    assert!(text(&out.stdout).contains("heading error"));
+    // A schedule's commands, at their times.
+    let out = stride(&[
+        "eval",
+        run_s,
+        "--steer",
+        "--episodes",
+        "1",
+        "--max-steps",
+        "90",
+        "--headings",
+        "0:30,1:-60",
+    ])
+    .unwrap();
+    ok(&out);
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("eval-steer.json")).unwrap())
+            .unwrap();
+    let rows = eval["steer"]["rows"].as_array().unwrap();
+    let first = rows[0]["command_deg"].as_f64().unwrap();
+    assert!((first - 30.0).abs() < 1e-9, "{rows:?}");
+    if let Some(second) = rows.get(1) {
+        assert!((second["start_s"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+        assert!((second["command_deg"].as_f64().unwrap() + 60.0).abs() < 1e-9);
+    }
+    // Bad schedules, and steering a run that was not steered, exit 2 naming what is wrong.
+    for (headings, names) in [("0:0,4:x", "entry 2 `4:x`"), ("4:0,2:10", "entry 2 `2:10`")] {
+        let out = stride(&["eval", run_s, "--steer", "--headings", headings]).unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        assert!(text(&out.stderr).contains(names), "{}", text(&out.stderr));
+    }
+    let resumed = stride(&["train", "--resume", run_s, "--steer"]).unwrap();
+    assert_eq!(resumed.status.code(), Some(2));
+    let plain = root.join("plain");
+    let plain_s = plain.to_str().unwrap();
+    ok(&stride(&[
+        "train",
+        "--motion",
+        "jog",
+        "--config",
+        QUICK,
+        "--iterations",
+        "1",
+        "--out",
+        plain_s,
+    ])
+    .unwrap());
+    let out = stride(&["eval", plain_s, "--steer"]).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("not trained with --steer"));
+}
+
+#[test]
 fn a_resumed_run_repeats_the_unbroken_one() {
     let root = scratch("resume");
     let (whole, parts) = (root.join("whole"), root.join("parts"));

@@ -212,6 +212,22 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         episodes: usize,
         max_steps: usize,
     ) -> Result<EvalReport, TrainError> {
+        self.evaluate_observed(env, episodes, max_steps, |_, _| Ok(()))
+    }
+
+    /// [`Trainer::evaluate`] with `after_step` seeing the reset and each step as
+    /// [`evaluate_with`] gives them (a steering evaluation's commands and heading).
+    ///
+    /// # Errors
+    ///
+    /// Those of [`Trainer::evaluate`], and those of `after_step`.
+    pub fn evaluate_observed<V: VecEnv>(
+        &self,
+        env: &mut V,
+        episodes: usize,
+        max_steps: usize,
+        after_step: impl FnMut(&mut V, &mut StepBuffers) -> Result<(), TrainError>,
+    ) -> Result<EvalReport, TrainError> {
         let dims = Dims::of(env);
         for (what, got, expected) in [
             ("obs_dim", dims.obs_dim, self.dims.obs_dim),
@@ -239,6 +255,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                 let logits = disc.forward_host(&amp_norm.normalize(amp), rows);
                 Ok(style_reward(&logits, form))
             }),
+            after_step,
         )
     }
 }
@@ -251,17 +268,22 @@ pub type PolicyResult = Result<Vec<f32>, TrainError>;
 /// observations, and `style` (when there is a discriminator) the style rewards of raw AMP
 /// observations; without one the report's `disc_reward` is NaN. An exported policy run by
 /// another runtime is scored by exactly the loop the trainer's own networks are.
+/// `after_step` is called once after the first reset (no episode done yet) and then after
+/// every step, with the environments (those whose episode ended already reset) and the
+/// step's buffers, whose `obs` the policy acts on next: a steering evaluation sets its
+/// commands there and measures the heading.
 ///
 /// # Errors
 ///
-/// The environment fails, or `act` or `style` does, or returns other than one number per
-/// action (or one per environment).
+/// The environment fails, or `act`, `style` or `after_step` does, or `act` or `style`
+/// returns other than one number per action (or one per environment).
 pub fn evaluate_with<V: VecEnv>(
     env: &mut V,
     episodes: usize,
     max_steps: usize,
     mut act: impl FnMut(&[f32], usize) -> PolicyResult,
     mut style: Option<impl FnMut(&[f32], usize) -> PolicyResult>,
+    mut after_step: impl FnMut(&mut V, &mut StepBuffers) -> Result<(), TrainError>,
 ) -> Result<EvalReport, TrainError> {
     let dims = Dims::of(env);
     let n = dims.num_envs;
@@ -269,6 +291,9 @@ pub fn evaluate_with<V: VecEnv>(
     let mut obs = vec![0.0f32; n * dims.obs_dim];
     env.reset(&mut obs)?;
     let mut buffers = StepBuffers::new(env);
+    buffers.obs.copy_from_slice(&obs);
+    after_step(env, &mut buffers)?;
+    obs.copy_from_slice(&buffers.obs);
     let mut running = vec![
         Running {
             extra: vec![0.0; n_extra],
@@ -373,6 +398,7 @@ pub fn evaluate_with<V: VecEnv>(
                 };
             }
         }
+        after_step(env, &mut buffers)?;
         obs.copy_from_slice(&buffers.obs);
     }
     report.truncated = report.episodes < episodes;

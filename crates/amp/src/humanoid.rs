@@ -80,6 +80,33 @@ impl HumanoidTask {
             .set_reset_mode(mode, seed)
             .map_err(EnvError::other)
     }
+
+    /// Rebuilds the environments with the configuration `change` makes of theirs, seeded by
+    /// `seed` ([`sim::VecEnv::reconfigure`]): a steered evaluation's commands and episode
+    /// length.
+    ///
+    /// # Errors
+    ///
+    /// A configuration `sim` refuses, or one that changes the observation size.
+    pub fn reconfigure(
+        &mut self,
+        change: impl Fn(sim::EnvConfig) -> sim::EnvConfig,
+        seed: u64,
+    ) -> Result<(), EnvError> {
+        self.envs.reconfigure(change, seed).map_err(EnvError::other)
+    }
+
+    /// Sets environment `index`'s steering command (radians; [`sim::Env::set_command`]).
+    ///
+    /// # Errors
+    ///
+    /// The environment is not steered, the index is outside the vector, or the angle is not
+    /// finite.
+    pub fn set_command(&mut self, index: usize, radians: f64) -> Result<(), EnvError> {
+        self.envs
+            .set_command(index, radians)
+            .map_err(EnvError::other)
+    }
 }
 
 /// What `sim` left in a part's buffers after a step, into [`StepBuffers`].

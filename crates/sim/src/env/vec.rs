@@ -216,30 +216,74 @@ impl VecEnv {
     ///
     /// Those of [`Env::new`] (none for a configuration that built this vector).
     pub fn set_reset_mode(&mut self, mode: ResetMode, seed: u64) -> Result<(), EnvError> {
+        self.reconfigure(
+            |config| EnvConfig {
+                reset_mode: mode,
+                ..config
+            },
+            seed,
+        )
+    }
+
+    /// Rebuilds every environment with the configuration `change` makes of its own,
+    /// environment `i` drawing from [`env_rng`]`(seed, i)`, and resets them all; clips and
+    /// threads stay. The observation size may not change (the buffers keep theirs).
+    ///
+    /// # Errors
+    ///
+    /// Those of [`Env::new`] for the new configuration, and [`EnvError::Config`] for one whose
+    /// observation size differs; the vector is then unchanged.
+    pub fn reconfigure(
+        &mut self,
+        change: impl Fn(EnvConfig) -> EnvConfig,
+        seed: u64,
+    ) -> Result<(), EnvError> {
         // Fresh environments rather than edited ones: a new random stream is exactly what
         // `VecEnv::new` with this seed would give, and nothing of the old episodes survives.
+        let dim = obs_dim(&self.envs);
         let envs = self
             .envs
             .iter()
             .enumerate()
             .map(|(i, env)| {
-                let config = EnvConfig {
-                    reset_mode: mode,
-                    ..*env.config()
-                };
                 let mut fresh = Env::with_motions(
                     Arc::clone(env.humanoid()),
                     Arc::clone(env.motions()),
-                    config,
+                    change(*env.config()),
                     env_rng(seed, i as u64),
                 )?;
                 fresh.set_fixed_clip(env.fixed_clip())?;
+                if fresh.obs_dim() != dim {
+                    return Err(EnvError::Config {
+                        field: "steer",
+                        message: format!(
+                            "would change the observation from {dim} to {} numbers",
+                            fresh.obs_dim()
+                        ),
+                    });
+                }
                 Ok(fresh)
             })
             .collect::<Result<Vec<_>, EnvError>>()?;
         self.envs = envs;
         self.reset();
         Ok(())
+    }
+
+    /// Sets environment `index`'s command ([`Env::set_command`]).
+    ///
+    /// # Errors
+    ///
+    /// An index outside the vector, or those of [`Env::set_command`].
+    pub fn set_command(&mut self, index: usize, radians: f64) -> Result<(), EnvError> {
+        let count = self.envs.len();
+        self.envs
+            .get_mut(index)
+            .ok_or_else(|| EnvError::Config {
+                field: "env",
+                message: format!("is {index}, but the vector has {count} environments"),
+            })?
+            .set_command(radians)
     }
 
     /// Makes every environment start its episodes from clip `index` of the set (`None`: drawn
