@@ -188,6 +188,12 @@ pub struct TrainArgs {
     #[arg(long)]
     pub steer: bool,
 
+    /// Start from the networks and normalisers of another run (a run directory or checkpoint)
+    /// of the same network sizes, e.g. an imitation run for a steered one (the command's
+    /// inputs start with zero weights); optimisers, replay buffer and balancer start fresh.
+    #[arg(long, value_name = "RUN")]
+    pub init: Option<PathBuf>,
+
     /// Set a configuration key (repeatable), as in a config file: `balancer.beta=0.85`,
     /// `train.style_reward=log`, `balancer.bounds={min=0.2,max=0.8}`. Applied after
     /// --config and before the other flags.

@@ -122,6 +122,12 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
             utc_stamp()
         ))
     });
+    // Read before anything is written: a run that cannot start from it leaves nothing behind.
+    let init = args
+        .init
+        .as_deref()
+        .map(|path| crate::eval::load(path, None))
+        .transpose()?;
     prepare_new_dir(&dir)?;
     // Held until training ends: a second writer of this folder is refused.
     let _lock = RunLock::acquire(&dir)?;
@@ -130,8 +136,21 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
         return Err(already_a_run(&dir));
     }
     let setup = Setup::new(config, motion.name.clone(), motion.set, args.quiet)?;
+    let mut trainer = setup.new_trainer()?;
+    if let Some(init) = &init {
+        trainer.warm_start(&init.trainer).map_err(|e| {
+            bad_input(format!(
+                "--init {}: its networks do not fit this run: {e}",
+                init.checkpoint.display()
+            ))
+        })?;
+        eprintln!(
+            "stride: starting from the networks of {} (iteration {})",
+            init.checkpoint.display(),
+            init.trainer.iterations_done()
+        );
+    }
     write_atomically(&dir.join(CONFIG_FILE), setup.config.to_toml().as_bytes())?;
-    let trainer = setup.new_trainer()?;
     eprintln!(
         "stride: training {} ({}) with scheme {} for {}, seed {}, into {}",
         motion.name,
@@ -160,6 +179,7 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
         (args.out.is_some(), "--out"),
         (args.overrides != Default::default(), "the balancing flags"),
         (args.steer, "--steer"),
+        (args.init.is_some(), "--init"),
     ] {
         if given {
             return Err(bad_input(format!(

@@ -294,6 +294,48 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     let out = stride(&["eval", plain_s, "--steer"]).unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("not trained with --steer"));
+    // A steered run can start from the imitation run's networks, not from other sizes'.
+    let warm = root.join("warm");
+    let out = stride(&[
+        "train",
+        "--motion",
+        "jog",
+        "--config",
+        QUICK,
+        "--steer",
+        "--init",
+        plain_s,
+        "--iterations",
+        "1",
+        "--out",
+        warm.to_str().unwrap(),
+    ])
+    .unwrap();
+    ok(&out);
+    assert!(text(&out.stderr).contains("starting from the networks of"));
+    let other = root.join("other");
+    let out = stride(&[
+        "train",
+        "--motion",
+        "jog",
+        "--config",
+        QUICK,
+        "--steer",
+        "--init",
+        plain_s,
+        "--set",
+        "train.actor_hidden=[16, 16]",
+        "--out",
+        other.to_str().unwrap(),
+    ])
+    .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("actor_hidden"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!other.join("config.toml").exists());
 }
 
 #[test]

@@ -181,6 +181,28 @@ pub struct DenseLayer {
 }
 
 impl Mlp {
+    /// A copy of this network taking `d_in` inputs, at least its own: the inputs beyond its
+    /// own (appended) start with zero weights, so the copy computes what this one does until
+    /// training moves them. `None` when `d_in` is smaller or the network has no layer.
+    pub fn widened(&self, d_in: usize, device: &Device) -> Option<Mlp> {
+        let mut layers = self.dense_layers();
+        let first = layers.first_mut()?;
+        if d_in < first.d_in {
+            return None;
+        }
+        // Weights are `[in, out]`, row-major: new inputs are new rows at the end.
+        first
+            .weight
+            .resize(first.weight.len() + (d_in - first.d_in) * first.d_out, 0.0);
+        first.d_in = d_in;
+        Some(Mlp {
+            layers: layers
+                .into_iter()
+                .map(|l| linear(l.weight, l.bias, l.d_in, l.d_out, device))
+                .collect(),
+        })
+    }
+
     /// The layers' current weights and biases on the host (ReLU follows all but the last).
     pub fn dense_layers(&self) -> Vec<DenseLayer> {
         self.layers
@@ -204,6 +226,33 @@ impl Mlp {
                 }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod widening_tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn a_widened_network_computes_the_same_until_its_new_inputs_move() {
+        let device = Device::flex();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let net = Mlp::new(3, &[5, 4], 2, 0.5, &mut rng, &device);
+        let widened = net.widened(5, &device).unwrap();
+        assert_eq!(widened.dense_layers()[0].d_in, 5);
+        let (narrow, wide) = (InferenceMlp::new(&net), InferenceMlp::new(&widened));
+        let rows = [[0.3f32, -1.0, 2.0], [1.5, 0.0, -0.7]];
+        for row in rows {
+            let mut extended = row.to_vec();
+            extended.extend([7.0, -9.0]);
+            let (a, b) = (
+                narrow.forward_host(&row, 1),
+                wide.forward_host(&extended, 1),
+            );
+            assert_eq!(a, b, "the appended inputs must not change the output");
+        }
+        assert!(net.widened(2, &device).is_none());
     }
 }
 

@@ -28,6 +28,19 @@ impl Normalizer {
         }
     }
 
+    /// This normaliser with `dim` features, at least its own: those beyond its own (appended)
+    /// start at mean 0 and variance 1, as if seen as often as the others. `None` when `dim` is
+    /// smaller.
+    pub fn widened(&self, dim: usize) -> Option<Normalizer> {
+        let own = self.dim();
+        (dim >= own).then(|| {
+            let mut widened = self.clone();
+            widened.mean.resize(dim, 0.0);
+            widened.m2.resize(dim, self.count);
+            widened
+        })
+    }
+
     /// Number of features.
     pub fn dim(&self) -> usize {
         self.mean.len()
@@ -138,6 +151,25 @@ impl Normalizer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_widened_normaliser_keeps_its_features_and_passes_new_ones_through() {
+        let mut norm = Normalizer::new(2, 10.0);
+        norm.update(&[1.0, 5.0, 3.0, 9.0, 2.0, 4.0]);
+        let wide = norm.widened(4).unwrap();
+        assert_eq!(wide.dim(), 4);
+        assert_eq!(wide.count(), norm.count());
+        assert_eq!(wide.mean()[..2], norm.mean()[..]);
+        assert_eq!(wide.variance()[..2], norm.variance()[..]);
+        assert_eq!(wide.variance()[2..], [1.0, 1.0]);
+        let row = [2.0, 6.0, 0.25, -0.5];
+        let out = wide.normalize(&row);
+        assert_eq!(out[..2], norm.normalize(&row[..2])[..]);
+        for (got, x) in out[2..].iter().zip(&row[2..]) {
+            assert!((got - x).abs() < 1e-3, "{got} for {x}");
+        }
+        assert!(norm.widened(1).is_none());
+    }
 
     #[test]
     fn batched_update_matches_the_two_pass_statistics() {

@@ -294,6 +294,72 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
         self.env
     }
 
+    /// Starts from `from`'s policy, value, discriminator and normalisers instead of the
+    /// networks drawn at [`Trainer::new`]: a run of the same network sizes and actions whose
+    /// observation may be shorter (an imitation run warm-starting a steered one, whose extra
+    /// inputs start with zero weights and unit variance). The optimisers, the replay buffer,
+    /// the balancer and the counters stay fresh. Call it before the first iteration.
+    ///
+    /// # Errors
+    ///
+    /// [`TrainError::Shape`] naming what differs (the observation may only grow).
+    pub fn warm_start<F>(&mut self, from: &Trainer<F>) -> Result<(), TrainError> {
+        let shape = |what: &'static str, expected: String, got: String| TrainError::Shape {
+            what,
+            expected,
+            got,
+        };
+        let (ours, theirs) = (&self.dims, &from.dims);
+        for (what, a, b) in [
+            ("action_dim", ours.action_dim, theirs.action_dim),
+            ("amp_obs_dim", ours.amp_obs_dim, theirs.amp_obs_dim),
+        ] {
+            if a != b {
+                return Err(shape(what, a.to_string(), b.to_string()));
+            }
+        }
+        if theirs.obs_dim > ours.obs_dim {
+            return Err(shape(
+                "obs_dim",
+                format!("at most {}", ours.obs_dim),
+                theirs.obs_dim.to_string(),
+            ));
+        }
+        let (mine, other) = (&self.config, &from.config);
+        for (what, a, b) in [
+            ("actor_hidden", &mine.actor_hidden, &other.actor_hidden),
+            ("critic_hidden", &mine.critic_hidden, &other.critic_hidden),
+            ("disc_hidden", &mine.disc_hidden, &other.disc_hidden),
+        ] {
+            if a != b {
+                return Err(shape(what, format!("{a:?}"), format!("{b:?}")));
+            }
+        }
+        if self.learners.actor.log_std.is_some() != from.learners.actor.log_std.is_some() {
+            return Err(shape(
+                "learn_log_std",
+                mine.learn_log_std.to_string(),
+                other.learn_log_std.to_string(),
+            ));
+        }
+        let theirs = &from.learners;
+        let device = &self.device;
+        let widen = |net: &Mlp, d_in: usize| {
+            net.widened(d_in, device)
+                .expect("the sizes were checked above")
+        };
+        self.learners.actor.mean = widen(&theirs.actor.mean, ours.obs_dim);
+        self.learners.actor.log_std = theirs.actor.log_std.clone();
+        self.learners.critic = widen(&theirs.critic, ours.obs_dim);
+        self.learners.disc = widen(&theirs.disc, ours.amp_obs_dim);
+        self.learners.obs_norm = theirs
+            .obs_norm
+            .widened(ours.obs_dim)
+            .expect("the sizes were checked above");
+        self.learners.amp_norm = theirs.amp_norm.clone();
+        Ok(())
+    }
+
     /// Iterations completed.
     pub fn iterations_done(&self) -> u64 {
         self.progress.iteration
