@@ -229,33 +229,6 @@ impl Mlp {
     }
 }
 
-#[cfg(test)]
-mod widening_tests {
-    use super::*;
-    use rand::SeedableRng;
-
-    #[test]
-    fn a_widened_network_computes_the_same_until_its_new_inputs_move() {
-        let device = Device::flex();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-        let net = Mlp::new(3, &[5, 4], 2, 0.5, &mut rng, &device);
-        let widened = net.widened(5, &device).unwrap();
-        assert_eq!(widened.dense_layers()[0].d_in, 5);
-        let (narrow, wide) = (InferenceMlp::new(&net), InferenceMlp::new(&widened));
-        let rows = [[0.3f32, -1.0, 2.0], [1.5, 0.0, -0.7]];
-        for row in rows {
-            let mut extended = row.to_vec();
-            extended.extend([7.0, -9.0]);
-            let (a, b) = (
-                narrow.forward_host(&row, 1),
-                wide.forward_host(&extended, 1),
-            );
-            assert_eq!(a, b, "the appended inputs must not change the output");
-        }
-        assert!(net.widened(2, &device).is_none());
-    }
-}
-
 /// Reads a float tensor back into a `Vec<f32>`.
 ///
 /// # Panics
@@ -451,5 +424,32 @@ impl InferenceMlp {
             out.extend_from_slice(&from[..m * self.output_dim()]);
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod widening_tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn a_widened_network_computes_the_same_until_its_new_inputs_move() {
+        let device = Device::flex();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let net = Mlp::new(3, &[5, 4], 2, 0.5, &mut rng, &device);
+        let widened = net.widened(5, &device).unwrap();
+        assert_eq!(widened.dense_layers()[0].d_in, 5);
+        let (narrow, wide) = (InferenceMlp::new(&net), InferenceMlp::new(&widened));
+        let rows = [[0.3f32, -1.0, 2.0], [1.5, 0.0, -0.7]];
+        for row in rows {
+            let mut extended = row.to_vec();
+            extended.extend([7.0, -9.0]);
+            let (a, b) = (
+                narrow.forward_host(&row, 1),
+                wide.forward_host(&extended, 1),
+            );
+            assert_eq!(a, b, "the appended inputs must not change the output");
+        }
+        assert!(net.widened(2, &device).is_none());
     }
 }
