@@ -305,10 +305,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     );
     let _ = writeln!(
         summary,
-        "speed vs clip   {} (target {:.2}–{:.2})",
+        "speed vs clip   {} ({})",
         show(result.speed_ratio, |r| format!("{r:.3}")),
-        1.0 - SPEED_TOLERANCE,
-        1.0 + SPEED_TOLERANCE
+        speed_target()
     );
     let _ = writeln!(
         summary,
@@ -326,10 +325,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         );
         let _ = writeln!(
             summary,
-            "steered speed   {} of the reference's (target {:.2}–{:.2})",
+            "steered speed   {} of the reference's ({})",
             show(steer.speed_ratio, |r| format!("{r:.3}")),
-            1.0 - SPEED_TOLERANCE,
-            1.0 + SPEED_TOLERANCE
+            speed_target()
         );
     }
     let json = serde_json::to_string_pretty(&result)?;
@@ -638,6 +636,15 @@ fn pick_clip(
         suffix: format!("-{safe}"),
         of_dataset: Some(set.name(index).to_owned()),
     })
+}
+
+/// The speed ratio's target, as printed: `target 0.90–1.10`.
+fn speed_target() -> String {
+    format!(
+        "target {:.2}–{:.2}",
+        1.0 - SPEED_TOLERANCE,
+        1.0 + SPEED_TOLERANCE
+    )
 }
 
 /// A figure as `format` writes it, or a dash where there is none.

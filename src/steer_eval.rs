@@ -285,7 +285,7 @@ impl SteerProbe {
 /// displacement from `first` to `now`.
 fn heading_error_deg(first: [f64; 2], now: [f64; 2], commanded: f64) -> f64 {
     let travelled = (now[1] - first[1]).atan2(now[0] - first[0]);
-    sim::env::wrap_angle(commanded - travelled)
+    sim::math::wrap_angle(commanded - travelled)
         .abs()
         .to_degrees()
 }

@@ -213,9 +213,17 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     let root = scratch("steer");
     let run = root.join("jog");
     let run_s = run.to_str().unwrap();
-    let Some(out) = stride(&[
-        "train", "--motion", "jog", "--config", QUICK, "--steer", "--out", run_s,
-    ]) else {
+    // `stride train` on jog with the quick configuration and `more`.
+    let train_jog = |more: &[&str]| {
+        let mut args = vec!["train", "--motion", "jog", "--config", QUICK];
+        args.extend(more);
+        stride(&args)
+    };
+    let steer_eval = || -> serde_json::Value {
+        let text = std::fs::read_to_string(run.join("eval-steer.json")).unwrap();
+        serde_json::from_str(&text).unwrap()
+    };
+    let Some(out) = train_jog(&["--steer", "--out", run_s]) else {
         return;
     };
     ok(&out);
@@ -233,9 +241,7 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     ])
     .unwrap();
     ok(&out);
-    let eval: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("eval-steer.json")).unwrap())
-            .unwrap();
+    let eval = steer_eval();
     let steer = &eval["steer"];
     assert_eq!(steer["commands"], "seed 0");
     let rows = steer["rows"].as_array().unwrap();
@@ -246,22 +252,17 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     }
     assert!(text(&out.stdout).contains("heading error"));
     // A schedule's commands, at their times.
-    let out = stride(&[
-        "eval",
-        run_s,
-        "--steer",
+    let schedule = [
         "--episodes",
         "1",
         "--max-steps",
         "90",
         "--headings",
         "0:30,1:-60",
-    ])
-    .unwrap();
+    ];
+    let out = stride(&[&["eval", run_s, "--steer"][..], &schedule[..]].concat()).unwrap();
     ok(&out);
-    let eval: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("eval-steer.json")).unwrap())
-            .unwrap();
+    let eval = steer_eval();
     let rows = eval["steer"]["rows"].as_array().unwrap();
     let first = rows[0]["command_deg"].as_f64().unwrap();
     assert!((first - 30.0).abs() < 1e-9, "{rows:?}");
@@ -279,56 +280,32 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     assert_eq!(resumed.status.code(), Some(2));
     let plain = root.join("plain");
     let plain_s = plain.to_str().unwrap();
-    ok(&stride(&[
-        "train",
-        "--motion",
-        "jog",
-        "--config",
-        QUICK,
-        "--iterations",
-        "1",
-        "--out",
-        plain_s,
-    ])
-    .unwrap());
+    ok(&train_jog(&["--iterations", "1", "--out", plain_s]).unwrap());
     let out = stride(&["eval", plain_s, "--steer"]).unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("not trained with --steer"));
     // A steered run can start from the imitation run's networks, not from other sizes'.
     let warm = root.join("warm");
-    let out = stride(&[
-        "train",
-        "--motion",
-        "jog",
-        "--config",
-        QUICK,
+    let warm_s = warm.to_str().unwrap();
+    let out = train_jog(&[
         "--steer",
         "--init",
         plain_s,
         "--iterations",
         "1",
         "--out",
-        warm.to_str().unwrap(),
-    ])
-    .unwrap();
+        warm_s,
+    ]);
+    let out = out.unwrap();
     ok(&out);
     assert!(text(&out.stderr).contains("starting from the networks of"));
     let other = root.join("other");
-    let out = stride(&[
-        "train",
-        "--motion",
-        "jog",
-        "--config",
-        QUICK,
-        "--steer",
-        "--init",
-        plain_s,
-        "--set",
-        "train.actor_hidden=[16, 16]",
-        "--out",
-        other.to_str().unwrap(),
-    ])
-    .unwrap();
+    let other_s = other.to_str().unwrap();
+    let smaller = "train.actor_hidden=[16, 16]";
+    let out = train_jog(&[
+        "--steer", "--init", plain_s, "--set", smaller, "--out", other_s,
+    ]);
+    let out = out.unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(
         text(&out.stderr).contains("actor_hidden"),

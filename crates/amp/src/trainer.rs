@@ -309,20 +309,20 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             expected,
             got,
         };
-        let (ours, theirs) = (&self.dims, &from.dims);
+        let (ours, their_dims) = (&self.dims, &from.dims);
         for (what, a, b) in [
-            ("action_dim", ours.action_dim, theirs.action_dim),
-            ("amp_obs_dim", ours.amp_obs_dim, theirs.amp_obs_dim),
+            ("action_dim", ours.action_dim, their_dims.action_dim),
+            ("amp_obs_dim", ours.amp_obs_dim, their_dims.amp_obs_dim),
         ] {
             if a != b {
                 return Err(shape(what, a.to_string(), b.to_string()));
             }
         }
-        if theirs.obs_dim > ours.obs_dim {
+        if their_dims.obs_dim > ours.obs_dim {
             return Err(shape(
                 "obs_dim",
                 format!("at most {}", ours.obs_dim),
-                theirs.obs_dim.to_string(),
+                their_dims.obs_dim.to_string(),
             ));
         }
         let (mine, other) = (&self.config, &from.config);

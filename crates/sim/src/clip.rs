@@ -467,17 +467,10 @@ impl Clip {
         qvel[3..6].copy_from_slice(&root_now.conjugate().rotate(omega_world));
         // Hinges: qvel index = qpos index − 1 past the free joint.
         for k in 7..q0.len() {
-            qvel[k - 1] = wrap_angle(q1[k] - q0[k]) / dt;
+            qvel[k - 1] = math::wrap_angle(q1[k] - q0[k]) / dt;
         }
         qvel
     }
-}
-
-/// An angle difference brought into (−π, π].
-fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let wrapped = (a + PI).rem_euclid(TAU) - PI;
-    if wrapped == -PI { PI } else { wrapped }
 }
 
 /// DeepMimic (Y-up) quaternion → MuJoCo (Z-up): `(w, x, y, z)` → `(w, x, −z, y)`.

@@ -208,9 +208,25 @@ pub fn left_of_line(direction: [f64; 2], origin: [f64; 2], point: [f64; 2]) -> O
     Some((direction[0] * offset[1] - direction[1] * offset[0]) / length)
 }
 
+/// An angle (or a difference of angles) brought into (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let wrapped = (a + PI).rem_euclid(TAU) - PI;
+    if wrapped == -PI { PI } else { wrapped }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_angle_keeps_angles_in_the_half_open_circle() {
+        use std::f64::consts::PI;
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
+        assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
+    }
 
     #[test]
     fn distances_from_a_line_are_signed_and_ignore_progress_along_it() {

@@ -7,8 +7,8 @@ mod common;
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use sim::env::{env_rng, wrap_angle};
-use sim::math::Quat;
+use sim::env::env_rng;
+use sim::math::{Quat, wrap_angle};
 use sim::{
     ACTION_DIM, Clip, Commands, Env, EnvConfig, EnvError, Humanoid, OBS_DIM, STEER_OBS_DIM,
     SteerConfig,

@@ -5,7 +5,7 @@
 //! [`update_kinematics`], take a [`Snapshot`], write the observation or AMP frame. That is what
 //! makes reference AMP samples comparable with the policy's.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
@@ -343,14 +343,8 @@ pub fn write_clip_qvel(
     qvel[3..6].copy_from_slice(&root_now.conjugate().rotate(omega_world));
     // Hinges: qvel index = qpos index − 1 past the free joint.
     for k in humanoid.root_qpos().end..q0.len() {
-        qvel[k - 1] = wrap_angle(q1[k] - q0[k]) / dt;
+        qvel[k - 1] = math::wrap_angle(q1[k] - q0[k]) / dt;
     }
-}
-
-/// An angle difference brought into (−π, π].
-fn wrap_angle(a: f64) -> f64 {
-    let wrapped = (a + PI).rem_euclid(TAU) - PI;
-    if wrapped == -PI { PI } else { wrapped }
 }
 
 /// The clip's `qpos` and `qvel` at `time`, as the environment sets them (velocities over

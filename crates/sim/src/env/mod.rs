@@ -67,7 +67,7 @@ pub use features::{
 pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
-pub use steer::{Commands, STEER_OBS_DIM, SteerConfig, Steering, clip_direction, wrap_angle};
+pub use steer::{Commands, STEER_OBS_DIM, SteerConfig, Steering, clip_direction};
 pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 
 use features::Snapshot;
@@ -444,9 +444,7 @@ impl Env {
         let policy_dt = config.substeps as f64 * humanoid.timestep();
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
         let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
-        let steering = config
-            .steer
-            .map(|steer| Steering::new(steer, clip_direction(motions.clip(0))));
+        let steering = config.steer.map(Steering::new);
         let mut env = Env {
             sim: humanoid.new_data(),
             reference: humanoid.new_data(),
@@ -576,10 +574,10 @@ impl Env {
         self.sim.ctrl_mut().copy_from_slice(&targets[..nu]);
         self.sim.forward();
         self.sim.subtree_vel();
+        let dt = self.policy_dt();
         if let Some(steering) = &mut self.steering {
             let clip = self.motions.clip(self.clip_index);
             let root = clip.pose_at(time).root_pos;
-            let dt = self.config.substeps as f64 * self.humanoid.timestep();
             steering.begin(clip_direction(clip), [root[0], root[1]], &mut self.rng, dt);
         }
         self.update_reference();
@@ -820,8 +818,8 @@ impl Env {
             }
         }
         self.policy_steps += 1;
+        let dt = self.policy_dt();
         if let Some(steering) = &mut self.steering {
-            let dt = self.config.substeps as f64 * self.humanoid.timestep();
             steering.advance(self.policy_steps, &mut self.rng, dt);
         }
 

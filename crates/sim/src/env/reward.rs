@@ -307,10 +307,9 @@ fn sideways_of_line(travel: Vec3, reference: &Snapshot, point: Vec3) -> f64 {
     })
 }
 
-/// `a − b` for two headings (radians), wrapped into [−π, π].
+/// `a − b` for two headings (radians), wrapped into (−π, π].
 fn heading_difference(a: f64, b: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    (a - b + PI).rem_euclid(TAU) - PI
+    math::wrap_angle(a - b)
 }
 
 /// DESIGN §6's pose error of one step: the RMS over the 12 joints (root excluded, unweighted)

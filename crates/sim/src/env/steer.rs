@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 use rand::RngExt;
 
 use crate::clip::Clip;
-use crate::math::{Quat, Vec3};
+use crate::math::{Quat, Vec3, wrap_angle};
 
 use super::{EnvError, EnvRng, features::Data};
 
@@ -90,13 +90,11 @@ impl SteerConfig {
     }
 }
 
-/// The direction (yaw, rad) in which `clip` travels: its cycle's root displacement, or for a
-/// clip that does not travel (or loop), the way its root faces at the start.
+/// The direction (yaw, rad) in which `clip` travels: its root's displacement from the first
+/// frame to the last, or for a clip that does not travel, the way its root faces at the start.
 pub fn clip_direction(clip: &Clip) -> f64 {
-    let offset = clip.cycle_offset();
-    if offset[0].hypot(offset[1]) > 1e-3 {
-        return offset[1].atan2(offset[0]);
-    }
+    // A looping clip's cycle offset is this displacement; a clip that does not loop travels it
+    // once.
     let frames = clip.frames();
     let (first, last) = (frames[0].root_pos, frames[frames.len() - 1].root_pos);
     let (dx, dy) = (last[0] - first[0], last[1] - first[1]);
@@ -104,16 +102,6 @@ pub fn clip_direction(clip: &Clip) -> f64 {
         dy.atan2(dx)
     } else {
         frames[0].root_rot.heading()
-    }
-}
-
-/// `angle` wrapped into (−π, π].
-pub fn wrap_angle(angle: f64) -> f64 {
-    let wrapped = angle.rem_euclid(2.0 * PI);
-    if wrapped > PI {
-        wrapped - 2.0 * PI
-    } else {
-        wrapped
     }
 }
 
@@ -138,11 +126,11 @@ pub struct Steering {
 }
 
 impl Steering {
-    /// Steering of a clip travelling along `clip_direction`, before its first episode.
-    pub fn new(config: SteerConfig, clip_direction: f64) -> Self {
+    /// Steering before its first episode ([`Steering::begin`] starts one).
+    pub fn new(config: SteerConfig) -> Self {
         Steering {
             config,
-            clip_direction,
+            clip_direction: 0.0,
             command: 0.0,
             turn: 0.0,
             turn_velocity: 0.0,
@@ -317,20 +305,12 @@ mod tests {
     use rand::SeedableRng;
 
     #[test]
-    fn wrap_angle_keeps_angles_in_the_half_open_circle() {
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
-        assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
-    }
-
-    #[test]
     fn the_turn_reaches_the_command_at_the_turn_rate() {
         let config = SteerConfig {
             commands: Commands::External,
             ..SteerConfig::default()
         };
-        let mut steering = Steering::new(config, 0.0);
+        let mut steering = Steering::new(config);
         let mut rng = EnvRng::seed_from_u64(0);
         let dt = 1.0 / 30.0;
         steering.begin(0.0, [0.0, 0.0], &mut rng, dt);
@@ -360,7 +340,7 @@ mod tests {
             ..SteerConfig::default()
         };
         let dt = 1.0 / 30.0;
-        let mut steering = Steering::new(config, 0.0);
+        let mut steering = Steering::new(config);
         let mut rng = EnvRng::seed_from_u64(7);
         steering.begin(0.0, [0.0, 0.0], &mut rng, dt);
         let mut changes = 0;
@@ -423,13 +403,12 @@ mod tests {
 
     #[test]
     fn the_observation_is_the_command_in_the_heading_frame() {
-        let mut steering = Steering::new(
-            SteerConfig {
-                commands: Commands::External,
-                ..SteerConfig::default()
-            },
-            0.5,
-        );
+        let mut steering = Steering::new(SteerConfig {
+            commands: Commands::External,
+            ..SteerConfig::default()
+        });
+        let mut rng = EnvRng::seed_from_u64(0);
+        steering.begin(0.5, [0.0, 0.0], &mut rng, 1.0 / 30.0);
         steering.set_command(0.25);
         let mut out = [0.0f32; STEER_OBS_DIM];
         // Root facing 0.75 rad: the command (0.5 + 0.25) is straight ahead.
