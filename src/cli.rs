@@ -367,9 +367,16 @@ pub struct EvalArgs {
     #[arg(long)]
     pub render: bool,
 
+    #[command(flatten)]
+    pub steering: SteerArgs,
+}
+
+/// Commands for a policy trained with --steer (`eval` and `render`).
+#[derive(Debug, Args)]
+pub struct SteerArgs {
     /// For a run trained with --steer: episodes of 20 s under commands drawn from --seed as
-    /// training draws them (or --headings), scored by the heading error; writes
-    /// eval-steer.json.
+    /// training draws them (or --headings); eval scores the heading error and writes
+    /// eval-steer.json, render draws the command as an arrow on the floor.
     #[arg(long)]
     pub steer: bool,
 
@@ -422,6 +429,9 @@ pub struct RenderArgs {
 
     #[command(flatten)]
     pub episodes_from: EpisodeStart,
+
+    #[command(flatten)]
+    pub steering: SteerArgs,
 }
 
 /// Where a policy's evaluation episodes start (`eval` and `render`).

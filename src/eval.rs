@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use amp::{HumanoidTask, Trainer};
 use serde::Serialize;
 
-use crate::cli::EvalArgs;
+use crate::cli::{EvalArgs, SteerArgs};
 use crate::config::RunConfig;
 use crate::error::bad_input;
 use crate::motion::{qpos_columns, resolve_motions};
@@ -135,6 +135,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     }
     let clip_asked = args.episodes_from.clip.as_deref();
     let schedule = args
+        .steering
         .headings
         .as_deref()
         .map(crate::steer_eval::parse_headings)
@@ -167,39 +168,23 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         args.episodes_from.seed,
         clip.index,
     )?;
-    let mut probe = None;
-    let mut episode_seconds = setup.config.env.episode_seconds;
-    if args.steer {
-        if !setup.config.steer.enabled {
-            return Err(bad_input(format!(
-                "--steer: {} was not trained with --steer; its policy has no command to follow",
-                subject.source.display()
-            )));
-        }
-        episode_seconds = STEER_EPISODE_SECONDS;
-        let external = schedule.is_some();
-        env.reconfigure(
-            |config| sim::EnvConfig {
-                episode_seconds,
-                steer: config.steer.map(|steer| sim::SteerConfig {
-                    commands: if external {
-                        sim::Commands::External
-                    } else {
-                        sim::Commands::Random
-                    },
-                    ..steer
-                }),
-                ..config
-            },
+    let mut probe = if args.steering.steer {
+        Some(crate::steer_eval::steered(
+            &mut env,
+            setup,
+            schedule,
+            args.steering.headings.as_deref(),
             args.episodes_from.seed,
-        )
-        .map_err(|e| anyhow::anyhow!("env: {e}"))?;
-        let source = match &args.headings {
-            Some(text) => text.clone(),
-            None => format!("seed {}", args.episodes_from.seed),
-        };
-        probe = Some(SteerProbe::new(&env, schedule, source));
-    }
+            &subject.source,
+        )?)
+    } else {
+        None
+    };
+    let episode_seconds = if probe.is_some() {
+        STEER_EPISODE_SECONDS
+    } else {
+        setup.config.env.episode_seconds
+    };
     let policy_hz = 30.0;
     let rounds = args.episodes.div_ceil(num_envs);
     let max_steps = args
@@ -219,6 +204,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         })?,
         None => subject.evaluate(&mut env, args.episodes, max_steps, |_, _| Ok(()))?,
     };
+    let commands = probe.as_ref().map(|p| p.directions().to_vec());
     let steer = probe.map(SteerProbe::finish);
     let pose_error = report
         .extra
@@ -331,7 +317,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     let json = serde_json::to_string_pretty(&result)?;
-    let steer_suffix = if args.steer { "-steer" } else { "" };
+    let steer_suffix = if args.steering.steer { "-steer" } else { "" };
     let suffix = format!(
         "{}{steer_suffix}{}",
         args.episodes_from.phase.suffix(),
@@ -354,7 +340,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     );
     if args.render {
         let gif_path = dir.join(format!("{prefix}eval{suffix}.gif"));
-        let frames = Frames::from_trajectory(&report.trajectory, setup.humanoid.nq());
+        let mut frames = Frames::from_trajectory(&report.trajectory, setup.humanoid.nq());
+        frames.commands = commands;
         let (width, height) = EVAL_RENDER_SIZE;
         let bytes = crate::render::draw(
             &setup.humanoid,
@@ -532,11 +519,34 @@ pub fn rollout(
     phase: Phase,
     seed: u64,
     clip: Option<&str>,
+    steering: &SteerArgs,
 ) -> anyhow::Result<(Frames, String)> {
+    let schedule = steering
+        .headings
+        .as_deref()
+        .map(crate::steer_eval::parse_headings)
+        .transpose()?;
     let subject = Subject::load(source, None, clip)?;
     let mut env = eval_task(&subject.setup, 1, phase, seed, subject.clip.index)?;
-    let report = subject.evaluate(&mut env, 1, steps, |_, _| Ok(()))?;
-    let frames = Frames::from_trajectory(&report.trajectory, subject.setup.humanoid.nq());
+    let (report, commands) = if steering.steer {
+        let mut probe = crate::steer_eval::steered(
+            &mut env,
+            &subject.setup,
+            schedule,
+            steering.headings.as_deref(),
+            seed,
+            &subject.source,
+        )?;
+        let report = subject.evaluate(&mut env, 1, steps, |task, buffers| {
+            probe.after_step(task, buffers)
+        })?;
+        (report, Some(probe.directions().to_vec()))
+    } else {
+        let report = subject.evaluate(&mut env, 1, steps, |_, _| Ok(()))?;
+        (report, None)
+    };
+    let mut frames = Frames::from_trajectory(&report.trajectory, subject.setup.humanoid.nq());
+    frames.commands = commands;
     let ended = if frames.poses.len() + 1 < steps {
         format!(
             ", which fell after {:.1} s",
@@ -545,8 +555,13 @@ pub fn rollout(
     } else {
         String::new()
     };
+    let commanded = match (steering.steer, &steering.headings) {
+        (false, _) => String::new(),
+        (true, Some(text)) => format!(", steered by {text}"),
+        (true, None) => format!(", steered by commands of seed {seed}"),
+    };
     let what = format!(
-        "{} (iteration {}) on {} {}{ended}",
+        "{} (iteration {}) on {} {}{commanded}{ended}",
         subject.source.display(),
         subject.iterations,
         subject.clip.describe(&subject.motion_name),

@@ -41,9 +41,12 @@ impl Format {
     }
 }
 
-/// Poses to draw, one per frame: the character's `qpos` and, for a policy, its reference's.
+/// Poses to draw, one per frame: the character's `qpos` and, for a policy, its reference's;
+/// for a steered policy, the commanded direction of travel at each frame (world yaw, rad),
+/// drawn as an arrow.
 pub struct Frames {
     pub poses: Vec<(Vec<f64>, Option<Vec<f64>>)>,
+    pub commands: Option<Vec<f64>>,
 }
 
 impl Frames {
@@ -57,7 +60,10 @@ impl Frames {
                 (to_f64(&f[1..1 + nq]), Some(to_f64(&f[1 + nq..])))
             })
             .collect();
-        Frames { poses }
+        Frames {
+            poses,
+            commands: None,
+        }
     }
 }
 
@@ -95,6 +101,11 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         !pretrained && (args.policy.is_some() || source.extension().is_some_and(|e| e == "onnx"));
     let is_run =
         !pretrained && (source.is_dir() || source.extension().is_some_and(|e| e == "ckpt"));
+    if args.steering.steer && !(is_run || exported || pretrained) {
+        return Err(bad_input(format!(
+            "--steer: `{source_text}` is a clip; commands steer a policy trained with --steer (give its run)"
+        )));
+    }
     let out = args.out.clone().unwrap_or_else(|| {
         if pretrained {
             PathBuf::from(format!("pretrained-{source_text}.gif"))
@@ -109,7 +120,11 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             } else {
                 source.parent().unwrap_or(Path::new("."))
             };
-            dir.join("render.gif")
+            dir.join(if args.steering.steer {
+                "render-steer.gif"
+            } else {
+                "render.gif"
+            })
         } else {
             PathBuf::from(format!(
                 "{}.gif",
@@ -142,6 +157,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             args.episodes_from.phase,
             args.episodes_from.seed,
             args.episodes_from.clip.as_deref(),
+            &args.steering,
         )?;
         eprintln!("stride: rendering {what}");
         frames
@@ -161,7 +177,10 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 (qpos.clone(), None)
             })
             .collect();
-        Frames { poses }
+        Frames {
+            poses,
+            commands: None,
+        }
     };
     let view = args.camera.view();
     let bytes = draw(
@@ -235,7 +254,8 @@ pub fn draw(
     for &i in &picks {
         let (qpos, reference) = &frames.poses[i];
         let reference = reference.as_deref().filter(|_| ghost);
-        images.push(renderer.draw(qpos, reference)?.to_vec());
+        let arrow = frames.commands.as_ref().and_then(|c| c.get(i).copied());
+        images.push(renderer.draw(qpos, reference, arrow)?.to_vec());
         progress.inc(1);
     }
     progress.finish_and_clear();

@@ -7,11 +7,13 @@
 //! path). Each command of each episode is a row of `eval-steer.json`.
 
 use std::collections::VecDeque;
+use std::path::Path;
 
 use amp::{HumanoidTask, StepBuffers, TrainError};
 use serde::Serialize;
 
 use crate::error::bad_input;
+use crate::train::Setup;
 
 /// Seconds of a steered evaluation episode (DeepMimic's episode length).
 pub const STEER_EPISODE_SECONDS: f64 = 20.0;
@@ -72,6 +74,45 @@ fn scheduled(schedule: &[Heading], time: f64) -> f64 {
         .take_while(|h| h.time <= time + 1e-9)
         .last()
         .map_or(0.0, |h| h.degrees)
+}
+
+/// Makes `task` (the evaluation environments of `setup`, the run of `policy`) steered:
+/// episodes of [`STEER_EPISODE_SECONDS`] under the commands of `schedule` (`headings`, its
+/// text) or, without one, drawn from `seed` as training draws them. Returns the probe that
+/// follows them; refuses a run that was not trained with --steer.
+pub fn steered(
+    task: &mut HumanoidTask,
+    setup: &Setup,
+    schedule: Option<Vec<Heading>>,
+    headings: Option<&str>,
+    seed: u64,
+    policy: &Path,
+) -> anyhow::Result<SteerProbe> {
+    if !setup.config.steer.enabled {
+        return Err(bad_input(format!(
+            "--steer: {} was not trained with --steer; its policy has no command to follow",
+            policy.display()
+        )));
+    }
+    let external = schedule.is_some();
+    task.reconfigure(
+        |config| sim::EnvConfig {
+            episode_seconds: STEER_EPISODE_SECONDS,
+            steer: config.steer.map(|steer| sim::SteerConfig {
+                commands: if external {
+                    sim::Commands::External
+                } else {
+                    sim::Commands::Random
+                },
+                ..steer
+            }),
+            ..config
+        },
+        seed,
+    )
+    .map_err(|e| anyhow::anyhow!("env: {e}"))?;
+    let source = headings.map_or_else(|| format!("seed {seed}"), str::to_owned);
+    Ok(SteerProbe::new(task, schedule, source))
 }
 
 /// One command of one episode in `eval-steer.json`.
@@ -152,6 +193,9 @@ pub struct SteerProbe {
     rows: Vec<CommandRow>,
     total: Sums,
     source: String,
+    /// Environment 0's commanded direction of travel (world yaw, rad) at each frame of its
+    /// first episode: the reset's, then each step's, as the evaluation's trajectory records.
+    directions: Vec<f64>,
 }
 
 impl SteerProbe {
@@ -175,6 +219,7 @@ impl SteerProbe {
             rows: Vec::new(),
             total: Sums::default(),
             source,
+            directions: Vec::new(),
         }
     }
 
@@ -220,6 +265,9 @@ impl SteerProbe {
                 continue;
             };
             let (command, commanded) = (steering.command(), steering.commanded_direction());
+            if e == 0 {
+                self.directions.push(commanded);
+            }
             if self.tracks[e].command.is_nan() {
                 self.tracks[e].command = command;
             } else if command != self.tracks[e].command {
@@ -258,6 +306,12 @@ impl SteerProbe {
             speed_ratio: sums.speed_ratio(),
         });
         self.total.add(&sums);
+    }
+
+    /// Environment 0's commanded direction (world yaw, rad) at each frame of its first
+    /// episode's trajectory.
+    pub fn directions(&self) -> &[f64] {
+        &self.directions
     }
 
     /// The figures, once the evaluation is over (episodes still running are closed).

@@ -236,6 +236,97 @@ fn a_policy_is_drawn_beside_its_ghost_and_eval_renders_its_episode() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// Pixels of the command arrow's green: green well above red and blue.
+fn green_pixels(rgb: &[u8]) -> usize {
+    rgb.chunks(3)
+        .filter(|p| i32::from(p[1]) > i32::from(p[0]).max(i32::from(p[2])) + 60)
+        .count()
+}
+
+#[test]
+fn a_steered_policy_is_drawn_with_its_command_as_an_arrow() {
+    let root = scratch("steered");
+    let train = |steer: bool, out: &str| {
+        let mut args = vec!["train", "--motion", "jog", "--config", QUICK, "--quiet"];
+        if steer {
+            args.push("--steer");
+        }
+        args.extend_from_slice(&["--out", out]);
+        let trained = stride(&root, &args);
+        assert!(trained.status.success(), "{}", text(&trained.stderr));
+    };
+    train(true, "steered");
+    let render = |extra: &[&str], out: &str| {
+        let mut args = vec![
+            "render",
+            "steered",
+            "--seconds",
+            "0.2",
+            "--size",
+            "200x120",
+            "--frames",
+            "1",
+            "--no-ghost",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        stride(&root, &args)
+    };
+    if !drawn(&render(&["--steer", "--headings", "0:0"], "ahead.png")) {
+        return;
+    }
+    let turned = render(&["--steer", "--headings", "0:90"], "left.png");
+    assert!(turned.status.success(), "{}", text(&turned.stderr));
+    let plain = render(&[], "plain.png");
+    assert!(plain.status.success(), "{}", text(&plain.stderr));
+    let [ahead, left, plain] =
+        ["ahead.png", "left.png", "plain.png"].map(|f| read_png(&root.join(f)).2);
+    for (name, rgb) in [("ahead", &ahead), ("left", &left)] {
+        assert!(
+            green_pixels(rgb) > 15,
+            "{name}: the arrow is {} green pixels",
+            green_pixels(rgb)
+        );
+    }
+    assert!(
+        green_pixels(&plain) < 5,
+        "without --steer no arrow: {} green pixels",
+        green_pixels(&plain)
+    );
+    // The arrow points where it is told: a quarter turn moves it across the picture.
+    let differing = ahead
+        .chunks(3)
+        .zip(left.chunks(3))
+        .filter(|(a, b)| (green_pixels(a) > 0) != (green_pixels(b) > 0))
+        .count();
+    assert!(differing > 15, "{differing} pixels change with the command");
+
+    // A clip has no command to draw, nor has a policy trained without --steer.
+    let clip = stride(&root, &["render", "jog", "--steer", "--out", "clip.png"]);
+    assert_eq!(clip.status.code(), Some(2), "{}", text(&clip.stderr));
+    assert!(
+        text(&clip.stderr).contains("is a clip"),
+        "{}",
+        text(&clip.stderr)
+    );
+    train(false, "straight");
+    let straight = stride(&root, &["render", "straight", "--steer", "--out", "s.png"]);
+    assert_eq!(
+        straight.status.code(),
+        Some(2),
+        "{}",
+        text(&straight.stderr)
+    );
+    assert!(
+        text(&straight.stderr).contains("was not trained with --steer"),
+        "{}",
+        text(&straight.stderr)
+    );
+    assert!(!root.join("clip.png").exists() && !root.join("s.png").exists());
+    std::fs::remove_dir_all(root).unwrap();
+}
+
 #[test]
 fn bad_sources_extensions_and_sizes_exit_2_naming_the_problem() {
     let root = scratch("bad");

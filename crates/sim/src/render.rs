@@ -19,6 +19,12 @@ use crate::humanoid::Humanoid;
 pub const GHOST_OFFSET: f64 = 1.0;
 /// The ghost's colour: a pale orange, a third opaque.
 const GHOST_RGBA: [f32; 4] = [1.0, 0.75, 0.45, 0.35];
+/// The command arrow's colour: a saturated green, opaque.
+const ARROW_RGBA: [f32; 4] = [0.2, 0.85, 0.3, 1.0];
+/// The command arrow's length and radius (metres), and its height over the floor.
+const ARROW_LENGTH: f64 = 1.5;
+const ARROW_RADIUS: f64 = 0.05;
+const ARROW_HEIGHT: f64 = 0.03;
 /// The largest picture the model's offscreen buffer holds (`<visual><global offwidth
 /// offheight>` in the model).
 pub const MAX_SIZE: (u32, u32) = (1920, 1080);
@@ -108,7 +114,8 @@ impl Renderer {
         let inner = MjRenderer::builder()
             .width(width)
             .height(height)
-            .num_visual_user_geom(humanoid.model().ngeom() as u32)
+            // The ghost's geoms and the command arrow.
+            .num_visual_user_geom(humanoid.model().ngeom() as u32 + 1)
             .camera(camera)
             .build(humanoid.model())
             .map_err(|e| match e {
@@ -135,13 +142,20 @@ impl Renderer {
     }
 
     /// Draws the character at `qpos` and, when given, the ghost at `ghost_qpos` moved
-    /// [`GHOST_OFFSET`] across the line of sight; returns the picture, RGB, row by row from the top.
+    /// [`GHOST_OFFSET`] across the line of sight and an arrow on the floor from the character's
+    /// root toward the world yaw `arrow` (radians; a steering command); returns the picture,
+    /// RGB, row by row from the top.
     ///
     /// # Errors
     ///
     /// [`RenderError::Pose`] for a `qpos` of the wrong length; [`RenderError::Render`] if
     /// MuJoCo's renderer fails.
-    pub fn draw(&mut self, qpos: &[f64], ghost_qpos: Option<&[f64]>) -> Result<&[u8], RenderError> {
+    pub fn draw(
+        &mut self,
+        qpos: &[f64],
+        ghost_qpos: Option<&[f64]>,
+        arrow: Option<f64>,
+    ) -> Result<&[u8], RenderError> {
         let expected = self.body.qpos().len();
         for q in std::iter::once(qpos).chain(ghost_qpos) {
             if q.len() != expected {
@@ -184,6 +198,20 @@ impl Renderer {
                     geom.transparent = 1;
                 }
             }
+        }
+        if let Some(yaw) = arrow {
+            let from = [qpos[0], qpos[1], ARROW_HEIGHT];
+            let to = [
+                from[0] + ARROW_LENGTH * yaw.cos(),
+                from[1] + ARROW_LENGTH * yaw.sin(),
+                ARROW_HEIGHT,
+            ];
+            // SAFETY: `create_geom` leaves the material and texture at "none" (-1), and the
+            // scene was made with room for one geom beyond the ghost's.
+            let geom = unsafe {
+                user.create_geom(MjtGeom::mjGEOM_ARROW, None, None, None, Some(ARROW_RGBA))
+            };
+            geom.connect(ARROW_RADIUS, from, to);
         }
         self.inner.render().map_err(failed)?;
         self.inner
