@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Copies what `stride report` reads of a grid into a results folder, small enough to commit:
-# grid.json, and per finished cell its summary.json, config.toml, eval.json and
-# eval-random.json, and its metrics.csv as metrics.csv.gz with the learning columns only
-# (no timings). Checkpoints stay behind. `stride report DEST` then reports from DEST alone.
+# grid.json, and per finished cell its summary.json, config.toml, eval.json, eval-random.json
+# and (steered grids) eval-steer.json, and its metrics.csv as metrics.csv.gz with the learning
+# columns only (no timings). Checkpoints stay behind. `stride report DEST` then reports from DEST alone.
 #
 #   scripts/archive-grid.sh GRID DEST
 set -euo pipefail
@@ -22,7 +22,7 @@ for cell in "$src"/*/; do
   [ -f "$cell/summary.json" ] && [ -f "$cell/metrics.csv" ] || continue
   grep -q '"complete": true' "$cell/summary.json" || continue
   mkdir -p "$dest/$name"
-  for file in summary.json config.toml eval.json eval-random.json; do
+  for file in summary.json config.toml eval.json eval-random.json eval-steer.json; do
     [ -f "$cell/$file" ] && cp "$cell/$file" "$dest/$name/$file"
   done
   python3 - "$cell/metrics.csv" "$columns" <<'EOF' | gzip -9 -n > "$dest/$name/.metrics.csv.gz.tmp"

@@ -53,6 +53,9 @@ pub struct Grid {
     /// Configuration keys swept across the grid (`--set`), crossed with each other.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub settings: Vec<Sweep>,
+    /// Every cell trains steered (`--steer`) and gets the steered evaluation too.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub steer: bool,
 }
 
 /// One `--set KEY=V1,V2,…`: a key and its values, each as TOML text.
@@ -149,6 +152,7 @@ impl Grid {
             iterations: args.iterations,
             samples: args.samples,
             settings,
+            steer: args.steer,
         };
         grid.check_size().map_err(bad_input)?;
         grid.check_settings()?;
@@ -437,7 +441,7 @@ fn run_locally(out: &Path, grid: &Grid, args: &AblateArgs) -> anyhow::Result<boo
         match plan(&out.join(cell.name()))? {
             Plan::Complete => {
                 skipped += 1;
-                if !evaluated(&out.join(cell.name())) {
+                if !grid.evaluated(&out.join(cell.name())) {
                     queue.push_back((cell, Plan::Complete));
                 }
             }
@@ -537,7 +541,7 @@ fn run_task(out: &Path, index: usize, threads: Option<usize>) -> anyhow::Result<
         .or_else(|| std::env::var("SLURM_CPUS_PER_TASK").ok()?.parse().ok())
         .unwrap_or(1);
     let plan = plan(&out.join(cell.name()))?;
-    if matches!(plan, Plan::Complete) && evaluated(&out.join(cell.name())) {
+    if matches!(plan, Plan::Complete) && grid.evaluated(&out.join(cell.name())) {
         eprintln!("[{}] already complete", cell.name());
         return Ok(true);
     }
@@ -615,9 +619,26 @@ pub const EVALUATIONS: [(&str, &[&str]); 2] = [
     ),
 ];
 
-/// Whether the cell in `dir` has every evaluation of [`EVALUATIONS`].
-fn evaluated(dir: &Path) -> bool {
-    EVALUATIONS.iter().all(|(file, _)| dir.join(file).is_file())
+/// A steered grid's cells also get `eval-steer.json`: 10 episodes of 20 s under the commands
+/// of seed 0.
+pub const STEERED_EVALUATION: (&str, &[&str]) = ("eval-steer.json", &["--steer"]);
+
+impl Grid {
+    /// The evaluations each of the grid's finished cells gets.
+    pub fn evaluations(&self) -> Vec<(&'static str, &'static [&'static str])> {
+        let mut all = EVALUATIONS.to_vec();
+        if self.steer {
+            all.push(STEERED_EVALUATION);
+        }
+        all
+    }
+
+    /// Whether the cell in `dir` has every one of the grid's evaluations.
+    fn evaluated(&self, dir: &Path) -> bool {
+        self.evaluations()
+            .iter()
+            .all(|(file, _)| dir.join(file).is_file())
+    }
 }
 
 /// Trains the cell (unless it is complete), then evaluates it where it lacks an evaluation.
@@ -633,7 +654,7 @@ fn run_child(
         return Ok(false);
     }
     let exe = std::env::current_exe().context("finding the stride executable")?;
-    for (file, args) in EVALUATIONS {
+    for (file, args) in grid.evaluations() {
         if dir.join(file).is_file() {
             continue;
         }
@@ -691,6 +712,9 @@ fn train_child(
                 command
                     .arg("--set")
                     .arg(format!("{}={}", setting.key, setting.value));
+            }
+            if grid.steer {
+                command.arg("--steer");
             }
         }
     }

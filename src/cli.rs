@@ -259,6 +259,11 @@ pub struct AblateArgs {
     #[arg(long = "set", value_name = "KEY=V1,V2,…")]
     pub set: Vec<String>,
 
+    /// Every cell trains steered (`train --steer`) and is also evaluated steered
+    /// (`eval-steer.json`: `eval --steer`, 10 episodes of 20 s, the commands of seed 0).
+    #[arg(long)]
+    pub steer: bool,
+
     /// Iterations per run (overrides the configuration's budget).
     #[arg(long, value_name = "N", conflicts_with = "samples")]
     pub iterations: Option<u64>,

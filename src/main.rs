@@ -23,6 +23,7 @@ mod run_lock;
 mod settings;
 mod slurm;
 mod steer_eval;
+mod steer_report;
 mod train;
 
 use std::process::ExitCode;

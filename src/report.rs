@@ -29,6 +29,7 @@ use crate::error::bad_input;
 use crate::output::{DrawResult, write_atomically, write_png_atomically, write_svg_atomically};
 use crate::paper::{self, Verdict};
 use crate::run_dir::{CONFIG_FILE, METRICS_FILE, Metrics, RunSummary};
+use crate::steer_report::{SteeredEstimates, SteeredEval};
 
 /// Logs averaged for a run's final value, and over which its stability (variance) is measured.
 pub const FINAL_LOGS: usize = 10;
@@ -93,6 +94,8 @@ pub struct RunResult {
     /// Mean |α − (1 − α)| over the logs: how far apart the two weights are.
     pub weight_gap: f64,
     pub eval: Option<EvalFigures>,
+    /// Its steered evaluation (`eval-steer.json`), if it has one.
+    pub steered: Option<SteeredEval>,
 }
 
 impl RunResult {
@@ -157,6 +160,8 @@ pub struct Row {
     pub weight_gap: Estimate,
     /// Over the seeds that were evaluated; `None` when none was.
     pub eval: Option<EvalEstimates>,
+    /// Over the seeds evaluated with `eval --steer`; `None` when none was.
+    pub steered: Option<SteeredEstimates>,
 }
 
 /// [`EvalFigures`] over seeds.
@@ -432,6 +437,7 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
         alpha_step: mean_or_nan(&steps),
         weight_gap: mean_or_nan(&gaps),
         eval: read_eval(dir)?,
+        steered: crate::steer_report::read(dir)?,
         disc_reward: final_disc,
         pose_error: Estimate::of(&last(&pose)).mean,
         stability_variance: variance,
@@ -521,6 +527,9 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
                 alpha_step: Estimate::of(&pick(|r| r.alpha_step)),
                 weight_gap: Estimate::of(&pick(|r| r.weight_gap)),
                 eval,
+                steered: crate::steer_report::estimates(
+                    &runs.iter().filter_map(|r| r.steered).collect::<Vec<_>>(),
+                ),
             }
         })
         .collect();
@@ -616,7 +625,7 @@ pub fn verdict(row: &Row) -> Option<(f64, Verdict)> {
 }
 
 /// `mean ± se` with `digits` decimals, or `–` where the mean is not a number.
-fn estimate_text(e: Estimate, digits: usize) -> String {
+pub fn estimate_text(e: Estimate, digits: usize) -> String {
     if e.mean.is_finite() {
         format!("{:.digits$} ± {:.digits$}", e.mean, e.se)
     } else {
@@ -684,6 +693,7 @@ fn markdown(rows: &[Row], runs: &[RunResult], missing: &[(String, CellState)]) -
     }
     md.push_str(&claims_section(rows));
     md.push_str(&settings_section(rows));
+    md.push_str(&crate::steer_report::section(rows));
     if !missing.is_empty() {
         md.push_str(&format!(
             "\n## Not finished\n\n{} cells of the grid are not done, so rows above may lack \
@@ -882,8 +892,11 @@ fn settings_section(rows: &[Row]) -> String {
 
 fn csv_table(rows: &[Row]) -> String {
     let mut csv = String::from(
-        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,setting,alpha_mean,alpha_raw_mean,alpha_step_mean,weight_gap_mean,eval_seeds,eval_pose_error_mean,eval_pose_error_se,time_warped_error_mean,time_warped_error_se,eval_fall_rate_mean,eval_fall_rate_se,paper_change_pct,verdict\n",
+        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,setting,alpha_mean,alpha_raw_mean,alpha_step_mean,weight_gap_mean,eval_seeds,eval_pose_error_mean,eval_pose_error_se,time_warped_error_mean,time_warped_error_se,eval_fall_rate_mean,eval_fall_rate_se,paper_change_pct,verdict",
     );
+    csv.push(',');
+    csv.push_str(crate::steer_report::CSV_COLUMNS);
+    csv.push('\n');
     for r in rows {
         let number = |v: Option<f64>| {
             v.filter(|v| v.is_finite())
@@ -923,6 +936,8 @@ fn csv_table(rows: &[Row]) -> String {
             claim.map_or("", |c| c.1.label()).to_owned(),
         ];
         csv.push_str(&fields.join(","));
+        csv.push(',');
+        csv.push_str(&crate::steer_report::csv_fields(r).join(","));
         csv.push('\n');
     }
     csv

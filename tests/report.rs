@@ -380,3 +380,63 @@ fn folders_without_runs_and_damaged_runs_are_errors() {
     assert_eq!(out.status.code(), Some(2));
     std::fs::remove_dir_all(empty).unwrap();
 }
+
+#[test]
+fn steered_runs_get_the_steered_section_with_differences_from_fixed() {
+    let root = scratch("steered");
+    // fixed's heading error 40–44°, full's 20–22°: far beyond twice the standard error; the
+    // pose errors differ by less than their noise.
+    for (scheme, headings, poses) in [
+        ("fixed", [40.0, 42.0, 44.0], [0.12, 0.14, 0.13]),
+        ("full", [20.0, 21.0, 22.0], [0.13, 0.12, 0.14]),
+    ] {
+        for seed in 0..3u64 {
+            write_run(&root, "run", scheme, seed, 0.6, 0.2);
+            let k = seed as usize;
+            std::fs::write(
+                root.join(format!("run-{scheme}-{seed}/eval-steer.json")),
+                format!(
+                    r#"{{"episodes": 10, "falls": {}, "pose_error": {}, "disc_reward": 0.5,
+                        "steer": {{"heading_error_deg": {}}}}}"#,
+                    k, poses[k], headings[k]
+                ),
+            )
+            .unwrap();
+        }
+    }
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(root.join("report.md")).unwrap();
+    let section = &md[md.find("## Steered evaluation").expect("the section")..];
+    let full = section
+        .lines()
+        .find(|l| l.starts_with("| run | full |"))
+        .unwrap();
+    // Heading: 21.0 ± 0.6 against 42.0 ± 1.2, Δ −21.0 ± 1.3, bold; pose Δ +0.000, not bold.
+    assert!(full.contains("21.0 ± 0.6"), "{full}");
+    assert!(full.contains("**-21.0 ± 1.3**"), "{full}");
+    assert!(full.contains("| +0.000 ± 0.008 |"), "{full}");
+    let fixed = section
+        .lines()
+        .find(|l| l.starts_with("| run | fixed |"))
+        .unwrap();
+    assert!(!fixed.contains("**"), "{fixed}");
+    // A damaged steered evaluation names its file.
+    std::fs::write(
+        root.join("run-full-0/eval-steer.json"),
+        r#"{"episodes": 10}"#,
+    )
+    .unwrap();
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("run-full-0/eval-steer.json"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}

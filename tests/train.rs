@@ -313,6 +313,61 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
         text(&out.stderr)
     );
     assert!(!other.join("config.toml").exists());
+
+    // A steered grid: its cells train with --steer, each gets eval-steer.json beside the
+    // imitation's evaluations, and its report has the steered section.
+    let grid = root.join("grid");
+    let grid_s = grid.to_str().unwrap();
+    let args = [
+        "ablate",
+        "--motions",
+        "jog",
+        "--schemes",
+        "fixed,full",
+        "--seeds",
+        "1",
+        "--config",
+        QUICK,
+        "--steer",
+        "--out",
+        grid_s,
+    ];
+    ok(&stride(&args).unwrap());
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(grid.join("grid.json")).unwrap()).unwrap();
+    assert_eq!(record["steer"], true);
+    for cell in ["jog-fixed-0", "jog-full-0"] {
+        let dir = grid.join(cell);
+        let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+        assert!(
+            config.contains("[steer]\nenabled = true"),
+            "{cell}: {config}"
+        );
+        for file in ["eval.json", "eval-random.json", "eval-steer.json"] {
+            assert!(dir.join(file).is_file(), "{cell} lacks {file}");
+        }
+    }
+    ok(&stride(&["report", grid_s]).unwrap());
+    let report = std::fs::read_to_string(grid.join("report.md")).unwrap();
+    assert!(report.contains("## Steered evaluation"), "{report}");
+    let csv = std::fs::read_to_string(grid.join("report.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let (seeds, falls, heading) = (
+        column("steer_seeds"),
+        column("steer_fall_rate_mean"),
+        column("steer_heading_error_mean"),
+    );
+    for line in csv.lines().skip(1) {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields[seeds], "1", "{line}");
+        let falls: f64 = fields[falls].parse().unwrap();
+        assert!((0.0..=1.0).contains(&falls), "{line}");
+        // Empty where every episode fell before its first command settled.
+        if let Ok(heading) = fields[heading].parse::<f64>() {
+            assert!((0.0..=180.0).contains(&heading), "{line}");
+        }
+    }
 }
 
 #[test]

@@ -1,0 +1,215 @@
+//! The steered part of `stride report`: for runs evaluated with `eval --steer`
+//! (`eval-steer.json`, which `ablate --steer` writes per cell), the heading error, falls, pose
+//! error and discriminator reward under commands, over seeds, and each scheme's difference
+//! from `fixed` on the same motion and settings with its standard error, flagged where it is
+//! beyond twice that: whether balancing changes anything when following the turned path and
+//! looking like the clip disagree.
+
+use std::path::Path;
+
+use anyhow::Context;
+
+use crate::error::bad_input;
+use crate::report::{Estimate, Row, estimate_text};
+
+/// The steered evaluation's file in a run directory.
+pub const STEERED_EVAL_FILE: &str = "eval-steer.json";
+
+/// What one run's steered evaluation measured.
+#[derive(Debug, Clone, Copy)]
+pub struct SteeredEval {
+    /// Mean heading error from 1 s after each command change (degrees).
+    pub heading_error: f64,
+    /// Episodes that fell, as a fraction of those evaluated.
+    pub fall_rate: f64,
+    pub pose_error: f64,
+    /// NaN where the evaluation had no discriminator.
+    pub disc_reward: f64,
+}
+
+/// [`SteeredEval`] over seeds.
+#[derive(Debug, Clone, Copy)]
+pub struct SteeredEstimates {
+    pub seeds: usize,
+    pub heading_error: Estimate,
+    pub fall_rate: Estimate,
+    pub pose_error: Estimate,
+    pub disc_reward: Estimate,
+}
+
+/// The run's steered evaluation, if it has one; a damaged file is an error naming it.
+pub fn read(dir: &Path) -> anyhow::Result<Option<SteeredEval>> {
+    let path = dir.join(STEERED_EVAL_FILE);
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| bad_input(format!("{}: not an evaluation: {e}", path.display())))?;
+    let number = |key: &str| value.get(key).and_then(serde_json::Value::as_f64);
+    let (Some(falls), Some(episodes), Some(pose)) =
+        (number("falls"), number("episodes"), number("pose_error"))
+    else {
+        return Err(bad_input(format!(
+            "{}: a steered evaluation needs falls, episodes and pose_error",
+            path.display()
+        )));
+    };
+    let heading = value
+        .get("steer")
+        .and_then(|s| s.get("heading_error_deg"))
+        .and_then(serde_json::Value::as_f64)
+        .unwrap_or(f64::NAN);
+    Ok(Some(SteeredEval {
+        heading_error: heading,
+        fall_rate: if episodes > 0.0 {
+            falls / episodes
+        } else {
+            f64::NAN
+        },
+        pose_error: pose,
+        disc_reward: number("disc_reward").unwrap_or(f64::NAN),
+    }))
+}
+
+/// Over the runs of one row that have a steered evaluation; `None` when none has.
+pub fn estimates(evaluated: &[SteeredEval]) -> Option<SteeredEstimates> {
+    (!evaluated.is_empty()).then(|| {
+        let of = |f: fn(&SteeredEval) -> f64| {
+            Estimate::of(&evaluated.iter().map(f).collect::<Vec<f64>>())
+        };
+        SteeredEstimates {
+            seeds: evaluated.len(),
+            heading_error: of(|e| e.heading_error),
+            fall_rate: of(|e| e.fall_rate),
+            pose_error: of(|e| e.pose_error),
+            disc_reward: of(|e| e.disc_reward),
+        }
+    })
+}
+
+/// The four measures, with their names and digits, in the section's order.
+const MEASURES: [(&str, fn(&SteeredEstimates) -> Estimate, usize); 4] = [
+    ("heading error (°)", |e| e.heading_error, 1),
+    ("falls (share)", |e| e.fall_rate, 2),
+    ("pose error (rad)", |e| e.pose_error, 3),
+    ("disc reward", |e| e.disc_reward, 3),
+];
+
+/// `a − b` with both standard errors combined, and whether it is beyond twice that (only
+/// where both have at least two seeds).
+fn difference(a: Estimate, b: Estimate, enough_seeds: bool) -> (Estimate, bool) {
+    let d = Estimate {
+        mean: a.mean - b.mean,
+        se: a.se.hypot(b.se),
+    };
+    (d, enough_seeds && d.mean.abs() > 2.0 * d.se)
+}
+
+/// The report's steered section; empty when no row has a steered evaluation.
+pub fn section(rows: &[Row]) -> String {
+    let steered: Vec<&Row> = rows.iter().filter(|r| r.steered.is_some()).collect();
+    if steered.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from(
+        "\n## Steered evaluation\n\n`stride eval --steer` of each run (10 episodes of 20 s, \
+         commands of up to ±90° every 2–6 s drawn from seed 0): the heading error from 1 s \
+         after each command change, the share of episodes that fell, the pose error against \
+         the turned reference and the discriminator reward; ± is the standard error over \
+         seeds. Each scheme's column Δ is its difference from `fixed` on the same motion and \
+         settings, ± both standard errors combined; **bold** where it is beyond twice that.\n\n\
+         | motion | scheme | seeds | α |",
+    );
+    for (name, _, _) in MEASURES {
+        md.push_str(&format!(" {name} | Δ vs fixed |"));
+    }
+    md.push_str("\n|---|---|---|---|");
+    md.push_str(&"---|---|".repeat(MEASURES.len()));
+    md.push('\n');
+    for row in &steered {
+        let Some(figures) = row.steered else {
+            continue;
+        };
+        let fixed = steered
+            .iter()
+            .find(|f| f.scheme == "fixed" && f.motion == row.motion && f.settings == row.settings)
+            .and_then(|f| f.steered.map(|s| (s, f)));
+        md.push_str(&format!(
+            "| {} | {} | {} | {} |",
+            row.motion,
+            if row.settings.is_empty() {
+                row.scheme.clone()
+            } else {
+                format!("{} ({})", row.scheme, row.setting_label())
+            },
+            figures.seeds,
+            if row.alpha_final.mean.is_finite() {
+                format!("{:.2}", row.alpha_final.mean)
+            } else {
+                "–".to_owned()
+            }
+        ));
+        for (_, measure, digits) in MEASURES {
+            let value = measure(&figures);
+            let delta = match fixed {
+                Some((base, _)) if row.scheme != "fixed" => {
+                    let enough = figures.seeds >= 2 && base.seeds >= 2;
+                    let (d, beyond) = difference(value, measure(&base), enough);
+                    let text = if enough {
+                        format!("{:+.digits$} ± {:.digits$}", d.mean, d.se)
+                    } else {
+                        format!("{:+.digits$}", d.mean)
+                    };
+                    if beyond { format!("**{text}**") } else { text }
+                }
+                _ => "–".to_owned(),
+            };
+            md.push_str(&format!(" {} | {delta} |", estimate_text(value, digits)));
+        }
+        md.push('\n');
+    }
+    md
+}
+
+/// The CSV's steered columns' names, after the report's own.
+pub const CSV_COLUMNS: &str = "steer_seeds,steer_heading_error_mean,steer_heading_error_se,steer_fall_rate_mean,steer_fall_rate_se,steer_pose_error_mean,steer_pose_error_se,steer_disc_reward_mean,steer_disc_reward_se";
+
+/// A row's values of [`CSV_COLUMNS`] (empty where it has no steered evaluation).
+pub fn csv_fields(row: &Row) -> Vec<String> {
+    let Some(s) = row.steered else {
+        return vec![String::new(); CSV_COLUMNS.split(',').count()];
+    };
+    let number = |v: f64| {
+        if v.is_finite() {
+            v.to_string()
+        } else {
+            String::new()
+        }
+    };
+    let mut fields = vec![s.seeds.to_string()];
+    for (_, measure, _) in MEASURES {
+        let e = measure(&s);
+        fields.push(number(e.mean));
+        fields.push(number(e.se));
+    }
+    fields
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_difference_is_flagged_only_beyond_twice_its_standard_error() {
+        let e = |mean, se| Estimate { mean, se };
+        let (d, beyond) = difference(e(20.0, 1.0), e(10.0, 1.0), true);
+        assert!((d.mean - 10.0).abs() < 1e-12 && (d.se - 2f64.sqrt()).abs() < 1e-12);
+        assert!(beyond);
+        // 2 ± 1.41: under twice its standard error.
+        assert!(!difference(e(12.0, 1.0), e(10.0, 1.0), true).1);
+        // One seed on a side: no standard error, never flagged.
+        assert!(!difference(e(20.0, 0.0), e(10.0, 0.0), false).1);
+    }
+}
