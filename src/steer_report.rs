@@ -89,8 +89,11 @@ pub fn estimates(evaluated: &[SteeredEval]) -> Option<SteeredEstimates> {
     })
 }
 
-/// The four measures, with their names and digits, in the section's order.
-const MEASURES: [(&str, fn(&SteeredEstimates) -> Estimate, usize); 4] = [
+/// One measure of the section: its column name, how to read it, its digits.
+type Measure = (&'static str, fn(&SteeredEstimates) -> Estimate, usize);
+
+/// The four measures, in the section's order.
+const MEASURES: [Measure; 4] = [
     ("heading error (°)", |e| e.heading_error, 1),
     ("falls (share)", |e| e.fall_rate, 2),
     ("pose error (rad)", |e| e.pose_error, 3),
