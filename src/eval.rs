@@ -15,7 +15,7 @@ use crate::error::bad_input;
 use crate::motion::{qpos_columns, resolve_motions};
 use crate::output::write_atomically;
 use crate::render::{Format, Frames};
-use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE};
+use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, FinalCheck};
 use crate::steer_eval::{STEER_EPISODE_SECONDS, SteerFigures, SteerProbe};
 use crate::train::{Setup, on_global_pool};
 
@@ -357,6 +357,63 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         eprintln!("stride: wrote {}", gif_path.display());
     }
     crate::output::print(&summary)
+}
+
+/// Episodes of the check that ends a complete training run.
+pub const FINAL_CHECK_EPISODES: usize = 5;
+
+/// The check that ends a complete training run: [`FINAL_CHECK_EPISODES`] episodes of the
+/// final policy from the clip's start (a dataset's first clip), mean action, as `eval` runs
+/// them, so that a run says itself whether its policy stands.
+pub fn final_check(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Result<FinalCheck> {
+    let mut env = eval_task(setup, FINAL_CHECK_EPISODES, Phase::Start, 0, 0)?;
+    let policy_hz = 30.0;
+    let max_steps = (setup.config.env.episode_seconds * policy_hz).ceil() as usize + 1;
+    let report = on_global_pool(|| {
+        trainer.evaluate_observed(&mut env, FINAL_CHECK_EPISODES, max_steps, |_, _| Ok(()))
+    })
+    .map_err(|e| anyhow::anyhow!("the final check: {e}"))?;
+    Ok(FinalCheck {
+        episodes: report.episodes,
+        falls: report.falls,
+        episode_seconds: report.episode_length / policy_hz,
+        pose_error: report
+            .extra
+            .iter()
+            .find(|(n, _)| n == "pose_error")
+            .map_or(f64::NAN, |(_, v)| *v),
+    })
+}
+
+/// The line a complete run ends with: how its check went and, where it fell, what to try.
+pub fn final_check_line(check: &FinalCheck, dir: &Path, samples: u64) -> String {
+    let from = "episodes from the clip's start";
+    let more = format!(
+        "train longer, e.g. `stride train --resume {} --samples {}`",
+        dir.display(),
+        samples.saturating_mul(2)
+    );
+    if check.episodes > 0 && check.falls == check.episodes {
+        format!(
+            "check: all {} {from} fell, after {:.1} s on average: the policy does not stand yet; {more}",
+            check.episodes, check.episode_seconds
+        )
+    } else if check.falls > 0 {
+        format!(
+            "check: {} of {} {from} fell (pose error {:.3} rad); {more}, or see `stride eval {}`",
+            check.falls,
+            check.episodes,
+            check.pose_error,
+            dir.display()
+        )
+    } else {
+        format!(
+            "check: 0 of {} {from} fell, pose error {:.3} rad (`stride eval {}` for every figure)",
+            check.episodes,
+            check.pose_error,
+            dir.display()
+        )
+    }
 }
 
 /// The size of `eval --render`'s GIF.

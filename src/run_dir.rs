@@ -41,6 +41,21 @@ pub struct RunSummary {
     /// diverged, the environment returned a non-finite value).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stopped: Option<String>,
+    /// The short evaluation of the final policy that ends a complete run
+    /// ([`crate::eval::final_check`]); absent before it was made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_check: Option<FinalCheck>,
+}
+
+/// A few episodes of the final policy from the clip's start, mean action: whether it stands.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FinalCheck {
+    pub episodes: usize,
+    pub falls: usize,
+    /// Mean seconds an episode lasted.
+    pub episode_seconds: f64,
+    /// Mean pose error (radians).
+    pub pose_error: f64,
 }
 
 impl RunSummary {

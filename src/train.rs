@@ -262,7 +262,12 @@ fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {
             "stride: {} is complete ({done} iterations); pass --iterations or --samples to train further",
             dir.display()
         );
-        write_summary(&setup, &trainer, dir, metrics.last.clone(), true)?;
+        let mut summary = summary_of(&setup, &trainer, metrics.last.clone(), true);
+        // The run is as it was: its check stands.
+        summary.final_check = RunSummary::read(&dir.join(crate::run_dir::SUMMARY_FILE))
+            .ok()
+            .and_then(|old| old.final_check);
+        summary.write(dir)?;
         return Ok(Outcome::Complete);
     }
     eprintln!(
@@ -487,17 +492,30 @@ impl Setup {
             .context("writing the final checkpoint")?;
         redraw_curves(dir);
         let complete = trainer.is_done();
-        write_summary(self, &trainer, dir, metrics.last.clone(), complete)?;
         let elapsed = started.elapsed().as_secs_f64();
         if complete {
+            // A failed check leaves the run complete, without it.
+            let check = crate::eval::final_check(self, &trainer)
+                .inspect_err(|e| eprintln!("stride: warning: {e:#}"))
+                .ok();
+            let mut summary = summary_of(self, &trainer, metrics.last.clone(), true);
+            summary.final_check = check;
+            summary.write(dir)?;
             eprintln!(
                 "stride: done: {} iterations, {} samples in {elapsed:.0} s; results in {}",
                 trainer.iterations_done(),
                 trainer.samples_done(),
                 dir.display()
             );
+            if let Some(check) = &check {
+                eprintln!(
+                    "stride: {}",
+                    crate::eval::final_check_line(check, dir, trainer.samples_done())
+                );
+            }
             Ok(Outcome::Complete)
         } else {
+            write_summary(self, &trainer, dir, metrics.last.clone(), false)?;
             eprintln!(
                 "stride: stopped at iteration {}; checkpoint written. Continue with: stride train --resume {}",
                 trainer.iterations_done(),
@@ -620,6 +638,7 @@ fn summary_of(
             .filter(|(_, v)| v.is_finite())
             .collect(),
         stopped: None,
+        final_check: None,
     }
 }
 

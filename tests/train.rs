@@ -92,6 +92,28 @@ fn train_resume_and_eval_make_a_complete_run() {
         ),
         (Some(true), Some(3), Some(3))
     );
+    // The run ends with a check of its final policy, the same five episodes `eval` runs.
+    let check = &s["final_check"];
+    assert_eq!(check["episodes"].as_u64(), Some(5), "{s}");
+    let falls = check["falls"].as_u64().unwrap();
+    let stderr = text(&out.stderr);
+    if falls == 5 {
+        assert!(
+            stderr.contains("all 5 episodes from the clip's start fell"),
+            "{stderr}"
+        );
+        assert!(stderr.contains(&format!("stride train --resume {run_s} --samples")));
+    } else {
+        assert!(
+            stderr.contains(&format!("check: {falls} of 5 episodes")),
+            "{stderr}"
+        );
+    }
+    ok(&stride(&["eval", run_s, "--episodes", "5"]).unwrap());
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(eval["falls"].as_u64(), Some(falls));
+    assert_eq!(eval["pose_error"].as_f64(), check["pose_error"].as_f64());
     // Plain progress lines when stdout is not a terminal.
     assert!(
         text(&out.stdout).contains("iteration 3/3"),
