@@ -129,6 +129,9 @@ pub struct SteerSection {
     pub max_turn: f64,
     /// Seconds between commands: drawn uniformly between the two.
     pub interval: [f64; 2],
+    /// The discriminator's samples of the clip turn as the steered reference does (a yaw
+    /// rate within ±`turn_rate` each), so that turning itself does not look unlike the clip.
+    pub style_turning: bool,
 }
 
 impl Default for SteerSection {
@@ -139,6 +142,7 @@ impl Default for SteerSection {
             turn_rate: steer.turn_rate.to_degrees(),
             max_turn: steer.max_turn.to_degrees(),
             interval: steer.interval,
+            style_turning: steer.style_turning,
         }
     }
 }
@@ -156,6 +160,7 @@ impl SteerSection {
             } else {
                 sim::Commands::Random
             },
+            style_turning: self.style_turning,
         })
     }
 
@@ -413,7 +418,8 @@ impl RunConfig {
     /// default: runs written before `env.action_offset` existed trained on absolute targets,
     /// runs written before `env.torque_limit` existed with the proportional limit, and runs
     /// that do not state `env.max_root_distance` (older versions left it out when unset)
-    /// never ended an episode for straying.
+    /// never ended an episode for straying; steered runs before `steer.style_turning` showed
+    /// the discriminator the clip's own straight samples.
     pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
@@ -427,6 +433,11 @@ impl RunConfig {
                 .or_insert_with(|| toml::Value::String("proportional".into()));
             env.entry("max_root_distance")
                 .or_insert(toml::Value::Float(f64::INFINITY));
+        }
+        if let Some(toml::Value::Table(steer)) = table.get_mut("steer") {
+            steer
+                .entry("style_turning")
+                .or_insert(toml::Value::Boolean(false));
         }
         RunConfig::from_toml(&toml::to_string(&table)?, &source)
     }
@@ -602,6 +613,18 @@ mod tests {
         assert_eq!(new.env_config(false).max_root_distance, Some(1.0));
         // Evaluation never cuts an episode short for straying.
         assert_eq!(new.env_config(true).max_root_distance, None);
+        // A steered run from before style turning showed the discriminator straight samples.
+        let mut steered = RunConfig::default();
+        steered.steer.enabled = true;
+        let mut legacy = steered.to_table();
+        legacy["steer"]
+            .as_table_mut()
+            .unwrap()
+            .remove("style_turning");
+        std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
+        assert!(!RunConfig::from_run_file(&path).unwrap().steer.style_turning);
+        std::fs::write(&path, steered.to_toml()).unwrap();
+        assert!(RunConfig::from_run_file(&path).unwrap().steer.style_turning);
         let _ = std::fs::remove_dir_all(dir);
     }
 

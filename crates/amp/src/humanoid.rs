@@ -48,8 +48,11 @@ impl HumanoidTask {
         let envs = sim::VecEnv::with_motions(Arc::clone(&humanoid), Arc::clone(&motions), config)
             .map_err(EnvError::other)?;
         let frame_dt = envs.envs()[0].policy_dt();
-        let reference =
+        let mut reference =
             ReferenceSampler::with_motions(humanoid, motions, frame_dt).map_err(EnvError::other)?;
+        // A steered reference turns: so do the discriminator's samples of the clip.
+        let turning = config.env.steer.filter(|s| s.style_turning);
+        reference.set_turning(turning.map(|s| s.turn_rate));
         Ok(Self { envs, reference })
     }
 

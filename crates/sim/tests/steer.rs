@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 use sim::env::env_rng;
+use sim::env::{AMP_FRAME_DIM, AMP_OBS_DIM, ReferenceSampler};
 use sim::math::{Quat, wrap_angle};
 use sim::{
     ACTION_DIM, Clip, Commands, Env, EnvConfig, EnvError, Humanoid, OBS_DIM, STEER_OBS_DIM,
@@ -203,4 +204,51 @@ fn a_steered_snapshot_continues_bit_for_bit() {
     let mut rest = bytes.as_slice();
     plain.restore_snapshot(&mut rest).unwrap();
     assert!(!rest.is_empty(), "the steering state is left unread");
+}
+
+/// Where the root's angular velocity about the vertical is in an AMP frame: after the height
+/// (1), the root's tilt (6) and its linear velocity (3), the angular velocity's z.
+const YAW_RATE_INDEX: usize = 1 + 6 + 3 + 2;
+
+#[test]
+fn the_discriminators_turning_samples_differ_from_the_clips_by_the_yaw_rate_alone() {
+    let Some(clip) = jog() else { return };
+    let mut sampler = ReferenceSampler::new(humanoid(), clip, 1.0 / 30.0).unwrap();
+    let (mut plain, mut turning) = (vec![0f32; AMP_OBS_DIM], vec![0f32; AMP_OBS_DIM]);
+    for (time, yaw_rate) in [(0.1, 1.2), (0.37, -0.8), (0.55, PI / 2.0)] {
+        sampler.write_sample(time, &mut plain);
+        sampler.write_turning_sample(time, yaw_rate, &mut turning);
+        for k in 0..AMP_OBS_DIM {
+            let expected = if k % AMP_FRAME_DIM == YAW_RATE_INDEX {
+                plain[k] + yaw_rate as f32
+            } else {
+                plain[k]
+            };
+            assert!(
+                (turning[k] - expected).abs() < 1e-5,
+                "t {time}, feature {k}: {} vs {expected}",
+                turning[k]
+            );
+        }
+    }
+    // Drawn samples turn at rates spread over ±the largest: their yaw rates spread wider
+    // than the clip's by about that uniform's spread (max/√3).
+    let spread = |sampler: &mut ReferenceSampler| {
+        let mut rng = env_rng(3, 0);
+        let rows = sampler.sample(&mut rng, 2000);
+        let rates: Vec<f64> = rows
+            .chunks(AMP_OBS_DIM)
+            .map(|r| f64::from(r[YAW_RATE_INDEX]))
+            .collect();
+        let mean = rates.iter().sum::<f64>() / rates.len() as f64;
+        (rates.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / rates.len() as f64).sqrt()
+    };
+    let clip_spread = spread(&mut sampler);
+    sampler.set_turning(Some(3.0));
+    let turning_spread = spread(&mut sampler);
+    let expected = clip_spread.hypot(3.0 / 3f64.sqrt());
+    assert!(
+        (turning_spread - expected).abs() < 0.1 * expected,
+        "spread {turning_spread} against {expected} (the clip's {clip_spread})"
+    );
 }

@@ -30,6 +30,8 @@ pub struct ReferenceSampler {
     frame_dt: f64,
     data: Data,
     scratch: ClipScratch,
+    /// With steering's style turning: samples turn at a yaw rate drawn within ± this (rad/s).
+    turning: Option<f64>,
 }
 
 impl std::fmt::Debug for ReferenceSampler {
@@ -72,6 +74,7 @@ impl ReferenceSampler {
             clip_index: 0,
             motions,
             frame_dt,
+            turning: None,
         })
     }
 
@@ -107,8 +110,20 @@ impl ReferenceSampler {
         (self.motions.clip(self.clip_index).duration() - self.frame_dt).max(0.0)
     }
 
+    /// Makes every sample turn: its root's yaw rate gains a rate drawn uniformly within
+    /// ±`max_yaw_rate` (rad/s), the same for both of its frames, as a steered reference's path
+    /// turns ([`super::SteerConfig::style_turning`]); `None`: the clip as it is.
+    pub fn set_turning(&mut self, max_yaw_rate: Option<f64>) {
+        self.turning = max_yaw_rate.filter(|r| *r > 0.0);
+    }
+
     /// Writes the AMP frame of the clip at `time` into `out` ([`AMP_FRAME_DIM`]).
     pub fn write_frame(&mut self, time: f64, out: &mut [f32]) {
+        self.write_turning_frame(time, 0.0, out);
+    }
+
+    /// [`ReferenceSampler::write_frame`] with the root turning `yaw_rate` (rad/s) faster.
+    fn write_turning_frame(&mut self, time: f64, yaw_rate: f64, out: &mut [f32]) {
         features::set_clip_state(
             &self.humanoid,
             self.motions.clip(self.clip_index),
@@ -116,6 +131,9 @@ impl ReferenceSampler {
             &mut self.scratch,
             &mut self.data,
         );
+        if yaw_rate != 0.0 {
+            super::steer::add_yaw_rate(&mut self.data, yaw_rate);
+        }
         features::update_kinematics(&mut self.data);
         let snap = Snapshot::read(&self.humanoid, &self.data);
         features::write_amp_frame(&self.humanoid, &self.data, &snap, out);
@@ -125,9 +143,15 @@ impl ReferenceSampler {
     /// `out` ([`AMP_OBS_DIM`]). For a pair within one cycle keep `time` in
     /// `[0, max_start_time()]`, as [`ReferenceSampler::sample_into`] does.
     pub fn write_sample(&mut self, time: f64, out: &mut [f32]) {
+        self.write_turning_sample(time, 0.0, out);
+    }
+
+    /// [`ReferenceSampler::write_sample`] with the root turning `yaw_rate` (rad/s) faster in
+    /// both frames: a sample of the clip played along a path that turns at that rate.
+    pub fn write_turning_sample(&mut self, time: f64, yaw_rate: f64, out: &mut [f32]) {
         let (first, second) = out[..AMP_OBS_DIM].split_at_mut(AMP_FRAME_DIM);
-        self.write_frame(time, first);
-        self.write_frame(time + self.frame_dt, second);
+        self.write_turning_frame(time, yaw_rate, first);
+        self.write_turning_frame(time + self.frame_dt, yaw_rate, second);
     }
 
     /// Fills `out` (a multiple of [`AMP_OBS_DIM`] long, row-major `[batch, AMP_OBS_DIM]`) with
@@ -145,7 +169,8 @@ impl ReferenceSampler {
             } else {
                 0.0
             };
-            self.write_sample(time, row);
+            let yaw_rate = self.turning.map_or(0.0, |max| rng.random_range(-max..=max));
+            self.write_turning_sample(time, yaw_rate, row);
         }
     }
 

@@ -50,6 +50,11 @@ pub struct SteerConfig {
     pub interval: [f64; 2],
     /// Where commands come from.
     pub commands: Commands,
+    /// Whether the discriminator's reference samples turn too: each sample's root yaw rate
+    /// gains a rate drawn uniformly within ±`turn_rate`
+    /// ([`super::ReferenceSampler::set_turning`]), so that turning as the steered reference
+    /// turns is not, by itself, what tells the policy's motion from the clip's.
+    pub style_turning: bool,
 }
 
 impl Default for SteerConfig {
@@ -59,6 +64,7 @@ impl Default for SteerConfig {
             max_turn: 90f64.to_radians(),
             interval: [2.0, 6.0],
             commands: Commands::Random,
+            style_turning: true,
         }
     }
 }
@@ -102,6 +108,19 @@ pub fn clip_direction(clip: &Clip) -> f64 {
         dy.atan2(dx)
     } else {
         frames[0].root_rot.heading()
+    }
+}
+
+/// Adds `yaw_rate` (rad/s about world z) to the root's angular velocity of the state in
+/// `data`: what a path turning at that rate adds to the clip's (the rest of the difference,
+/// the world velocity's direction, is invisible in the root's heading frame).
+pub fn add_yaw_rate(data: &mut Data, yaw_rate: f64) {
+    let q = data.qpos();
+    let root = Quat::new(q[3], q[4], q[5], q[6]);
+    // A free joint's angular velocity is in the root's frame.
+    let extra: Vec3 = root.conjugate().rotate([0.0, 0.0, yaw_rate]);
+    for (v, e) in data.qvel_mut()[3..6].iter_mut().zip(extra) {
+        *v += e;
     }
 }
 
@@ -238,11 +257,7 @@ impl Steering {
         let [vx, vy] = rotate_xy([qvel[0], qvel[1]], self.turn);
         qvel[0] = vx;
         qvel[1] = vy;
-        // A free joint's angular velocity is in the root's frame.
-        let extra: Vec3 = turned.conjugate().rotate([0.0, 0.0, self.turn_velocity]);
-        for (v, e) in qvel[3..6].iter_mut().zip(extra) {
-            *v += e;
-        }
+        add_yaw_rate(data, self.turn_velocity);
     }
 
     /// Appends the state for a checkpoint ([`Steering::read`] reads it back).
