@@ -892,11 +892,11 @@ fn settings_section(rows: &[Row]) -> String {
 
 fn csv_table(rows: &[Row]) -> String {
     let mut csv = String::from(
-        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,setting,alpha_mean,alpha_raw_mean,alpha_step_mean,weight_gap_mean,eval_seeds,eval_pose_error_mean,eval_pose_error_se,time_warped_error_mean,time_warped_error_se,eval_fall_rate_mean,eval_fall_rate_se,paper_change_pct,verdict",
+        "motion,scheme,seeds,disc_reward_mean,disc_reward_se,change_vs_fixed_pct,pose_error_mean,pose_error_se,stability_variance,convergence_iteration,change_se_pct,falls_mean,falls_se,alpha_bounds_min,alpha_bounds_max,setting,alpha_mean,alpha_raw_mean,alpha_step_mean,weight_gap_mean,eval_seeds,eval_pose_error_mean,eval_pose_error_se,time_warped_error_mean,time_warped_error_se,eval_fall_rate_mean,eval_fall_rate_se,",
     );
-    csv.push(',');
+    // The steered columns before the verdict's, which stays last.
     csv.push_str(crate::steer_report::CSV_COLUMNS);
-    csv.push('\n');
+    csv.push_str(",paper_change_pct,verdict\n");
     for r in rows {
         let number = |v: Option<f64>| {
             v.filter(|v| v.is_finite())
@@ -932,12 +932,14 @@ fn csv_table(rows: &[Row]) -> String {
             eval(|e| e.time_warped_error.se),
             eval(|e| e.fall_rate.mean),
             eval(|e| e.fall_rate.se),
-            number(claim.map(|c| c.0)),
-            claim.map_or("", |c| c.1.label()).to_owned(),
         ];
         csv.push_str(&fields.join(","));
         csv.push(',');
         csv.push_str(&crate::steer_report::csv_fields(r).join(","));
+        csv.push(',');
+        csv.push_str(&number(claim.map(|c| c.0)));
+        csv.push(',');
+        csv.push_str(claim.map_or("", |c| c.1.label()));
         csv.push('\n');
     }
     csv
