@@ -346,7 +346,28 @@ fn read_eval(dir: &Path) -> anyhow::Result<Option<EvalFigures>> {
         if !path.is_file() {
             continue;
         }
-        let text = std::fs::read_to_string(&path)
+        let eval = EvalJson::read(&path)?;
+        return Ok(Some(EvalFigures {
+            pose_error: eval.pose_error,
+            time_warped_error: eval.number("time_warped_error_m").unwrap_or(f64::NAN),
+            fall_rate: eval.fall_rate,
+        }));
+    }
+    Ok(None)
+}
+
+/// An evaluation file (`stride eval`'s JSON) with the figures every evaluation has.
+pub struct EvalJson {
+    pub value: serde_json::Value,
+    pub pose_error: f64,
+    /// Episodes that fell, as a fraction of those evaluated (NaN for none).
+    pub fall_rate: f64,
+}
+
+impl EvalJson {
+    /// Reads `path`; a file that is not an evaluation is an error naming it.
+    pub fn read(path: &Path) -> anyhow::Result<EvalJson> {
+        let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
         let value: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| bad_input(format!("{}: not an evaluation: {e}", path.display())))?;
@@ -359,17 +380,21 @@ fn read_eval(dir: &Path) -> anyhow::Result<Option<EvalFigures>> {
                 path.display()
             )));
         };
-        return Ok(Some(EvalFigures {
+        Ok(EvalJson {
             pose_error: pose,
-            time_warped_error: number("time_warped_error_m").unwrap_or(f64::NAN),
             fall_rate: if episodes > 0.0 {
                 falls / episodes
             } else {
                 f64::NAN
             },
-        }));
+            value,
+        })
     }
-    Ok(None)
+
+    /// A top-level number of the file.
+    pub fn number(&self, key: &str) -> Option<f64> {
+        self.value.get(key).and_then(serde_json::Value::as_f64)
+    }
 }
 
 /// The paper's order of motions (walk, jog, run), then any other by name.

@@ -7,10 +7,7 @@
 
 use std::path::Path;
 
-use anyhow::Context;
-
-use crate::error::bad_input;
-use crate::report::{Estimate, Row, estimate_text};
+use crate::report::{Estimate, EvalJson, Row, estimate_text};
 
 /// The steered evaluation's file in a run directory.
 pub const STEERED_EVAL_FILE: &str = "eval-steer.json";
@@ -43,33 +40,18 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<SteeredEval>> {
     if !path.is_file() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| bad_input(format!("{}: not an evaluation: {e}", path.display())))?;
-    let number = |key: &str| value.get(key).and_then(serde_json::Value::as_f64);
-    let (Some(falls), Some(episodes), Some(pose)) =
-        (number("falls"), number("episodes"), number("pose_error"))
-    else {
-        return Err(bad_input(format!(
-            "{}: a steered evaluation needs falls, episodes and pose_error",
-            path.display()
-        )));
-    };
-    let heading = value
+    let eval = EvalJson::read(&path)?;
+    let heading = eval
+        .value
         .get("steer")
         .and_then(|s| s.get("heading_error_deg"))
         .and_then(serde_json::Value::as_f64)
         .unwrap_or(f64::NAN);
     Ok(Some(SteeredEval {
         heading_error: heading,
-        fall_rate: if episodes > 0.0 {
-            falls / episodes
-        } else {
-            f64::NAN
-        },
-        pose_error: pose,
-        disc_reward: number("disc_reward").unwrap_or(f64::NAN),
+        fall_rate: eval.fall_rate,
+        pose_error: eval.pose_error,
+        disc_reward: eval.number("disc_reward").unwrap_or(f64::NAN),
     }))
 }
 

@@ -61,6 +61,16 @@ fn write_run_in(
     .unwrap();
 }
 
+/// `stride report ROOT`, which must succeed.
+fn report_ok(root: &Path) {
+    let out = stride(&["report", root.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn stride(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_stride"))
         .args(args)
@@ -85,12 +95,7 @@ fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
         .replace("true", "false");
     std::fs::write(unfinished, text).unwrap();
 
-    let out = stride(&["report", root.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    report_ok(&root);
 
     let csv = std::fs::read_to_string(root.join("report.csv")).unwrap();
     let rows: Vec<Vec<&str>> = csv
@@ -155,12 +160,7 @@ fn report_tabulates_seeds_compares_with_fixed_and_draws_figure_1() {
         std::fs::write(root.join(run).join("metrics.csv.gz"), gz.finish().unwrap()).unwrap();
         std::fs::remove_file(plain).unwrap();
     }
-    let out = stride(&["report", root.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    report_ok(&root);
     assert_eq!(
         std::fs::read_to_string(root.join("report.csv")).unwrap(),
         csv
@@ -196,12 +196,7 @@ fn report_judges_the_papers_claims_and_names_the_cells_a_grid_lacks() {
     )
     .unwrap();
 
-    let out = stride(&["report", root.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    report_ok(&root);
     let md = std::fs::read_to_string(root.join("report.md")).unwrap();
     for line in [
         "| run | fixed | disc reward 0.64 | 0.640 ± 0.023 | (baseline) |",
@@ -404,12 +399,7 @@ fn steered_runs_get_the_steered_section_with_differences_from_fixed() {
             .unwrap();
         }
     }
-    let out = stride(&["report", root.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    report_ok(&root);
     let md = std::fs::read_to_string(root.join("report.md")).unwrap();
     let section = &md[md.find("## Steered evaluation").expect("the section")..];
     let full = section
