@@ -132,6 +132,9 @@ pub struct SteerSection {
     /// The discriminator's samples of the clip turn as the steered reference does (a yaw
     /// rate within ±`turn_rate` each), so that turning itself does not look unlike the clip.
     pub style_turning: bool,
+    /// The share of the task reward given to travelling the commanded way at the clip's
+    /// speed (AMP's target-heading reward), 0 to 1; 0: the imitation reward alone.
+    pub heading_reward_weight: f64,
 }
 
 impl Default for SteerSection {
@@ -143,6 +146,7 @@ impl Default for SteerSection {
             max_turn: steer.max_turn.to_degrees(),
             interval: steer.interval,
             style_turning: steer.style_turning,
+            heading_reward_weight: steer.heading_reward_weight,
         }
     }
 }
@@ -161,6 +165,7 @@ impl SteerSection {
                 sim::Commands::Random
             },
             style_turning: self.style_turning,
+            heading_reward_weight: self.heading_reward_weight,
         })
     }
 
@@ -183,6 +188,12 @@ impl SteerSection {
             return Some((
                 "steer.interval",
                 format!("is [{lo}, {hi}], expected seconds with 0 < first ≤ second"),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.heading_reward_weight) {
+            return Some((
+                "steer.heading_reward_weight",
+                format!("is {}, expected 0 to 1", self.heading_reward_weight),
             ));
         }
         None
@@ -674,6 +685,11 @@ mod tests {
             ("[env]\nmax_root_distance = -1.0\n", "max_root_distance"),
             ("[env]\nmax_root_distance = nan\n", "max_root_distance"),
             ("[env]\nmax_root_distance = -inf\n", "max_root_distance"),
+            (
+                "[steer]\nheading_reward_weight = 1.5\n",
+                "steer.heading_reward_weight",
+            ),
+            ("[steer]\nturn_rate = 0.0\n", "steer.turn_rate"),
             ("[env.reward]\npose_scal = 1.0\n", "pose_scal"),
             ("not toml at all", "x.toml"),
         ] {

@@ -926,7 +926,7 @@ impl Env {
     }
 
     fn reward_terms(&self) -> RewardTerms {
-        reward::imitation_reward(
+        let mut terms = reward::imitation_reward(
             &self.config.reward,
             &self.joint_weights,
             self.travel(),
@@ -935,7 +935,19 @@ impl Env {
             &self.sim,
             &self.ref_snapshot,
             &self.reference,
-        )
+        );
+        if let Some(steering) = &self.steering {
+            let clip = self.motions.clip(self.clip_index);
+            let offset = clip.cycle_offset();
+            let clip_speed = if clip.duration() > 0.0 {
+                offset[0].hypot(offset[1]) / clip.duration()
+            } else {
+                0.0
+            };
+            let v = self.sim_snapshot.root_linvel;
+            terms.total = steering.mix_heading_reward(terms.total, [v[0], v[1]], clip_speed);
+        }
+        terms
     }
 
     /// The reference's horizontal direction of travel over a cycle: the clip's cycle offset,

@@ -12,7 +12,10 @@
 //! [`SteerConfig::interval`] seconds, within ±[`SteerConfig::max_turn`] of the current one
 //! ([`Commands::Random`], training), or set from outside ([`Commands::External`], an
 //! evaluation's schedule). The policy observation gains [`STEER_OBS_DIM`] numbers: the
-//! commanded direction of travel in the root's heading frame (cos, sin).
+//! commanded direction of travel in the root's heading frame (cos, sin). Optionally a share of
+//! the task reward goes to travelling the commanded way at the clip's speed
+//! ([`Steering::heading_reward`], AMP's target-heading reward), and the discriminator's
+//! samples of the clip turn as the reference does ([`SteerConfig::style_turning`]).
 
 use std::f64::consts::PI;
 
@@ -55,7 +58,14 @@ pub struct SteerConfig {
     /// ([`super::ReferenceSampler::set_turning`]), so that turning as the steered reference
     /// turns is not, by itself, what tells the policy's motion from the clip's.
     pub style_turning: bool,
+    /// The share of the task reward given to travelling the commanded way at the clip's speed
+    /// ([`Steering::heading_reward`], AMP's target-heading reward), the imitation's terms
+    /// keeping the rest; 0: the imitation reward alone, its turned reference the only pull.
+    pub heading_reward_weight: f64,
 }
+
+/// The scale of [`Steering::heading_reward`]'s speed shortfall (AMP's, per (m/s)²).
+pub const HEADING_REWARD_SCALE: f64 = 0.25;
 
 impl Default for SteerConfig {
     fn default() -> Self {
@@ -65,6 +75,7 @@ impl Default for SteerConfig {
             interval: [2.0, 6.0],
             commands: Commands::Random,
             style_turning: true,
+            heading_reward_weight: 0.0,
         }
     }
 }
@@ -90,6 +101,12 @@ impl SteerConfig {
             return bad(
                 "steer.interval",
                 format!("is [{lo}, {hi}] s, expected 0 < first ≤ second"),
+            );
+        }
+        if !(0.0..=1.0).contains(&self.heading_reward_weight) {
+            return bad(
+                "steer.heading_reward_weight",
+                format!("is {}, expected 0 to 1", self.heading_reward_weight),
             );
         }
         Ok(())
@@ -260,6 +277,32 @@ impl Steering {
         add_yaw_rate(data, self.turn_velocity);
     }
 
+    /// AMP's target-heading reward, `exp(−k·max(0, v* − d·v)²)`: `d` the commanded direction
+    /// of travel, `v` the root's horizontal velocity (world, m/s), `v*` the clip's speed, `k`
+    /// [`HEADING_REWARD_SCALE`]. 1 at the clip's speed or faster the commanded way; falls
+    /// with the shortfall, whether from going slower or another way.
+    pub fn heading_reward(&self, root_velocity: [f64; 2], clip_speed: f64) -> f64 {
+        let (s, c) = self.commanded_direction().sin_cos();
+        let along = c * root_velocity[0] + s * root_velocity[1];
+        let shortfall = (clip_speed - along).max(0.0);
+        (-HEADING_REWARD_SCALE * shortfall * shortfall).exp()
+    }
+
+    /// The task reward with [`SteerConfig::heading_reward_weight`] of it given to
+    /// [`Steering::heading_reward`]: `(1 − w)·imitation + w·heading`.
+    pub fn mix_heading_reward(
+        &self,
+        imitation: f64,
+        root_velocity: [f64; 2],
+        clip_speed: f64,
+    ) -> f64 {
+        let w = self.config.heading_reward_weight;
+        if w == 0.0 {
+            return imitation;
+        }
+        (1.0 - w) * imitation + w * self.heading_reward(root_velocity, clip_speed)
+    }
+
     /// Appends the state for a checkpoint ([`Steering::read`] reads it back).
     pub fn write(&self, out: &mut Vec<u8>) {
         for v in [
@@ -318,6 +361,42 @@ fn rotate_xy(v: [f64; 2], angle: f64) -> [f64; 2] {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn the_heading_reward_prices_the_shortfall_along_the_command() {
+        let config = SteerConfig {
+            commands: Commands::External,
+            heading_reward_weight: 0.3,
+            ..SteerConfig::default()
+        };
+        let mut steering = Steering::new(config);
+        let mut rng = EnvRng::seed_from_u64(0);
+        // The clip travels along +x; the command turns its path a quarter left: along +y.
+        steering.begin(0.0, [0.0, 0.0], &mut rng, 1.0 / 30.0);
+        steering.set_command(90f64.to_radians());
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(steering.heading_reward([0.0, 3.0], 3.0), 1.0));
+        assert!(
+            close(steering.heading_reward([0.0, 4.0], 3.0), 1.0),
+            "faster"
+        );
+        assert!(close(
+            steering.heading_reward([0.0, 2.0], 3.0),
+            (-0.25f64).exp()
+        ));
+        // Along the clip's own way: no progress along the command, the whole speed short.
+        assert!(close(
+            steering.heading_reward([3.0, 0.0], 3.0),
+            (-0.25f64 * 9.0).exp()
+        ));
+        // 30 % of the task reward: 0.7 · 0.8 + 0.3 · 1.
+        assert!(close(
+            steering.mix_heading_reward(0.8, [0.0, 3.0], 3.0),
+            0.86
+        ));
+        let imitation_only = Steering::new(SteerConfig::default());
+        assert_eq!(imitation_only.mix_heading_reward(0.8, [0.0, 0.0], 3.0), 0.8);
+    }
 
     #[test]
     fn the_turn_reaches_the_command_at_the_turn_rate() {
