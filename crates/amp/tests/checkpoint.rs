@@ -88,11 +88,16 @@ fn round_trip_restores_identical_outputs() {
             bits(loaded.disc_logits(&probe_amp())),
             bits(trainer.disc_logits(&probe_amp()))
         );
-        // The file is written atomically: no temporary is left behind.
+        // The file is written atomically: no temporary of it is left behind. (Only its own:
+        // the other tests of this process write theirs beside it at the same time.)
         let leftovers: Vec<_> = std::fs::read_dir(path.parent().unwrap())
             .unwrap()
             .filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .filter(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".round-trip.ckpt.tmp-")
+            })
             .collect();
         assert!(leftovers.is_empty());
     });
