@@ -134,12 +134,6 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         return Err(bad_input("--episodes must be at least 1"));
     }
     let clip_asked = args.episodes_from.clip.as_deref();
-    let schedule = args
-        .steering
-        .headings
-        .as_deref()
-        .map(crate::steer_eval::parse_headings)
-        .transpose()?;
     let subject = match (&args.run, &args.policy) {
         (_, Some(policy)) if policy.as_os_str() == crate::pretrained::PRETRAINED => {
             let motion = args
@@ -172,8 +166,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         Some(crate::steer_eval::steered(
             &mut env,
             setup,
-            schedule,
-            args.steering.headings.as_deref(),
+            &args.steering,
             args.episodes_from.seed,
             &subject.source,
         )?)
@@ -367,8 +360,8 @@ pub const FINAL_CHECK_EPISODES: usize = 5;
 /// them, so that a run says itself whether its policy stands.
 pub fn final_check(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Result<FinalCheck> {
     let mut env = eval_task(setup, FINAL_CHECK_EPISODES, Phase::Start, 0, 0)?;
-    let policy_hz = 30.0;
-    let max_steps = (setup.config.env.episode_seconds * policy_hz).ceil() as usize + 1;
+    let policy_dt = env.envs().envs()[0].policy_dt();
+    let max_steps = (setup.config.env.episode_seconds / policy_dt).ceil() as usize + 1;
     let report = on_global_pool(|| {
         trainer.evaluate_observed(&mut env, FINAL_CHECK_EPISODES, max_steps, |_, _| Ok(()))
     })
@@ -376,7 +369,7 @@ pub fn final_check(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Re
     Ok(FinalCheck {
         episodes: report.episodes,
         falls: report.falls,
-        episode_seconds: report.episode_length / policy_hz,
+        episode_seconds: report.episode_length * policy_dt,
         pose_error: report
             .extra
             .iter()
@@ -578,22 +571,11 @@ pub fn rollout(
     clip: Option<&str>,
     steering: &SteerArgs,
 ) -> anyhow::Result<(Frames, String)> {
-    let schedule = steering
-        .headings
-        .as_deref()
-        .map(crate::steer_eval::parse_headings)
-        .transpose()?;
     let subject = Subject::load(source, None, clip)?;
     let mut env = eval_task(&subject.setup, 1, phase, seed, subject.clip.index)?;
     let (report, commands) = if steering.steer {
-        let mut probe = crate::steer_eval::steered(
-            &mut env,
-            &subject.setup,
-            schedule,
-            steering.headings.as_deref(),
-            seed,
-            &subject.source,
-        )?;
+        let mut probe =
+            crate::steer_eval::steered(&mut env, &subject.setup, steering, seed, &subject.source)?;
         let report = subject.evaluate(&mut env, 1, steps, |task, buffers| {
             probe.after_step(task, buffers)
         })?;

@@ -12,6 +12,7 @@ use std::path::Path;
 use amp::{HumanoidTask, StepBuffers, TrainError};
 use serde::Serialize;
 
+use crate::cli::SteerArgs;
 use crate::error::bad_input;
 use crate::train::Setup;
 
@@ -77,17 +78,17 @@ fn scheduled(schedule: &[Heading], time: f64) -> f64 {
 }
 
 /// Makes `task` (the evaluation environments of `setup`, the run of `policy`) steered:
-/// episodes of [`STEER_EPISODE_SECONDS`] under the commands of `schedule` (`headings`, its
-/// text) or, without one, drawn from `seed` as training draws them. Returns the probe that
-/// follows them; refuses a run that was not trained with --steer.
+/// episodes of [`STEER_EPISODE_SECONDS`] under the commands of `args.headings` or, without a
+/// schedule, drawn from `seed` as training draws them. Returns the probe that follows them;
+/// refuses a bad schedule (naming the entry) and a run that was not trained with --steer.
 pub fn steered(
     task: &mut HumanoidTask,
     setup: &Setup,
-    schedule: Option<Vec<Heading>>,
-    headings: Option<&str>,
+    args: &SteerArgs,
     seed: u64,
     policy: &Path,
 ) -> anyhow::Result<SteerProbe> {
+    let schedule = args.headings.as_deref().map(parse_headings).transpose()?;
     if !setup.config.steer.enabled {
         return Err(bad_input(format!(
             "--steer: {} was not trained with --steer; its policy has no command to follow",
@@ -111,7 +112,10 @@ pub fn steered(
         seed,
     )
     .map_err(|e| anyhow::anyhow!("env: {e}"))?;
-    let source = headings.map_or_else(|| format!("seed {seed}"), str::to_owned);
+    let source = args
+        .headings
+        .clone()
+        .unwrap_or_else(|| format!("seed {seed}"));
     Ok(SteerProbe::new(task, schedule, source))
 }
 

@@ -936,15 +936,11 @@ impl Env {
             &self.ref_snapshot,
             &self.reference,
         );
-        if let Some(steering) = &self.steering {
-            let clip = self.motions.clip(self.clip_index);
-            let offset = clip.cycle_offset();
-            let clip_speed = if clip.duration() > 0.0 {
-                offset[0].hypot(offset[1]) / clip.duration()
-            } else {
-                0.0
-            };
+        if let Some(steering) = &self.steering
+            && steering.config().heading_reward_weight > 0.0
+        {
             let v = self.sim_snapshot.root_linvel;
+            let clip_speed = self.motions.clip(self.clip_index).speed();
             terms.total = steering.mix_heading_reward(terms.total, [v[0], v[1]], clip_speed);
         }
         terms
