@@ -56,8 +56,12 @@ impl Default for RunSection {
 pub struct EnvSection {
     /// Episode time limit in simulated seconds (time-outs bootstrap; falls do not).
     pub episode_seconds: f64,
-    /// End an episode when a body other than the feet touches the ground.
+    /// End an episode when a body touches the ground that `fall_contact` names.
     pub early_termination: bool,
+    /// Which bodies' ground contact is a fall: `clip` (every body but the feet, except those
+    /// the clip itself puts on the floor), `non-foot` (every body but the feet) or
+    /// `deepmimic` (root, chest and neck, DeepMimic's `EnableFallContact`).
+    pub fall_contact: sim::FallContact,
     /// End an episode as a fall when the root strays farther than this (metres, horizontal)
     /// from the reference root; `inf` never does. Training only: evaluation measures the
     /// stray instead.
@@ -83,6 +87,7 @@ impl Default for EnvSection {
         EnvSection {
             episode_seconds: env.episode_seconds,
             early_termination: env.early_termination,
+            fall_contact: env.fall_contact,
             max_root_distance: DEFAULT_MAX_ROOT_DISTANCE,
             action_offset: sim::ActionOffset::Reference,
             torque_limit: env.torque_limit,
@@ -103,6 +108,7 @@ impl EnvSection {
         sim::EnvConfig {
             episode_seconds: self.episode_seconds,
             early_termination: self.early_termination,
+            fall_contact: self.fall_contact,
             // Evaluation measures how far the character strays; it does not cut it short.
             // Any other value than `inf`, NaN included, goes to the simulator's check.
             max_root_distance: Some(self.max_root_distance)
@@ -429,7 +435,8 @@ impl RunConfig {
     /// default: runs written before `env.action_offset` existed trained on absolute targets,
     /// runs written before `env.torque_limit` existed with the proportional limit, and runs
     /// that do not state `env.max_root_distance` (older versions left it out when unset)
-    /// never ended an episode for straying; steered runs before `steer.style_turning` showed
+    /// never ended an episode for straying, and runs before `env.fall_contact` ended one
+    /// whenever a body other than the feet touched the ground; steered runs before `steer.style_turning` showed
     /// the discriminator the clip's own straight samples.
     pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
         let text = std::fs::read_to_string(path)
@@ -444,6 +451,8 @@ impl RunConfig {
                 .or_insert_with(|| toml::Value::String("proportional".into()));
             env.entry("max_root_distance")
                 .or_insert(toml::Value::Float(f64::INFINITY));
+            env.entry("fall_contact")
+                .or_insert_with(|| toml::Value::String("non-foot".into()));
         }
         if let Some(toml::Value::Table(steer)) = table.get_mut("steer") {
             steer
@@ -611,9 +620,11 @@ mod tests {
         env.remove("action_offset");
         env.remove("torque_limit");
         env.remove("max_root_distance");
+        env.remove("fall_contact");
         std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
         let old = RunConfig::from_run_file(&path).unwrap().env;
         assert_eq!(old.action_offset, sim::ActionOffset::None);
+        assert_eq!(old.fall_contact, sim::FallContact::NonFoot);
         assert_eq!(old.torque_limit, sim::TorqueLimit::Proportional);
         assert_eq!(old.env_config(false).max_root_distance, None);
         // A run that states its offset and limits keeps them.
@@ -621,6 +632,7 @@ mod tests {
         let new = RunConfig::from_run_file(&path).unwrap().env;
         assert_eq!(new.action_offset, sim::ActionOffset::Reference);
         assert_eq!(new.torque_limit, sim::TorqueLimit::Total);
+        assert_eq!(new.env_config(false).fall_contact, sim::FallContact::Clip);
         assert_eq!(new.env_config(false).max_root_distance, Some(1.0));
         // Evaluation never cuts an episode short for straying.
         assert_eq!(new.env_config(true).max_root_distance, None);

@@ -436,21 +436,8 @@ impl Humanoid {
     /// The bodies that touch the floor in the contacts of `data` (valid after `step` or
     /// `forward`), each once, in contact order.
     pub fn ground_contact_bodies<M: ModelType>(&self, data: &MjData<M>) -> Vec<BodyId> {
-        let geom_body = self.model.geom_bodyid();
-        let floor = self.floor as i32;
         let mut bodies = Vec::new();
-        for contact in data.contact() {
-            let other = if contact.geom[0] == floor {
-                contact.geom[1]
-            } else if contact.geom[1] == floor {
-                contact.geom[0]
-            } else {
-                continue;
-            };
-            if other < 0 {
-                continue;
-            }
-            let body = geom_body[other as usize] as usize;
+        for body in self.ground_contact_body_iter(data) {
             if !bodies.contains(&body) {
                 bodies.push(body);
             }
@@ -458,21 +445,42 @@ impl Humanoid {
         bodies
     }
 
-    /// Whether any body other than the two feet touches the floor (DeepMimic's early
-    /// termination condition). Valid after `step` or `forward`. Allocation-free (the
-    /// environment calls it after every physics step).
-    pub fn non_foot_ground_contact<M: ModelType>(&self, data: &MjData<M>) -> bool {
+    /// The body of each floor contact in `data`, in contact order (a body once per contact).
+    pub fn ground_contact_body_iter<'a, M: ModelType>(
+        &'a self,
+        data: &'a MjData<M>,
+    ) -> impl Iterator<Item = BodyId> + 'a {
         let geom_body = self.model.geom_bodyid();
         let floor = self.floor as i32;
-        data.contact().iter().any(|contact| {
+        data.contact().iter().filter_map(move |contact| {
             let other = if contact.geom[0] == floor {
                 contact.geom[1]
             } else if contact.geom[1] == floor {
                 contact.geom[0]
             } else {
-                return false;
+                return None;
             };
-            other >= 0 && !self.feet.contains(&(geom_body[other as usize] as usize))
+            (other >= 0).then(|| geom_body[other as usize] as usize)
         })
+    }
+
+    /// Whether any body other than the two feet touches the floor (the environment's rule for
+    /// locomotion, `FallContact::NonFoot`). Valid after `step` or `forward`. Allocation-free.
+    pub fn non_foot_ground_contact<M: ModelType>(&self, data: &MjData<M>) -> bool {
+        self.ground_contact_body_iter(data)
+            .any(|body| !self.feet.contains(&body))
+    }
+
+    /// Writes each body's lowest point (world height of its geoms' lowest point, `inf` for a
+    /// body without geoms) into `out`, indexed by body id, at the positions in `data`.
+    pub fn body_bottoms<M: ModelType>(&self, data: &MjData<M>, out: &mut [f64]) {
+        out.fill(f64::INFINITY);
+        let geom_body = self.model.geom_bodyid();
+        for geom in (0..self.model.ngeom() as usize).filter(|&geom| geom != self.floor) {
+            let body = geom_body[geom] as usize;
+            if let Some(slot) = out.get_mut(body) {
+                *slot = slot.min(self.geom_bottom(data, geom));
+            }
+        }
     }
 }

@@ -15,8 +15,8 @@
 //!
 //! On top of that it is the imitation environment ([`mod@env`]): [`Env`] runs one humanoid against
 //! one clip — reference state initialisation, 28 PD targets (or corrections to the clip's
-//! pose) per 30 Hz action, DeepMimic's imitation reward, early termination on non-foot ground
-//! contact, time-outs reported apart from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame
+//! pose) per 30 Hz action, DeepMimic's imitation reward, early termination when a body touches
+//! the floor that the clip does not put there ([`FallContact`]), time-outs reported apart from failures ([`Done`]), the policy observation ([`OBS_DIM`]) and the AMP frame
 //! ([`AMP_FRAME_DIM`], [`AMP_OBS_DIM`]); [`ReferenceSampler`] draws reference AMP samples from
 //! a clip through the same feature code; [`VecEnv`] steps many environments on a thread pool,
 //! seeded per environment so that a run does not depend on the thread count. A [`MotionSet`]
@@ -87,6 +87,7 @@ mod wheel;
 pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose, QuaternionRepair};
 pub use env::{
     ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Commands, Done, Env, EnvConfig, EnvError,
+    FallContact,
     OBS_DIM, ReferenceSampler, ResetMode, RewardConfig, STEER_OBS_DIM, SteerConfig, StepOutcome,
     TorqueLimit, VecEnv, VecEnvConfig,
 };

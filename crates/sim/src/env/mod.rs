@@ -26,8 +26,9 @@
 //! for the reward is the clip at the motion time (a looping clip repeats, its root carried on
 //! by [`Clip::cycle_offset`] per cycle).
 //!
-//! An episode ends with [`Done::Failure`] when a body other than the feet touches the floor
-//! (checked after every physics step), when the state becomes non-finite, when MuJoCo
+//! An episode ends with [`Done::Failure`] when a body touches the floor whose contact is a fall
+//! ([`FallContact`]: by default every body but the feet, except those the clip itself puts on
+//! the floor; checked after every physics step), when the state becomes non-finite, when MuJoCo
 //! reports a bad state, or (with [`EnvConfig::max_root_distance`]) when the root is farther
 //! than that from the reference root, horizontally; it ends with [`Done::TimeLimit`] after [`EnvConfig::episode_seconds`]
 //! (default 10 s, half of DeepMimic's 20 s: ten seconds hold eight walk cycles, and shorter
@@ -43,6 +44,7 @@
 //! the floor. Reference AMP observations come from [`ReferenceSampler`] through the same
 //! functions the environment uses.
 
+mod fall;
 mod features;
 mod layout;
 mod reference;
@@ -60,6 +62,7 @@ use crate::humanoid::Humanoid;
 use crate::math::{self, Quat};
 use crate::motion_set::MotionSet;
 
+pub use fall::{CLIP_CONTACT_MARGIN, FallBodies, FallContact, clip_floor_clearance, fall_bodies};
 pub use features::{
     CLIP_VELOCITY_WINDOW, ClipScratch, Data, clip_phase, clip_state, write_clip_qvel,
     write_clip_state, write_local_body_positions,
@@ -212,6 +215,9 @@ pub struct EnvConfig {
     /// End episodes when a non-foot body touches the floor (true). Off, only non-finite or
     /// unstable states fail.
     pub early_termination: bool,
+    /// Which bodies' floor contact ends an episode (with `early_termination`): by default
+    /// every body but the feet, except those the clip puts on the floor ([`FallContact`]).
+    pub fall_contact: FallContact,
     /// End an episode as a failure when the root is farther than this (metres, horizontal)
     /// from the reference root; `None` never does.
     pub max_root_distance: Option<f64>,
@@ -262,6 +268,7 @@ impl Default for EnvConfig {
             episode_seconds: 10.0,
             substeps: 4,
             early_termination: true,
+            fall_contact: FallContact::Clip,
             max_root_distance: None,
             action_offset: ActionOffset::None,
             torque_limit: TorqueLimit::Total,
@@ -369,6 +376,8 @@ pub struct Env {
     amp_frame: [f32; AMP_FRAME_DIM],
     /// The steered path and its command, when [`EnvConfig::steer`] is set.
     steering: Option<Steering>,
+    /// For each clip of `motions`, the bodies whose floor contact ends its episodes.
+    fall_bodies: Vec<FallBodies>,
 }
 
 impl std::fmt::Debug for Env {
@@ -445,6 +454,9 @@ impl Env {
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
         let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
         let steering = config.steer.map(Steering::new);
+        let fall_bodies = (0..motions.len())
+            .map(|i| fall::fall_bodies(&humanoid, motions.clip(i), config.fall_contact))
+            .collect();
         let mut env = Env {
             sim: humanoid.new_data(),
             reference: humanoid.new_data(),
@@ -468,6 +480,7 @@ impl Env {
             amp_prev: [0.0; AMP_FRAME_DIM],
             amp_frame: [0.0; AMP_FRAME_DIM],
             steering,
+            fall_bodies,
         };
         env.reset();
         Ok(env)
@@ -812,7 +825,13 @@ impl Env {
                 broken = true;
                 break;
             }
-            if self.config.early_termination && self.humanoid.non_foot_ground_contact(&self.sim) {
+            if self.config.early_termination
+                && fall::fall_contact(
+                    &self.humanoid,
+                    &self.sim,
+                    &self.fall_bodies[self.clip_index],
+                )
+            {
                 failed = true;
                 break;
             }
