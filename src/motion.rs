@@ -196,8 +196,30 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
             repair.normalized, repair.total, repair.largest_deviation
         )?;
     }
+    writeln!(out, "floor     {}", floor_contacts(clip)?)?;
     writeln!(out, "source    {}", motion.origin)?;
     Ok(())
+}
+
+/// Which bodies besides the feet the clip puts on the floor, which the default fall rule
+/// (`env.fall_contact = "clip"`) therefore lets touch it.
+fn floor_contacts(clip: &sim::Clip) -> anyhow::Result<String> {
+    let humanoid = Humanoid::new()?;
+    let falls = sim::env::fall_bodies(&humanoid, clip, sim::FallContact::Clip);
+    let feet = humanoid.foot_bodies();
+    let touching: Vec<&str> = (humanoid.root_body()..falls.len())
+        .filter(|&body| !falls[body] && !feet.contains(&body))
+        .filter_map(|body| humanoid.body_name(body))
+        .collect();
+    Ok(if touching.is_empty() {
+        "the feet only: any other body on the floor is a fall".to_owned()
+    } else {
+        format!(
+            "the feet and {} (within {} cm in the clip) may touch; any other body is a fall",
+            touching.join(", "),
+            sim::env::CLIP_CONTACT_MARGIN * 100.0
+        )
+    })
 }
 
 fn play(args: &PlayArgs) -> anyhow::Result<()> {

@@ -8,7 +8,7 @@ use anyhow::Context;
 /// Writes `bytes` to `path` through a temporary file in the same folder, synced and then
 /// renamed over `path`: readers see the old file or the new one, never a part.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp = temporary_sibling(path, "")?;
+    let tmp = temporary_sibling(path)?;
     let result = (|| -> std::io::Result<()> {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;
@@ -28,9 +28,9 @@ pub fn folder_of(path: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-/// The temporary file `path` is written through: `.NAME.tmp-PID` plus `extension` (for
-/// writers that pick a format by it), in the same folder so that the rename is atomic.
-fn temporary_sibling(path: &Path, extension: &str) -> anyhow::Result<PathBuf> {
+/// The temporary file `path` is written through: `.NAME.tmp-PID`, in the same folder so that
+/// the rename is atomic.
+fn temporary_sibling(path: &Path) -> anyhow::Result<PathBuf> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -39,14 +39,14 @@ fn temporary_sibling(path: &Path, extension: &str) -> anyhow::Result<PathBuf> {
         .file_name()
         .with_context(|| format!("{} is not a file path", path.display()))?;
     Ok(dir.join(format!(
-        ".{}.tmp-{}{extension}",
+        ".{}.tmp-{}",
         file_name.to_string_lossy(),
         std::process::id()
     )))
 }
 
 /// The process that writes through the temporary file named `name`, if it is one
-/// ([`temporary_sibling`]'s names).
+/// ([`temporary_sibling`]'s names, or an earlier version's with an extension after the PID).
 pub fn temporary_owner(name: &str) -> Option<u32> {
     let (_, tail) = name.strip_prefix('.')?.rsplit_once(".tmp-")?;
     let digits = tail.split('.').next()?;
@@ -67,31 +67,39 @@ pub type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 type Area<DB> = plotters::drawing::DrawingArea<DB, plotters::coord::Shift>;
 
-/// Draws a `size` PNG with `draw` and puts it at `path` atomically: the PNG backend writes its
-/// own file, so it draws to a temporary name in the same folder that is then renamed.
+/// Draws a `size` PNG with `draw` and writes it to `path` atomically (drawn into memory, then
+/// encoded by [`encode_png_rgb`]).
 pub fn write_png_atomically(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(Area<plotters::backend::BitMapBackend>) -> DrawResult<()>,
 ) -> anyhow::Result<()> {
-    // The extension stays last: the backend picks the image format by it.
-    let tmp = temporary_sibling(path, ".png")?;
-    let drawn = (|| -> DrawResult<()> {
+    let mut pixels = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    (|| -> DrawResult<()> {
         use plotters::drawing::IntoDrawingArea;
-        let root = plotters::backend::BitMapBackend::new(&tmp, size).into_drawing_area();
+        let root =
+            plotters::backend::BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
         draw(root.clone())?;
         root.present()?;
         Ok(())
-    })();
-    let renamed = drawn
-        .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))
-        .and_then(|()| {
-            std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-        });
-    if renamed.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    })()
+    .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+    write_atomically(path, &encode_png_rgb(&pixels, size.0, size.1)?)
+}
+
+/// An 8-bit RGB image (rows top to bottom, 3 bytes a pixel) as PNG bytes.
+pub fn encode_png_rgb(pixels: &[u8], width: u32, height: u32) -> anyhow::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut bytes, width, height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().context("encoding the PNG")?;
+        writer
+            .write_image_data(pixels)
+            .context("encoding the PNG")?;
     }
-    renamed
+    Ok(bytes)
 }
 
 /// Draws a `size` SVG with `draw` and writes it to `path` atomically.
@@ -129,10 +137,11 @@ mod tests {
 
     #[test]
     fn temporary_files_name_their_writer() {
-        let tmp = temporary_sibling(Path::new("run/curves.png"), ".png").unwrap();
+        let tmp = temporary_sibling(Path::new("run/curves.png")).unwrap();
         let name = tmp.file_name().unwrap().to_str().unwrap();
         assert_eq!(temporary_owner(name), Some(std::process::id()));
-        let tmp = temporary_sibling(Path::new("checkpoint.ckpt"), "").unwrap();
+        assert_eq!(temporary_owner(".curves.png.tmp-41.png"), Some(41));
+        let tmp = temporary_sibling(Path::new("checkpoint.ckpt")).unwrap();
         assert_eq!(tmp.parent(), Some(Path::new(".")));
         let name = tmp.file_name().unwrap().to_str().unwrap();
         assert_eq!(temporary_owner(name), Some(std::process::id()));

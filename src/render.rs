@@ -308,17 +308,7 @@ fn encode_filmstrip(images: &[Vec<u8>], width: u32, height: u32) -> anyhow::Resu
             strip[start..start + w * 3].copy_from_slice(src);
         }
     }
-    let mut bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut bytes, width * n, height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().context("encoding the PNG")?;
-        writer
-            .write_image_data(&strip)
-            .context("encoding the PNG")?;
-    }
-    Ok(bytes)
+    crate::output::encode_png_rgb(&strip, width * n, height)
 }
 
 fn ffmpeg_found() -> bool {

@@ -17,6 +17,7 @@ fn info_prints_the_clip_facts_and_where_it_was_found() {
         "duration  0.833 s",
         "loop      wrap",
         "speed     2.80 m/s",
+        "floor     the feet only: any other body on the floor is a fall",
     ] {
         assert!(stdout.contains(line), "`{line}` missing from\n{stdout}");
     }
@@ -142,6 +143,19 @@ fn every_cached_clip_plays_and_trains() {
         let info = run(&["motion", "info", name]);
         assert!(info.status.success(), "info {name}: {}", text(&info.stderr));
         assert!(text(&info.stdout).contains("rotations "), "{name}");
+        // What counts as a fall follows the clip: a cartwheel's hands go down, a walk's do not.
+        let floor = match name.as_str() {
+            "cartwheel" => Some("floor     the feet and right_wrist, left_wrist (within 3 cm"),
+            "walk" | "run" | "spinkick" => Some("floor     the feet only"),
+            _ => None,
+        };
+        if let Some(floor) = floor {
+            assert!(
+                text(&info.stdout).contains(floor),
+                "{name}: {}",
+                text(&info.stdout)
+            );
+        }
         let csv = format!("{name}.csv");
         let play = run(&["motion", "play", name, "--out", &csv]);
         assert!(play.status.success(), "play {name}: {}", text(&play.stderr));

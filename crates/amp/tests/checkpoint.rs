@@ -26,8 +26,10 @@ fn small_config() -> TrainConfig {
     }
 }
 
+/// A file in this test's own folder under the target directory (overwritten by the next run,
+/// so nothing piles up in the system's temporary folder).
 fn temp_path(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("amp-ckpt-test-{}", std::process::id()));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("checkpoint-test");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }

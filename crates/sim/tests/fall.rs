@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 
 use sim::env::{FallBodies, FallContact, clip_floor_clearance, fall_bodies};
 use sim::{
-    ActionOffset, Clip, Done, Env, EnvConfig, Humanoid, Resolver, ResetMode, env::env_rng,
+    ActionOffset, Clip, Done, Env, EnvConfig, Humanoid, ResetMode, Resolver, env::env_rng,
     motions::SHIPPED_CLIPS,
 };
 
@@ -138,6 +138,10 @@ fn a_planted_hand_ends_a_cartwheel_only_under_the_non_foot_rule() {
             .find(|_| env.step(&action).unwrap().done == Done::Failure)
             .unwrap_or(0)
     };
-    assert_eq!(steps(FallContact::NonFoot), 1, "the hand's contact is a fall");
+    assert_eq!(
+        steps(FallContact::NonFoot),
+        1,
+        "the hand's contact is a fall"
+    );
     assert_eq!(steps(FallContact::Clip), 0, "the hand may touch");
 }

@@ -61,8 +61,8 @@ pub fn fall_bodies(humanoid: &Humanoid, clip: &Clip, rule: FallContact) -> FallB
     let mut falls = [false; NUM_BODIES + 1];
     match rule {
         FallContact::NonFoot | FallContact::Clip => {
-            for body in humanoid.root_body()..=NUM_BODIES {
-                falls[body] = !humanoid.foot_bodies().contains(&body);
+            for (body, fall) in falls.iter_mut().enumerate().skip(humanoid.root_body()) {
+                *fall = !humanoid.foot_bodies().contains(&body);
             }
             if rule == FallContact::Clip {
                 for (body, clearance) in clip_floor_clearance(humanoid, clip).iter().enumerate() {
