@@ -441,9 +441,15 @@ impl RunConfig {
     pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
-        let source = path.display().to_string();
+        RunConfig::from_run_toml(&text, &path.display().to_string())
+    }
+
+    /// A run's whole configuration as its version wrote it (a run directory's `config.toml`,
+    /// an exported policy's contract), the keys added since taking the values that reproduce
+    /// that version ([`RunConfig::from_run_file`]); `source` names it in errors.
+    pub fn from_run_toml(text: &str, source: &str) -> anyhow::Result<RunConfig> {
         let mut table: toml::Table =
-            toml::from_str(&text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+            toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
         if let Some(toml::Value::Table(env)) = table.get_mut("env") {
             env.entry("action_offset")
                 .or_insert_with(|| toml::Value::String("none".into()));
@@ -459,7 +465,7 @@ impl RunConfig {
                 .entry("style_turning")
                 .or_insert(toml::Value::Boolean(false));
         }
-        RunConfig::from_toml(&toml::to_string(&table)?, &source)
+        RunConfig::from_toml(&toml::to_string(&table)?, source)
     }
 
     /// The defaults with the TOML `text` on top; `source` names it in errors.
@@ -625,6 +631,10 @@ mod tests {
         let old = RunConfig::from_run_file(&path).unwrap().env;
         assert_eq!(old.action_offset, sim::ActionOffset::None);
         assert_eq!(old.fall_contact, sim::FallContact::NonFoot);
+        // An exported policy's contract carries the same text and is read the same way.
+        let text = toml::to_string(&legacy).unwrap();
+        let contract = RunConfig::from_run_toml(&text, "policy.json's config_toml").unwrap();
+        assert_eq!(contract.env, old);
         assert_eq!(old.torque_limit, sim::TorqueLimit::Proportional);
         assert_eq!(old.env_config(false).max_root_distance, None);
         // A run that states its offset and limits keeps them.

@@ -494,7 +494,7 @@ impl Subject {
         };
         let contract = &policy.contract;
         let source = format!("{}'s config_toml", path.with_extension("json").display());
-        let mut config = RunConfig::from_toml(&contract.config_toml, &source)?;
+        let mut config = RunConfig::from_run_toml(&contract.config_toml, &source)?;
         if let Some(motion) = motion {
             config.run.motion = motion.to_owned();
         }
