@@ -357,22 +357,29 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// Samples a run trains for when no budget is given: where jog and run met their imitation
-/// targets, at most 17 minutes on two cores at the default configuration's 6,000 samples per
-/// second (the rate early in training, when episodes are shortest).
+/// Samples a run trains for when no budget is given: where run met its imitation targets, at
+/// most 17 minutes on two cores at the default configuration's 6,000 samples per second (the
+/// rate early in training, when episodes are shortest). Clips without a budget of their own
+/// get it too.
 pub const DEFAULT_SAMPLES: u64 = 6_000_000;
 
-/// Samples a walk run trains for when no budget is given: where walk met its targets, about
-/// 4½ minutes on two cores (docs/learning.md, row 28).
+/// Samples a walk run trains for when no budget is given: the fewest at which walk met its
+/// targets on seeds 0 and 1 (1M missed the falls on both), about 4½ minutes on two cores
+/// (docs/learning.md, "Default budgets").
 pub const WALK_SAMPLES: u64 = 1_600_000;
 
+/// Samples a jog run trains for when no budget is given: the fewest at which jog met its
+/// targets on seeds 0, 1 and 2 (1.5M fell on seed 1), about 5½ minutes on two cores
+/// (docs/learning.md, "Default budgets").
+pub const JOG_SAMPLES: u64 = 2_000_000;
+
 /// The budget `stride train` gives a run of `motion` (a name or a clip path) when neither its
-/// configuration file nor a flag sets one: walk learns in a quarter of jog's and run's samples.
+/// configuration file nor a flag sets one: walk and jog learn in a third of run's samples.
 pub fn default_budget(motion: &str) -> amp::Budget {
-    let samples = if motion == "walk" {
-        WALK_SAMPLES
-    } else {
-        DEFAULT_SAMPLES
+    let samples = match motion {
+        "walk" => WALK_SAMPLES,
+        "jog" => JOG_SAMPLES,
+        _ => DEFAULT_SAMPLES,
     };
     amp::Budget::Samples(samples)
 }

@@ -912,6 +912,10 @@ mod tests {
             Budget::Samples(1_600_000)
         );
         assert_eq!(
+            budget(&["stride", "train", "--motion", "jog"]),
+            Budget::Samples(2_000_000)
+        );
+        assert_eq!(
             budget(&["stride", "train", "--motion", "run"]),
             Budget::Samples(6_000_000)
         );
