@@ -384,7 +384,7 @@ pub fn final_check_line(check: &FinalCheck, dir: &Path, samples: u64) -> String 
     let more = format!(
         "train longer, e.g. `stride train --resume {} --samples {}`",
         dir.display(),
-        samples.saturating_mul(2)
+        twice_rounded(samples)
     );
     if check.episodes > 0 && check.falls == check.episodes {
         format!(
@@ -407,6 +407,13 @@ pub fn final_check_line(check: &FinalCheck, dir: &Path, samples: u64) -> String 
             dir.display()
         )
     }
+}
+
+/// Twice `samples`, to the nearest 100,000 (at least 100,000): a budget to suggest, where the
+/// samples a run has done end on an iteration's batch (6,000,640 for a 6M budget).
+fn twice_rounded(samples: u64) -> u64 {
+    const STEP: u64 = 100_000;
+    (samples.saturating_mul(2).saturating_add(STEP / 2) / STEP).max(1) * STEP
 }
 
 /// The size of `eval --render`'s GIF.
@@ -770,4 +777,42 @@ fn trajectory_csv(setup: &Setup, frames: &[Vec<f32>]) -> String {
         csv.push('\n');
     }
     csv
+}
+
+#[cfg(test)]
+mod final_check_tests {
+    use super::*;
+
+    #[test]
+    fn the_line_says_whether_the_policy_stands_and_suggests_a_round_budget() {
+        let dir = Path::new("runs/cartwheel");
+        let fell = FinalCheck {
+            episodes: 5,
+            falls: 5,
+            episode_seconds: 5.07,
+            pose_error: 0.241,
+        };
+        let line = final_check_line(&fell, dir, 6_000_640);
+        assert!(
+            line.contains("all 5 episodes from the clip's start fell, after 5.1 s"),
+            "{line}"
+        );
+        assert!(
+            line.contains("--resume runs/cartwheel --samples 12000000`"),
+            "{line}"
+        );
+        let some = FinalCheck { falls: 2, ..fell };
+        let line = final_check_line(&some, dir, 1_600_512);
+        assert!(
+            line.contains("2 of 5") && line.contains("--samples 3200000"),
+            "{line}"
+        );
+        let none = FinalCheck { falls: 0, ..fell };
+        let line = final_check_line(&none, dir, 1_000);
+        assert!(
+            line.starts_with("check: 0 of 5") && !line.contains("--samples"),
+            "{line}"
+        );
+        assert_eq!(twice_rounded(1_000), 100_000);
+    }
 }
