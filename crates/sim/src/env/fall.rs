@@ -19,9 +19,9 @@ use super::NUM_BODIES;
 use super::features::Data;
 
 /// A body of a clip's reference that comes this close to the floor (metres) touches it, for
-/// [`FallContact::Clip`]. Below 5 cm: a shin's capsule ends about 5 cm above the floor when
-/// its foot stands flat (knee bodies come 0.050–0.070 m close in every standing clip), and a
-/// shin on the floor is a fall for any clip that does not kneel.
+/// [`FallContact::Clip`]. Below 5 cm: in no clip that stays on its feet does a knee's body (the
+/// shin's capsule) come closer than 5.0 cm (0.050–0.080 m over DeepMimic's clips), and a shin
+/// on the floor is a fall for any clip that does not kneel.
 pub const CLIP_CONTACT_MARGIN: f64 = 0.03;
 
 /// Which bodies' floor contact ends an episode.
@@ -37,17 +37,6 @@ pub enum FallContact {
     /// Root, chest and neck (DeepMimic's `EnableFallContact`).
     #[cfg_attr(feature = "serde", serde(rename = "deepmimic"))]
     DeepMimic,
-}
-
-impl FallContact {
-    /// The name configs use.
-    pub fn name(self) -> &'static str {
-        match self {
-            FallContact::Clip => "clip",
-            FallContact::NonFoot => "non-foot",
-            FallContact::DeepMimic => "deepmimic",
-        }
-    }
 }
 
 /// The bodies DeepMimic's `humanoid3d.txt` sets `EnableFallContact` on.
@@ -94,7 +83,9 @@ pub fn clip_floor_clearance(humanoid: &Humanoid, clip: &Clip) -> [f64; NUM_BODIE
         pose.write_qpos(humanoid, data.qpos_mut());
         data.kinematics();
         humanoid.body_bottoms(&data, &mut bottoms);
-        let lift = (-humanoid.lowest_point(&data)).max(0.0);
+        // The lowest point of the character (the world body, 0, has no geoms of its own).
+        let lowest = bottoms[1..].iter().copied().fold(f64::INFINITY, f64::min);
+        let lift = (-lowest).max(0.0);
         for (c, b) in clearance.iter_mut().zip(&bottoms) {
             *c = c.min(b + lift);
         }

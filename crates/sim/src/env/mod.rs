@@ -212,8 +212,8 @@ pub struct EnvConfig {
     pub episode_seconds: f64,
     /// Physics steps per action (4: 30 Hz at the 1/120 s physics step).
     pub substeps: usize,
-    /// End episodes when a non-foot body touches the floor (true). Off, only non-finite or
-    /// unstable states fail.
+    /// End episodes when a body that [`EnvConfig::fall_contact`] names touches the floor
+    /// (true). Off, only non-finite or unstable states fail.
     pub early_termination: bool,
     /// Which bodies' floor contact ends an episode (with `early_termination`): by default
     /// every body but the feet, except those the clip puts on the floor ([`FallContact`]).

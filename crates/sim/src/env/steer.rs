@@ -289,7 +289,8 @@ impl Steering {
     }
 
     /// The task reward with [`SteerConfig::heading_reward_weight`] of it given to
-    /// [`Steering::heading_reward`]: `(1 − w)·imitation + w·heading`.
+    /// [`Steering::heading_reward`]: `(1 − w)·imitation + w·heading` (the imitation itself at
+    /// `w = 0`; the environment skips the call then).
     pub fn mix_heading_reward(
         &self,
         imitation: f64,
@@ -297,9 +298,6 @@ impl Steering {
         clip_speed: f64,
     ) -> f64 {
         let w = self.config.heading_reward_weight;
-        if w == 0.0 {
-            return imitation;
-        }
         (1.0 - w) * imitation + w * self.heading_reward(root_velocity, clip_speed)
     }
 
