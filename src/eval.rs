@@ -15,7 +15,7 @@ use crate::error::bad_input;
 use crate::motion::{qpos_columns, resolve_motions};
 use crate::output::write_atomically;
 use crate::render::{Format, Frames};
-use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, FinalCheck};
+use crate::run_dir::{CHECKPOINT_FILE, CONFIG_FILE, FallCause, FinalCheck};
 use crate::steer_eval::{STEER_EPISODE_SECONDS, SteerFigures, SteerProbe};
 use crate::train::{Setup, on_global_pool};
 
@@ -78,6 +78,8 @@ struct EvalFile {
     episode_seconds: f64,
     /// Episodes that ended in failure, out of `episodes`.
     falls: usize,
+    /// What ended them: the body that touched the floor, or `unstable`; most first.
+    fall_causes: Vec<FallCause>,
     /// Whether the step limit ended evaluation before all episodes finished.
     truncated: bool,
     /// Mean horizontal displacement of the character's root per episode (metres).
@@ -219,6 +221,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         episode_length: report.episode_length,
         episode_seconds: report.episode_length / policy_hz,
         falls: report.falls,
+        fall_causes: FallCause::from_counts(&report.fall_causes),
         truncated: report.truncated,
         distance_m: paths.map(|p| p.distance),
         clip_distance_m: paths.map(|p| p.clip_distance),
@@ -252,8 +255,10 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     );
     let _ = writeln!(
         summary,
-        "falls           {} of {}",
-        result.falls, result.episodes
+        "falls           {} of {}{}",
+        result.falls,
+        result.episodes,
+        FallCause::parenthesised(&result.fall_causes)
     );
     let _ = writeln!(
         summary,
@@ -369,6 +374,7 @@ pub fn final_check(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Re
     Ok(FinalCheck {
         episodes: report.episodes,
         falls: report.falls,
+        fall_causes: FallCause::from_counts(&report.fall_causes),
         episode_seconds: report.episode_length * policy_dt,
         pose_error: report
             .extra
@@ -381,6 +387,7 @@ pub fn final_check(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Re
 /// The line a complete run ends with: how its check went and, where it fell, what to try.
 pub fn final_check_line(check: &FinalCheck, dir: &Path, samples: u64) -> String {
     let from = "episodes from the clip's start";
+    let causes = FallCause::parenthesised(&check.fall_causes);
     let more = format!(
         "train longer, e.g. `stride train --resume {} --samples {}`",
         dir.display(),
@@ -388,12 +395,12 @@ pub fn final_check_line(check: &FinalCheck, dir: &Path, samples: u64) -> String 
     );
     if check.episodes > 0 && check.falls == check.episodes {
         format!(
-            "check: all {} {from} fell, after {:.1} s on average: the policy does not stand yet; {more}",
+            "check: all {} {from} fell{causes}, after {:.1} s on average: the policy does not stand yet; {more}",
             check.episodes, check.episode_seconds
         )
     } else if check.falls > 0 {
         format!(
-            "check: {} of {} {from} fell (pose error {:.3} rad); {more}, or see `stride eval {}`",
+            "check: {} of {} {from} fell{causes} (pose error {:.3} rad); {more}, or see `stride eval {}`",
             check.falls,
             check.episodes,
             check.pose_error,
@@ -789,25 +796,35 @@ mod final_check_tests {
         let fell = FinalCheck {
             episodes: 5,
             falls: 5,
+            fall_causes: FallCause::from_counts(&[("right_knee".into(), 3), ("chest".into(), 2)]),
             episode_seconds: 5.07,
             pose_error: 0.241,
         };
         let line = final_check_line(&fell, dir, 6_000_640);
         assert!(
-            line.contains("all 5 episodes from the clip's start fell, after 5.1 s"),
+            line.contains(
+                "all 5 episodes from the clip's start fell (right_knee 3, chest 2), after 5.1 s"
+            ),
             "{line}"
         );
         assert!(
             line.contains("--resume runs/cartwheel --samples 12000000`"),
             "{line}"
         );
-        let some = FinalCheck { falls: 2, ..fell };
+        let some = FinalCheck {
+            falls: 2,
+            fall_causes: Vec::new(),
+            ..fell.clone()
+        };
         let line = final_check_line(&some, dir, 1_600_512);
         assert!(
             line.contains("2 of 5") && line.contains("--samples 3200000"),
             "{line}"
         );
-        let none = FinalCheck { falls: 0, ..fell };
+        let none = FinalCheck {
+            falls: 0,
+            ..some.clone()
+        };
         let line = final_check_line(&none, dir, 1_000);
         assert!(
             line.starts_with("check: 0 of 5") && !line.contains("--samples"),

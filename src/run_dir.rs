@@ -48,14 +48,50 @@ pub struct RunSummary {
 }
 
 /// A few episodes of the final policy from the clip's start, mean action: whether it stands.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FinalCheck {
     pub episodes: usize,
     pub falls: usize,
+    /// What ended the falls, most first; absent from summaries written before it was recorded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fall_causes: Vec<FallCause>,
     /// Mean seconds an episode lasted.
     pub episode_seconds: f64,
     /// Mean pose error (radians).
     pub pose_error: f64,
+}
+
+/// What ended some failed episodes: the body that touched the floor (`right_knee`), `strayed`
+/// (the root left the reference, training only) or `unstable` (the simulation broke down).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FallCause {
+    pub cause: String,
+    pub episodes: usize,
+}
+
+impl FallCause {
+    /// `amp`'s counts, most first, as recorded.
+    pub fn from_counts(counts: &[(String, usize)]) -> Vec<FallCause> {
+        counts
+            .iter()
+            .map(|(cause, episodes)| FallCause {
+                cause: cause.clone(),
+                episodes: *episodes,
+            })
+            .collect()
+    }
+
+    /// ` (right_knee 3, chest 2)` for printing after a count of falls; empty for none.
+    pub fn parenthesised(causes: &[FallCause]) -> String {
+        if causes.is_empty() {
+            return String::new();
+        }
+        let list: Vec<String> = causes
+            .iter()
+            .map(|c| format!("{} {}", c.cause, c.episodes))
+            .collect();
+        format!(" ({})", list.join(", "))
+    }
 }
 
 impl RunSummary {

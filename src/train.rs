@@ -499,7 +499,7 @@ impl Setup {
                 .inspect_err(|e| eprintln!("stride: warning: {e:#}"))
                 .ok();
             let mut summary = summary_of(self, &trainer, metrics.last.clone(), true);
-            summary.final_check = check;
+            summary.final_check = check.clone();
             summary.write(dir)?;
             eprintln!(
                 "stride: done: {} iterations, {} samples in {elapsed:.0} s; results in {}",

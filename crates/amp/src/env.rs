@@ -202,6 +202,14 @@ pub trait VecEnv {
         None
     }
 
+    /// Why environment `env`'s last failed episode failed, in a word or two (the body that
+    /// touched the floor, say), or `None` (the default) when the environment does not tell.
+    /// Evaluation reads it after a step that ended an episode in [`Done::Failure`].
+    fn failure_cause(&self, env: usize) -> Option<String> {
+        let _ = env;
+        None
+    }
+
     /// Environment `env`'s root positions ([`RootPositions`]), or `None` (the default) when
     /// the environment has no characters on a floor. Evaluation reads them after the reset
     /// and after each step that ends an episode, to measure how far each episode travelled

@@ -25,6 +25,9 @@ pub struct EvalReport {
     pub episode_length: f64,
     /// Episodes that ended in failure.
     pub falls: usize,
+    /// What ended the failed episodes ([`VecEnv::failure_cause`]) and how many each, most
+    /// first (ties by name); empty when the environment does not tell.
+    pub fall_causes: Vec<(String, usize)>,
     /// Environment metrics (e.g. `pose_error`), per-step means, under the environment's names.
     pub extra: Vec<(String, f64)>,
     /// Frames of the first episode of environment 0 ([`VecEnv::trajectory_frame`]), from the
@@ -372,7 +375,12 @@ pub fn evaluate_with<V: VecEnv>(
                     report.time_warped_errors.extend(ended.error());
                     owed[e] -= 1;
                     report.episodes += 1;
-                    report.falls += usize::from(done == Done::Failure);
+                    if done == Done::Failure {
+                        report.falls += 1;
+                        if let Some(cause) = env.failure_cause(e) {
+                            count_cause(&mut report.fall_causes, cause);
+                        }
+                    }
                     steps_counted += r.steps;
                     length_sum += r.steps;
                     report.disc_reward += r.style;
@@ -402,6 +410,9 @@ pub fn evaluate_with<V: VecEnv>(
         obs.copy_from_slice(&buffers.obs);
     }
     report.truncated = report.episodes < episodes;
+    report
+        .fall_causes
+        .sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
     if steps_counted > 0 {
         let s = steps_counted as f64;
         report.disc_reward /= s;
@@ -412,6 +423,14 @@ pub fn evaluate_with<V: VecEnv>(
         report.episode_length = length_sum as f64 / report.episodes as f64;
     }
     Ok(report)
+}
+
+/// One more episode ended by `cause`.
+fn count_cause(causes: &mut Vec<(String, usize)>, cause: String) {
+    match causes.iter_mut().find(|(c, _)| *c == cause) {
+        Some((_, count)) => *count += 1,
+        None => causes.push((cause, 1)),
+    }
 }
 
 /// A policy's or discriminator's output of the wrong length is refused, not indexed past.

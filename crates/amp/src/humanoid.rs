@@ -226,6 +226,12 @@ impl VecEnv for HumanoidTask {
         Some(positions)
     }
 
+    /// The body that touched the floor, `strayed` or `unstable` ([`sim::Failure`]).
+    fn failure_cause(&self, env: usize) -> Option<String> {
+        let one = self.envs.envs().get(env)?;
+        one.last_failure().map(|f| f.describe(one.humanoid()))
+    }
+
     /// From `qpos[0..2]` of the simulated and the reference character, now and before the
     /// last step's reset.
     fn root_positions(&self, env: usize) -> Option<RootPositions> {

@@ -126,6 +126,8 @@ struct Uneven {
     n: usize,
     long: u32,
     t: Vec<u32>,
+    /// Falls so far: the first is blamed on an "edge", the others on a "wall".
+    falls: usize,
 }
 
 impl amp::VecEnv for Uneven {
@@ -157,11 +159,15 @@ impl amp::VecEnv for Uneven {
             if out.done[e].is_done() {
                 self.t[e] = 0;
             }
+            self.falls += usize::from(out.done[e] == amp::Done::Failure);
         }
         out.obs.fill(0.0);
         out.amp_obs.fill(0.0);
         out.task_reward.fill(1.0);
         Ok(())
+    }
+    fn failure_cause(&self, env: usize) -> Option<String> {
+        (env == 0).then(|| if self.falls == 1 { "edge" } else { "wall" }.to_owned())
     }
 }
 
@@ -179,12 +185,22 @@ fn evaluation_counts_an_equal_share_of_episodes_from_each_environment() {
         n: 4,
         long: 20,
         t: vec![0; 4],
+        falls: 0,
     };
     let report = trainer.evaluate(&mut uneven, 4, 1000).unwrap();
     assert_eq!((report.episodes, report.falls), (4, 1));
+    assert_eq!(report.fall_causes, vec![("edge".to_owned(), 1)]);
     assert_eq!(report.episode_length, (2.0 + 3.0 * 20.0) / 4.0);
     // Eight episodes from four environments: two each.
     let report = trainer.evaluate(&mut uneven, 8, 1000).unwrap();
     assert_eq!((report.episodes, report.falls), (8, 2));
     assert_eq!(report.episode_length, (2.0 * 2.0 + 6.0 * 20.0) / 8.0);
+    // Twelve: three falls, counted by cause, the commonest first.
+    uneven.falls = 0;
+    let report = trainer.evaluate(&mut uneven, 12, 1000).unwrap();
+    assert_eq!(report.falls, 3);
+    assert_eq!(
+        report.fall_causes,
+        vec![("wall".to_owned(), 2), ("edge".to_owned(), 1)]
+    );
 }

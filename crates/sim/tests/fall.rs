@@ -134,14 +134,34 @@ fn a_planted_hand_ends_a_cartwheel_only_under_the_non_foot_rule() {
         let mut env = Env::new(humanoid.clone(), cartwheel.clone(), config, env_rng(0, 0)).unwrap();
         env.reset_at(time);
         let action = [0.0f32; sim::ACTION_DIM];
-        (1..=3)
+        let step = (1..=3)
             .find(|_| env.step(&action).unwrap().done == Done::Failure)
-            .unwrap_or(0)
+            .unwrap_or(0);
+        (step, env.last_failure().map(|f| f.describe(&humanoid)))
     };
-    assert_eq!(
-        steps(FallContact::NonFoot),
-        1,
-        "the hand's contact is a fall"
-    );
-    assert_eq!(steps(FallContact::Clip), 0, "the hand may touch");
+    let (step, cause) = steps(FallContact::NonFoot);
+    assert_eq!(step, 1, "the hand's contact is a fall");
+    let cause = cause.expect("a failure says why");
+    assert!(cause.ends_with("_wrist"), "the fall names a hand: {cause}");
+    assert_eq!(steps(FallContact::Clip), (0, None), "the hand may touch");
+}
+
+/// A root kept farther from the reference's than the stray limit ends the episode as
+/// `strayed`, not as a contact.
+#[test]
+fn a_strayed_root_is_named_as_the_cause() {
+    let humanoid = Arc::new(Humanoid::new().unwrap());
+    let cartwheel = Arc::new(wheel_clip("cartwheel"));
+    let config = EnvConfig {
+        reset_mode: ResetMode::ClipStart,
+        action_offset: ActionOffset::Reference,
+        max_root_distance: Some(1e-6),
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(humanoid.clone(), cartwheel, config, env_rng(0, 0)).unwrap();
+    env.reset();
+    let outcome = env.step(&[0.0f32; sim::ACTION_DIM]).unwrap();
+    assert_eq!(outcome.done, Done::Failure);
+    assert_eq!(env.last_failure(), Some(sim::Failure::Strayed));
+    assert_eq!(env.last_failure().unwrap().describe(&humanoid), "strayed");
 }

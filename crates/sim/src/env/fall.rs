@@ -94,10 +94,10 @@ pub fn clip_floor_clearance(humanoid: &Humanoid, clip: &Clip) -> [f64; NUM_BODIE
     clearance
 }
 
-/// Whether a body that `falls` marks touches the floor in `data`'s contacts (valid after a
-/// step). Allocation-free: the environment asks after every physics step.
-pub(super) fn fall_contact(humanoid: &Humanoid, data: &Data, falls: &FallBodies) -> bool {
+/// The first body in `data`'s floor contacts that `falls` marks, if any touches (valid after
+/// a step). Allocation-free: the environment asks after every physics step.
+pub(super) fn fall_contact(humanoid: &Humanoid, data: &Data, falls: &FallBodies) -> Option<BodyId> {
     humanoid
         .ground_contact_body_iter(data)
-        .any(|body: BodyId| falls.get(body).copied().unwrap_or(true))
+        .find(|&body: &BodyId| falls.get(body).copied().unwrap_or(true))
 }

@@ -58,7 +58,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::clip::{Clip, LoopMode};
-use crate::humanoid::Humanoid;
+use crate::humanoid::{BodyId, Humanoid};
 use crate::math::{self, Quat};
 use crate::motion_set::MotionSet;
 
@@ -194,6 +194,28 @@ pub enum Done {
     /// Time-out (episode length, or the end of a clip that does not loop): the state is a
     /// normal one, and a trainer should bootstrap its value.
     TimeLimit,
+}
+
+/// Why an episode ended in [`Done::Failure`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// This body touched the floor, which the fall rule ([`FallContact`]) forbids it.
+    Contact(BodyId),
+    /// The root strayed farther than [`EnvConfig::max_root_distance`] from the reference's.
+    Strayed,
+    /// The simulator warned of instability or the state stopped being finite.
+    Unstable,
+}
+
+impl Failure {
+    /// A short name: the body's (`right_knee`), `strayed` or `unstable`.
+    pub fn describe(self, humanoid: &Humanoid) -> String {
+        match self {
+            Failure::Contact(body) => humanoid.body_name(body).unwrap_or("a body").to_owned(),
+            Failure::Strayed => "strayed".to_owned(),
+            Failure::Unstable => "unstable".to_owned(),
+        }
+    }
 }
 
 impl Done {
@@ -378,6 +400,8 @@ pub struct Env {
     steering: Option<Steering>,
     /// For each clip of `motions`, the bodies whose floor contact ends its episodes.
     fall_bodies: Vec<FallBodies>,
+    /// Why the last episode that failed did ([`Env::last_failure`]); kept across resets.
+    last_failure: Option<Failure>,
 }
 
 impl std::fmt::Debug for Env {
@@ -481,6 +505,7 @@ impl Env {
             amp_frame: [0.0; AMP_FRAME_DIM],
             steering,
             fall_bodies,
+            last_failure: None,
         };
         env.reset();
         Ok(env)
@@ -813,7 +838,7 @@ impl Env {
         }
         self.amp_prev = self.amp_frame;
         let warnings_before = features::instability_warnings(&self.sim);
-        let mut failed = false;
+        let mut failed = None;
         let mut broken = false;
         for _ in 0..self.config.substeps {
             self.set_limited_controls();
@@ -826,13 +851,13 @@ impl Env {
                 break;
             }
             if self.config.early_termination
-                && fall::fall_contact(
+                && let Some(body) = fall::fall_contact(
                     &self.humanoid,
                     &self.sim,
                     &self.fall_bodies[self.clip_index],
                 )
             {
-                failed = true;
+                failed = Some(Failure::Contact(body));
                 break;
             }
         }
@@ -843,6 +868,7 @@ impl Env {
         }
 
         if broken {
+            self.last_failure = Some(Failure::Unstable);
             self.obs.fill(0.0);
             self.amp_frame.fill(0.0);
             return StepOutcome {
@@ -863,7 +889,11 @@ impl Env {
             let (s, r) = (self.sim_snapshot.root_pos, self.ref_snapshot.root_pos);
             (s[0] - r[0]).hypot(s[1] - r[1]) > max
         });
-        let done = if failed || strayed {
+        if strayed && failed.is_none() {
+            failed = Some(Failure::Strayed);
+        }
+        let done = if failed.is_some() {
+            self.last_failure = failed;
             Done::Failure
         } else if self.policy_steps >= self.max_policy_steps || clip_ended {
             Done::TimeLimit
@@ -1045,6 +1075,12 @@ impl Env {
         let mut out = [0.0; AMP_OBS_DIM];
         self.write_amp_observation(&mut out);
         out
+    }
+
+    /// Why the last episode that ended in failure did: read after a step whose outcome is
+    /// [`Done::Failure`] (the vectorised environment has reset it by then, which keeps this).
+    pub fn last_failure(&self) -> Option<Failure> {
+        self.last_failure
     }
 
     /// Motion time (seconds): the reset time plus the simulated time since the reset.
