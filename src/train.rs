@@ -499,7 +499,7 @@ impl Setup {
                 .inspect_err(|e| eprintln!("stride: warning: {e:#}"))
                 .ok();
             let mut summary = summary_of(self, &trainer, metrics.last.clone(), true);
-            summary.final_check = check.clone();
+            summary.final_check = check;
             summary.write(dir)?;
             eprintln!(
                 "stride: done: {} iterations, {} samples in {elapsed:.0} s; results in {}",
@@ -507,7 +507,7 @@ impl Setup {
                 trainer.samples_done(),
                 dir.display()
             );
-            if let Some(check) = &check {
+            if let Some(check) = &summary.final_check {
                 eprintln!(
                     "stride: {}",
                     crate::eval::final_check_line(check, dir, trainer.samples_done())

@@ -889,11 +889,10 @@ impl Env {
             let (s, r) = (self.sim_snapshot.root_pos, self.ref_snapshot.root_pos);
             (s[0] - r[0]).hypot(s[1] - r[1]) > max
         });
-        if strayed && failed.is_none() {
-            failed = Some(Failure::Strayed);
-        }
-        let done = if failed.is_some() {
-            self.last_failure = failed;
+        // A contact found in the substeps is the cause even when the root has strayed too.
+        let failure = failed.or(strayed.then_some(Failure::Strayed));
+        let done = if failure.is_some() {
+            self.last_failure = failure;
             Done::Failure
         } else if self.policy_steps >= self.max_policy_steps || clip_ended {
             Done::TimeLimit
