@@ -373,12 +373,26 @@ pub const WALK_SAMPLES: u64 = 1_600_000;
 /// (docs/learning.md, "Default budgets").
 pub const JOG_SAMPLES: u64 = 2_000_000;
 
+/// Samples a run of a clip that turns its root over trains for when no budget is given: the
+/// cartwheel stood from every start and phase at 18M–24M and fell from them all at 6M
+/// (docs/learning.md, "What a larger budget does"), about an hour on two cores.
+pub const TURNING_OVER_SAMPLES: u64 = 24_000_000;
+
+/// A clip whose root leans further than this from upright somewhere (radians; 120°) turns
+/// over, and gets [`TURNING_OVER_SAMPLES`]. DeepMimic's clips fall into two groups: those
+/// that stay on their feet or hands and knees lean at most 99° (a kick's or a spin's 94–95°,
+/// a crawl's 93°), the cartwheel, roll, backflip and face-up get-up 149–171°.
+pub const TURNING_OVER_TILT: f64 = 120.0 * std::f64::consts::PI / 180.0;
+
 /// The budget `stride train` gives a run of `motion` (a name or a clip path) when neither its
-/// configuration file nor a flag sets one: walk and jog learn in a third of run's samples.
-pub fn default_budget(motion: &str) -> amp::Budget {
+/// configuration file nor a flag sets one: walk and jog learn in a third of run's samples, and
+/// a clip that turns over (any of a dataset's clips leaning past [`TURNING_OVER_TILT`],
+/// `largest_root_tilt` in radians) needs four times run's.
+pub fn default_budget(motion: &str, largest_root_tilt: f64) -> amp::Budget {
     let samples = match motion {
         "walk" => WALK_SAMPLES,
         "jog" => JOG_SAMPLES,
+        _ if largest_root_tilt > TURNING_OVER_TILT => TURNING_OVER_SAMPLES,
         _ => DEFAULT_SAMPLES,
     };
     amp::Budget::Samples(samples)
@@ -572,6 +586,23 @@ impl RunConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_default_budget_follows_the_motion_and_how_far_its_root_leans() {
+        let samples =
+            |motion: &str, degrees: f64| match default_budget(motion, degrees.to_radians()) {
+                amp::Budget::Samples(n) => n,
+                other => panic!("{other:?}"),
+            };
+        assert_eq!(samples("walk", 7.0), 1_600_000);
+        assert_eq!(samples("jog", 23.0), 2_000_000);
+        assert_eq!(samples("run", 32.0), 6_000_000);
+        // A kick or a spin leans its pelvis past a right angle and stays on its feet.
+        assert_eq!(samples("kick", 95.0), 6_000_000);
+        // A cartwheel turns over, and so does a user's clip that does, whatever its name.
+        assert_eq!(samples("cartwheel", 149.0), 24_000_000);
+        assert_eq!(samples("my_flip", 171.0), 24_000_000);
+    }
 
     #[test]
     fn fuzz_config_toml_never_panics_and_names_the_file() {

@@ -197,6 +197,11 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         )?;
     }
     writeln!(out, "floor     {}", floor_contacts(clip)?)?;
+    writeln!(
+        out,
+        "tilt      the root leans up to {:.0}° from upright",
+        clip.largest_root_tilt().to_degrees()
+    )?;
     writeln!(out, "source    {}", motion.origin)?;
     Ok(())
 }

@@ -41,10 +41,17 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<Outcome> {
     }
 }
 
-/// The configuration of a new run: defaults, then `--config`, then `--set`, then flags; and
-/// whether the scheme was chosen (by a flag, a key or the file) rather than left at its
-/// default.
-fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
+/// A new run's configuration before its motion is read.
+struct Configured {
+    config: RunConfig,
+    /// The scheme was chosen (by a flag, a key or the file) rather than left at its default.
+    scheme_chosen: bool,
+    /// So was the budget; if not, the motion's clips choose it ([`crate::config::default_budget`]).
+    budget_chosen: bool,
+}
+
+/// The configuration of a new run: defaults, then `--config`, then `--set`, then flags.
+fn configure(args: &TrainArgs) -> anyhow::Result<Configured> {
     let (config, file_sets_scheme, file_sets_budget) = match &args.config {
         Some(path) => (
             RunConfig::from_file(path)?,
@@ -56,13 +63,10 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
     let assignments = crate::settings::parse_all(&args.set)?;
     let mut config = crate::settings::apply(&config, &assignments)?;
     let sets = |key: &str| assignments.iter().any(|a| a.key == key);
-    let file_sets_budget = file_sets_budget || sets("train.budget");
+    let budget_chosen = file_sets_budget || sets("train.budget") || args.budget()?.is_some();
     let scheme_chosen = file_sets_scheme || sets("run.scheme") || args.scheme.is_some();
     if let Some(motion) = &args.motion {
         config.run.motion = motion.clone();
-    }
-    if !file_sets_budget {
-        config.train.budget = crate::config::default_budget(&config.run.motion);
     }
     // A clip or dataset file is recorded by its absolute path, so that `--resume`, `eval` and
     // Slurm's tasks find it from any working directory.
@@ -90,12 +94,36 @@ fn configure(args: &TrainArgs) -> anyhow::Result<(RunConfig, bool)> {
         config.train.budget = budget;
     }
     config.balancer = config.balancer.then(args.overrides);
-    Ok((config, scheme_chosen))
+    Ok(Configured {
+        config,
+        scheme_chosen,
+        budget_chosen,
+    })
 }
 
 fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
-    let (mut config, scheme_chosen) = configure(args)?;
+    let Configured {
+        mut config,
+        scheme_chosen,
+        budget_chosen,
+    } = configure(args)?;
     let motion = resolve_motions(&config.run.motion)?;
+    if !budget_chosen {
+        let set = &motion.set;
+        let tilt = (0..set.len())
+            .map(|i| set.clip(i).largest_root_tilt())
+            .fold(0.0, f64::max);
+        config.train.budget = crate::config::default_budget(&motion.name, tilt);
+        if tilt > crate::config::TURNING_OVER_TILT {
+            eprintln!(
+                "stride: `{}` turns its root over ({:.0}° from upright): {}, four times the \
+                 budget of a clip that stays on its feet",
+                motion.name,
+                tilt.to_degrees(),
+                describe(config.train.budget)
+            );
+        }
+    }
     if let (Some(bounds), None) = (motion.bounds, config.balancer.bounds) {
         // Written to config.toml with the rest, so a resumed run keeps them.
         config.balancer.bounds = Some(bounds);
@@ -894,53 +922,46 @@ mod tests {
         );
     }
 
-    fn configured(argv: &[&str]) -> RunConfig {
+    fn configured(argv: &[&str]) -> Configured {
         use clap::Parser as _;
         let cli = crate::cli::Cli::try_parse_from(argv).unwrap();
         match cli.command {
-            crate::cli::Command::Train(args) => configure(&args).unwrap().0,
+            crate::cli::Command::Train(args) => configure(&args).unwrap(),
             _ => panic!("not parsed as `train`"),
         }
     }
 
     #[test]
-    fn the_budget_without_one_given_is_the_motions() {
+    fn a_budget_is_chosen_by_a_flag_a_key_or_the_file_and_else_left_to_the_motion() {
         use amp::Budget;
-        let budget = |argv: &[&str]| configured(argv).train.budget;
+        let chosen = |argv: &[&str]| {
+            let c = configured(argv);
+            c.budget_chosen.then_some(c.config.train.budget)
+        };
+        assert_eq!(chosen(&["stride", "train", "--motion", "walk"]), None);
         assert_eq!(
-            budget(&["stride", "train", "--motion", "walk"]),
-            Budget::Samples(1_600_000)
+            chosen(&["stride", "train", "--motion", "walk", "--iterations", "7"]),
+            Some(Budget::Iterations(7))
         );
         assert_eq!(
-            budget(&["stride", "train", "--motion", "jog"]),
-            Budget::Samples(2_000_000)
+            chosen(&["stride", "train", "--set", "train.budget={samples=99}"]),
+            Some(Budget::Samples(99))
         );
-        assert_eq!(
-            budget(&["stride", "train", "--motion", "run"]),
-            Budget::Samples(6_000_000)
-        );
-        // A flag wins.
-        assert_eq!(
-            budget(&["stride", "train", "--motion", "walk", "--iterations", "7"]),
-            Budget::Iterations(7)
-        );
-        // So does a budget in the configuration file, whatever the motion.
         let dir = std::env::temp_dir().join(format!("stride-budget-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("budget.toml");
         std::fs::write(&file, "[train]\nbudget = { samples = 12345 }\n").unwrap();
         let file = file.to_str().unwrap();
         assert_eq!(
-            budget(&["stride", "train", "--motion", "walk", "--config", file]),
-            Budget::Samples(12345)
+            chosen(&["stride", "train", "--motion", "walk", "--config", file]),
+            Some(Budget::Samples(12345))
         );
-        // A file that sets other things leaves the motion's budget.
+        // A file that sets other things leaves the budget to the motion.
         std::fs::write(dir.join("other.toml"), "[run]\nseed = 3\n").unwrap();
         let other = dir.join("other.toml");
         assert_eq!(
-            budget(&["stride", "train", "--config", other.to_str().unwrap()]),
-            Budget::Samples(1_600_000),
-            "the default motion is walk"
+            chosen(&["stride", "train", "--config", other.to_str().unwrap()]),
+            None
         );
         let _ = std::fs::remove_dir_all(dir);
     }

@@ -18,6 +18,7 @@ fn info_prints_the_clip_facts_and_where_it_was_found() {
         "loop      wrap",
         "speed     2.80 m/s",
         "floor     the feet only: any other body on the floor is a fall",
+        "tilt      the root leans up to 23° from upright",
     ] {
         assert!(stdout.contains(line), "`{line}` missing from\n{stdout}");
     }
@@ -156,6 +157,17 @@ fn every_cached_clip_plays_and_trains() {
                 text(&info.stdout)
             );
         }
+        // Only the clips that turn over lean past the 120° that gives them a larger budget
+        // (stride's `TURNING_OVER_TILT`); the rest stay under a hundred degrees.
+        let tilt: f64 = text(&info.stdout)
+            .lines()
+            .find_map(|l| l.strip_prefix("tilt      the root leans up to "))
+            .and_then(|l| l.split('°').next())
+            .and_then(|d| d.parse().ok())
+            .unwrap_or_else(|| panic!("{name}: no tilt line in {}", text(&info.stdout)));
+        let turns_over = ["backflip", "cartwheel", "getup_faceup", "roll"].contains(&name.as_str());
+        assert_eq!(tilt > 120.0, turns_over, "{name}: {tilt}°");
+        assert!(turns_over || tilt < 100.0, "{name}: {tilt}°");
         let csv = format!("{name}.csv");
         let play = run(&["motion", "play", name, "--out", &csv]);
         assert!(play.status.success(), "play {name}: {}", text(&play.stderr));

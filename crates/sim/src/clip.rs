@@ -413,6 +413,19 @@ impl Clip {
         }
     }
 
+    /// The largest angle, radians in [0, π], between the root's up axis and the world's over
+    /// the clip's frames: under a right angle for a clip that stays on its feet, past it for
+    /// one that turns over (cartwheel, flip, roll).
+    pub fn largest_root_tilt(&self) -> f64 {
+        self.frames
+            .iter()
+            .map(|pose| {
+                let up = pose.root_rot.rotate([0.0, 0.0, 1.0]);
+                up[2].clamp(-1.0, 1.0).acos()
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// The pose at `time` seconds: looping clips repeat with the root carried on by
     /// [`Clip::cycle_offset`] per cycle; others hold their first and last frames.
     pub fn pose_at(&self, time: f64) -> Pose {

@@ -84,6 +84,35 @@ fn sampling_hits_frames_and_interpolates_between_them() {
     assert!((qa.angle_to(qm) - half).abs() < 1e-9);
 }
 
+#[test]
+fn the_root_tilt_counts_leaning_not_turning() {
+    // A standing clip turned half round about the vertical and then leant 100° forwards.
+    let standing = common::standing_clip(1.0, false);
+    let upright = standing.frames()[0];
+    let turned = Pose {
+        root_rot: Quat::from_axis_angle([0.0, 0.0, 1.0], 170f64.to_radians()),
+        ..upright
+    };
+    let leant = Pose {
+        root_rot: Quat::from_axis_angle([0.0, 1.0, 0.0], 100f64.to_radians()) * turned.root_rot,
+        ..upright
+    };
+    let clip = |frames| Clip::from_frames("tilt", LoopMode::None, frames, 1.0).unwrap();
+    assert!(clip(vec![upright, turned]).largest_root_tilt() < 1e-9);
+    let tilt = clip(vec![upright, leant, turned]).largest_root_tilt();
+    assert!(
+        (tilt.to_degrees() - 100.0).abs() < 1e-9,
+        "{}",
+        tilt.to_degrees()
+    );
+    // DeepMimic's locomotion leans its pelvis by no more than a third of a right angle.
+    for name in ["walk", "jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        let tilt = clip.largest_root_tilt().to_degrees();
+        assert!(tilt > 1.0 && tilt < 35.0, "{name}: {tilt}°");
+    }
+}
+
 /// The largest change of any rotation between two poses, radians, and of the root position.
 fn pose_gap(a: &Pose, b: &Pose) -> (f64, f64) {
     let rot = a
