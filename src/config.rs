@@ -141,6 +141,9 @@ pub struct SteerSection {
     /// The share of the task reward given to travelling the commanded way at the clip's
     /// speed (AMP's target-heading reward), 0 to 1; 0: the imitation reward alone.
     pub heading_reward_weight: f64,
+    /// Each new command restarts the reference's path at the character's root, so that the
+    /// stray limit (`env.max_root_distance`) counts from the last command.
+    pub recenter: bool,
 }
 
 impl Default for SteerSection {
@@ -153,6 +156,7 @@ impl Default for SteerSection {
             interval: steer.interval,
             style_turning: steer.style_turning,
             heading_reward_weight: steer.heading_reward_weight,
+            recenter: steer.recenter,
         }
     }
 }
@@ -172,6 +176,7 @@ impl SteerSection {
             },
             style_turning: self.style_turning,
             heading_reward_weight: self.heading_reward_weight,
+            recenter: self.recenter,
         })
     }
 

@@ -150,9 +150,16 @@ fn the_command_is_in_the_observation_after_the_imitations_numbers() {
 fn a_steered_snapshot_continues_bit_for_bit() {
     let Some(clip) = jog() else { return };
     let h = humanoid();
+    for recenter in [false, true] {
+        snapshot_continues_bit_for_bit(&h, &clip, recenter);
+    }
+}
+
+fn snapshot_continues_bit_for_bit(h: &Arc<Humanoid>, clip: &Arc<Clip>, recenter: bool) {
     // Training's random commands, every 0.5–1 s, so several fall inside the run.
     let steer = SteerConfig {
         interval: [0.5, 1.0],
+        recenter,
         ..SteerConfig::default()
     };
     let config = EnvConfig {
@@ -200,10 +207,61 @@ fn a_steered_snapshot_continues_bit_for_bit() {
     let got = run(&mut other, &actions[40..]);
     assert_eq!(got, expected);
     // A steered snapshot is longer than a plain one: a plain environment refuses it whole.
-    let mut plain = Env::new(h, clip, EnvConfig::default(), env_rng(0, 0)).unwrap();
+    let mut plain = Env::new(h.clone(), clip.clone(), EnvConfig::default(), env_rng(0, 0)).unwrap();
     let mut rest = bytes.as_slice();
     plain.restore_snapshot(&mut rest).unwrap();
     assert!(!rest.is_empty(), "the steering state is left unread");
+}
+
+#[test]
+fn a_recentring_command_restarts_the_path_at_the_character() {
+    let Some(clip) = jog() else { return };
+    let h = humanoid();
+    let recentring = SteerConfig {
+        recenter: true,
+        ..external()
+    };
+    let mut envs = [
+        env_of(&h, &clip, Some(external()), 0),
+        env_of(&h, &clip, Some(recentring), 0),
+    ];
+    let character_root = |env: &Env| [env.data().qpos()[0], env.data().qpos()[1]];
+    let gap = |env: &Env| {
+        let (r, c) = (reference_root(env).0, character_root(env));
+        (r[0] - c[0]).hypot(r[1] - c[1])
+    };
+    // With zero actions the character stays behind a jog that runs on.
+    for env in &mut envs {
+        for _ in 0..30 {
+            env.step(&[0.0; ACTION_DIM]).unwrap();
+        }
+        assert!(gap(env) > 1.0, "{}", gap(env));
+    }
+    for env in &mut envs {
+        env.set_command(90f64.to_radians()).unwrap();
+    }
+    assert!(gap(&envs[0]) > 1.0, "without recentring the lag stays");
+    assert!(gap(&envs[1]) < 1e-9, "{}", gap(&envs[1]));
+    // The observation sees the restarted path at once: the reference's offset changed.
+    assert_ne!(envs[0].observation(), envs[1].observation());
+    // Then the path runs on from there at the clip's pace, turning as the other does.
+    let before = [reference_root(&envs[0]), reference_root(&envs[1])];
+    for env in &mut envs {
+        for _ in 0..15 {
+            env.step(&[0.0; ACTION_DIM]).unwrap();
+        }
+    }
+    let moved = |i: usize| {
+        let (a, b) = (before[i].0, reference_root(&envs[i]).0);
+        [b[0] - a[0], b[1] - a[1]]
+    };
+    let (m0, m1) = (moved(0), moved(1));
+    assert!((m0[0] - m1[0]).abs() < 1e-9 && (m0[1] - m1[1]).abs() < 1e-9);
+    assert!((reference_root(&envs[0]).1 - reference_root(&envs[1]).1).abs() < 1e-9);
+    // An unchanged command restarts nothing.
+    let held = gap(&envs[1]);
+    envs[1].set_command(90f64.to_radians()).unwrap();
+    assert_eq!(gap(&envs[1]), held);
 }
 
 /// Where the root's angular velocity about the vertical is in an AMP frame: after the height

@@ -967,7 +967,8 @@ impl Env {
             &mut self.reference,
         );
         if let Some(steering) = &mut self.steering {
-            steering.apply(&mut self.reference);
+            let q = self.sim.qpos();
+            steering.apply(&mut self.reference, [q[0], q[1]]);
         }
         features::update_kinematics(&mut self.reference);
         self.ref_snapshot = Snapshot::read(&self.humanoid, &self.reference);
@@ -1050,10 +1051,16 @@ impl Env {
             });
         }
         steering.set_command(radians);
-        steering.write_obs(
-            self.sim_snapshot.root_rot.heading(),
-            &mut self.obs[OBS_DIM..],
-        );
+        if steering.config().recenter {
+            // The path restarts at the character now, so the observation sees it at once.
+            self.update_reference();
+            self.read_sim_features();
+        } else {
+            steering.write_obs(
+                self.sim_snapshot.root_rot.heading(),
+                &mut self.obs[OBS_DIM..],
+            );
+        }
         Ok(())
     }
 

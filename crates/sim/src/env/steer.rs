@@ -62,6 +62,11 @@ pub struct SteerConfig {
     /// ([`Steering::heading_reward`], AMP's target-heading reward), the imitation's terms
     /// keeping the rest; 0: the imitation reward alone, its turned reference the only pull.
     pub heading_reward_weight: f64,
+    /// Whether each new command restarts the reference's path at the character's root
+    /// (horizontally): how far the root has strayed ([`super::EnvConfig::max_root_distance`])
+    /// then counts from the last command, and a character that turned late is not held to
+    /// the lag it built up before.
+    pub recenter: bool,
 }
 
 /// The scale of [`Steering::heading_reward`]'s speed shortfall (AMP's, per (m/s)²).
@@ -76,6 +81,7 @@ impl Default for SteerConfig {
             commands: Commands::Random,
             style_turning: true,
             heading_reward_weight: 0.0,
+            recenter: false,
         }
     }
 }
@@ -159,6 +165,10 @@ pub struct Steering {
     pivot: [f64; 2],
     /// The policy step at which the next command is drawn ([`Commands::Random`]).
     next_command_step: u64,
+    /// A new command waits for [`Steering::apply`] to restart the path at the character
+    /// ([`SteerConfig::recenter`]). Set and cleared within a step, or by
+    /// [`super::Env::set_command`], so never pending in a snapshot.
+    recenter_pending: bool,
 }
 
 impl Steering {
@@ -173,6 +183,7 @@ impl Steering {
             shift: [0.0; 2],
             pivot: [0.0; 2],
             next_command_step: 0,
+            recenter_pending: false,
         }
     }
 
@@ -192,6 +203,8 @@ impl Steering {
         self.pivot = root;
         self.next_command_step = 0;
         self.draw_if_due(0, rng, dt);
+        // The character starts on the reference: nothing to restart.
+        self.recenter_pending = false;
     }
 
     /// Draws a new command when one is due at policy step `step` ([`Commands::Random`]).
@@ -203,6 +216,7 @@ impl Steering {
         if max > 0.0 {
             self.command = wrap_angle(self.command + rng.random_range(-max..=max));
         }
+        self.recenter_pending = self.config.recenter;
         let [lo, hi] = self.config.interval;
         let seconds = if hi > lo {
             rng.random_range(lo..=hi)
@@ -212,9 +226,14 @@ impl Steering {
         self.next_command_step = step + ((seconds / dt).round() as u64).max(1);
     }
 
-    /// Sets the command (a rotation of the clip's path, rad).
+    /// Sets the command (a rotation of the clip's path, rad); a changed one restarts the path
+    /// at the character at the next [`Steering::apply`] when [`SteerConfig::recenter`] is set.
     pub fn set_command(&mut self, command: f64) {
-        self.command = wrap_angle(command);
+        let command = wrap_angle(command);
+        if command != self.command {
+            self.recenter_pending = self.config.recenter;
+        }
+        self.command = command;
     }
 
     /// The commanded rotation of the clip's path (rad, in (−π, π]).
@@ -259,11 +278,16 @@ impl Steering {
 
     /// Turns the reference state in `data` (the clip's state, just written) onto the steered
     /// path: the root's position, rotation and world velocity rotated by `turn` about z, the
-    /// root's yaw rate raised by the turn's. The kinematics are left to the caller.
-    pub fn apply(&mut self, data: &mut Data) {
+    /// root's yaw rate raised by the turn's; after a new command with
+    /// [`SteerConfig::recenter`], the path is shifted to put the root at `character_root`
+    /// (x, y). The kinematics are left to the caller.
+    pub fn apply(&mut self, data: &mut Data, character_root: [f64; 2]) {
         let qpos = data.qpos_mut();
         self.pivot = [qpos[0], qpos[1]];
         let [x, y] = rotate_xy(self.pivot, self.turn);
+        if std::mem::take(&mut self.recenter_pending) {
+            self.shift = [character_root[0] - x, character_root[1] - y];
+        }
         qpos[0] = x + self.shift[0];
         qpos[1] = y + self.shift[1];
         let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], self.turn);
@@ -337,6 +361,7 @@ impl Steering {
             shift: [values[4], values[5]],
             pivot: [values[6], values[7]],
             next_command_step: u64::from_le_bytes(bytes[64..72].try_into().expect("8")),
+            recenter_pending: false,
         })
     }
 
