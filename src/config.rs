@@ -379,7 +379,7 @@ pub const WALK_SAMPLES: u64 = 1_600_000;
 pub const JOG_SAMPLES: u64 = 2_000_000;
 
 /// Samples a run of a clip that turns its root over trains for when no budget is given: the
-/// cartwheel stood from every start and phase at 18M–24M and fell from them all at 6M
+/// cartwheel met every target on seeds 0 and 1 at 18M and fell from most starts at 6M
 /// (docs/learning.md, "What a larger budget does"), about an hour on two cores.
 pub const TURNING_OVER_SAMPLES: u64 = 24_000_000;
 

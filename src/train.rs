@@ -63,7 +63,8 @@ fn configure(args: &TrainArgs) -> anyhow::Result<Configured> {
     let assignments = crate::settings::parse_all(&args.set)?;
     let mut config = crate::settings::apply(&config, &assignments)?;
     let sets = |key: &str| assignments.iter().any(|a| a.key == key);
-    let budget_chosen = file_sets_budget || sets("train.budget") || args.budget()?.is_some();
+    let flag_budget = args.budget()?;
+    let budget_chosen = file_sets_budget || sets("train.budget") || flag_budget.is_some();
     let scheme_chosen = file_sets_scheme || sets("run.scheme") || args.scheme.is_some();
     if let Some(motion) = &args.motion {
         config.run.motion = motion.clone();
@@ -90,7 +91,7 @@ fn configure(args: &TrainArgs) -> anyhow::Result<Configured> {
     if args.steer {
         config.steer.enabled = true;
     }
-    if let Some(budget) = args.budget()? {
+    if let Some(budget) = flag_budget {
         config.train.budget = budget;
     }
     config.balancer = config.balancer.then(args.overrides);
@@ -116,8 +117,8 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
         config.train.budget = crate::config::default_budget(&motion.name, tilt);
         if tilt > crate::config::TURNING_OVER_TILT {
             eprintln!(
-                "stride: `{}` turns its root over ({:.0}° from upright): {}, four times the \
-                 budget of a clip that stays on its feet",
+                "stride: `{}` turns its root over ({:.0}° from upright): training for {}, as \
+                 for every clip that does (--samples sets another budget)",
                 motion.name,
                 tilt.to_degrees(),
                 describe(config.train.budget)

@@ -214,9 +214,8 @@ impl Steering {
         }
         let max = self.config.max_turn;
         if max > 0.0 {
-            self.command = wrap_angle(self.command + rng.random_range(-max..=max));
+            self.set_command(self.command + rng.random_range(-max..=max));
         }
-        self.recenter_pending = self.config.recenter;
         let [lo, hi] = self.config.interval;
         let seconds = if hi > lo {
             rng.random_range(lo..=hi)
