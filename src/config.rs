@@ -378,26 +378,74 @@ pub const WALK_SAMPLES: u64 = 1_600_000;
 /// (docs/learning.md, "Default budgets").
 pub const JOG_SAMPLES: u64 = 2_000_000;
 
-/// Samples a run of a clip that turns its root over trains for when no budget is given: the
-/// cartwheel met every target on seeds 0 and 1 at 18M and fell from most starts at 6M
-/// (docs/learning.md, "What a larger budget does"), about an hour on two cores.
-pub const TURNING_OVER_SAMPLES: u64 = 24_000_000;
+/// Samples a run of an acrobatic clip (one that turns its root over or round) trains for when
+/// no budget is given: the cartwheel met every target on seeds 0 and 1 at 18M and fell from
+/// most starts at 6M, the spin kick met them only at 24M (docs/learning.md, "What a larger
+/// budget does"); about an hour on two cores.
+pub const ACROBATICS_SAMPLES: u64 = 24_000_000;
 
 /// A clip whose root leans further than this from upright somewhere (radians; 120°) turns
-/// over, and gets [`TURNING_OVER_SAMPLES`]. DeepMimic's clips fall into two groups: those
+/// over, and gets [`ACROBATICS_SAMPLES`]. DeepMimic's clips fall into two groups: those
 /// that stay on their feet or hands and knees lean at most 99° (a kick's or a spin's 94–95°,
 /// a crawl's 93°), the cartwheel, roll, backflip and face-up get-up 149–171°.
 pub const TURNING_OVER_TILT: f64 = 120.0 * std::f64::consts::PI / 180.0;
 
+/// A clip whose root turns further than this from its first frame's orientation (radians;
+/// 270°, `Clip::largest_root_turn`) turns round, and gets [`ACROBATICS_SAMPLES`] too.
+/// DeepMimic's clips fall into two groups: locomotion turns 8–18°, a crawl, dance, get-up,
+/// jump, kick or punch 24–153°; the spin kick, spin, dance_a, cartwheel, roll and backflip a
+/// full circle or more (360–714°).
+pub const TURNING_ROUND_TURN: f64 = 270.0 * std::f64::consts::PI / 180.0;
+
+/// How far a motion's root leans and turns (radians; the largest over a dataset's clips), the
+/// clip properties its default budget is chosen by.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RootExcursion {
+    /// `Clip::largest_root_tilt`: from upright.
+    pub tilt: f64,
+    /// `Clip::largest_root_turn`: from the first frame's orientation.
+    pub turn: f64,
+}
+
+impl RootExcursion {
+    /// The largest over `clips`.
+    pub fn of<'a>(clips: impl IntoIterator<Item = &'a sim::Clip>) -> Self {
+        clips
+            .into_iter()
+            .fold(RootExcursion::default(), |most, clip| RootExcursion {
+                tilt: most.tilt.max(clip.largest_root_tilt()),
+                turn: most.turn.max(clip.largest_root_turn()),
+            })
+    }
+
+    /// What makes the motion acrobatic, in words, or `None` if it is not: `turns its root over
+    /// (171° from upright)`, `turns its root round (360°)`.
+    pub fn acrobatics(self) -> Option<String> {
+        if self.tilt > TURNING_OVER_TILT {
+            Some(format!(
+                "turns its root over ({:.0}° from upright)",
+                self.tilt.to_degrees()
+            ))
+        } else if self.turn > TURNING_ROUND_TURN {
+            Some(format!(
+                "turns its root round ({:.0}°)",
+                self.turn.to_degrees()
+            ))
+        } else {
+            None
+        }
+    }
+}
+
 /// The budget `stride train` gives a run of `motion` (a name or a clip path) when neither its
 /// configuration file nor a flag sets one: walk and jog learn in a third of run's samples, and
-/// a clip that turns over (any of a dataset's clips leaning past [`TURNING_OVER_TILT`],
-/// `largest_root_tilt` in radians) needs four times run's.
-pub fn default_budget(motion: &str, largest_root_tilt: f64) -> amp::Budget {
+/// an acrobatic clip (one of a dataset's clips leaning past [`TURNING_OVER_TILT`] or turning
+/// past [`TURNING_ROUND_TURN`]) needs four times run's.
+pub fn default_budget(motion: &str, root: RootExcursion) -> amp::Budget {
     let samples = match motion {
         "walk" => WALK_SAMPLES,
         "jog" => JOG_SAMPLES,
-        _ if largest_root_tilt > TURNING_OVER_TILT => TURNING_OVER_SAMPLES,
+        _ if root.acrobatics().is_some() => ACROBATICS_SAMPLES,
         _ => DEFAULT_SAMPLES,
     };
     amp::Budget::Samples(samples)
@@ -593,20 +641,44 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_default_budget_follows_the_motion_and_how_far_its_root_leans() {
-        let samples =
-            |motion: &str, degrees: f64| match default_budget(motion, degrees.to_radians()) {
+    fn the_default_budget_follows_the_motion_and_how_far_its_root_leans_and_turns() {
+        let samples = |motion: &str, tilt: f64, turn: f64| {
+            let root = RootExcursion {
+                tilt: tilt.to_radians(),
+                turn: turn.to_radians(),
+            };
+            match default_budget(motion, root) {
                 amp::Budget::Samples(n) => n,
                 other => panic!("{other:?}"),
-            };
-        assert_eq!(samples("walk", 7.0), 1_600_000);
-        assert_eq!(samples("jog", 23.0), 2_000_000);
-        assert_eq!(samples("run", 32.0), 6_000_000);
-        // A kick or a spin leans its pelvis past a right angle and stays on its feet.
-        assert_eq!(samples("kick", 95.0), 6_000_000);
+            }
+        };
+        assert_eq!(samples("walk", 7.0, 8.0), 1_600_000);
+        assert_eq!(samples("jog", 23.0, 16.0), 2_000_000);
+        assert_eq!(samples("run", 32.0, 18.0), 6_000_000);
+        // A kick leans its pelvis past a right angle, turns it through 153°, and stays on its feet.
+        assert_eq!(samples("kick", 94.0, 153.0), 6_000_000);
         // A cartwheel turns over, and so does a user's clip that does, whatever its name.
-        assert_eq!(samples("cartwheel", 149.0), 24_000_000);
-        assert_eq!(samples("my_flip", 171.0), 24_000_000);
+        assert_eq!(samples("cartwheel", 149.0, 369.0), 24_000_000);
+        assert_eq!(samples("my_flip", 171.0, 200.0), 24_000_000);
+        // A spin kick stays upright but spins round.
+        assert_eq!(samples("spinkick", 42.0, 360.0), 24_000_000);
+        assert_eq!(samples("my_pirouette", 10.0, 300.0), 24_000_000);
+        let words = |tilt: f64, turn: f64| {
+            RootExcursion {
+                tilt: tilt.to_radians(),
+                turn: turn.to_radians(),
+            }
+            .acrobatics()
+        };
+        assert_eq!(
+            words(171.0, 360.0).as_deref(),
+            Some("turns its root over (171° from upright)")
+        );
+        assert_eq!(
+            words(42.0, 360.0).as_deref(),
+            Some("turns its root round (360°)")
+        );
+        assert_eq!(words(94.0, 153.0), None);
     }
 
     #[test]

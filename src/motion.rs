@@ -202,6 +202,11 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         "tilt      the root leans up to {:.0}° from upright",
         clip.largest_root_tilt().to_degrees()
     )?;
+    writeln!(
+        out,
+        "turn      the root turns through up to {:.0}° from its first frame",
+        clip.largest_root_turn().to_degrees()
+    )?;
     writeln!(out, "source    {}", motion.origin)?;
     Ok(())
 }

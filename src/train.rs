@@ -111,16 +111,13 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
     let motion = resolve_motions(&config.run.motion)?;
     if !budget_chosen {
         let set = &motion.set;
-        let tilt = (0..set.len())
-            .map(|i| set.clip(i).largest_root_tilt())
-            .fold(0.0, f64::max);
-        config.train.budget = crate::config::default_budget(&motion.name, tilt);
-        if tilt > crate::config::TURNING_OVER_TILT {
+        let root = crate::config::RootExcursion::of((0..set.len()).map(|i| &**set.clip(i)));
+        config.train.budget = crate::config::default_budget(&motion.name, root);
+        if let Some(acrobatics) = root.acrobatics() {
             eprintln!(
-                "stride: `{}` turns its root over ({:.0}° from upright): training for {}, as \
-                 for every clip that does (--samples sets another budget)",
+                "stride: `{}` {acrobatics}: training for {}, as for every clip that turns its \
+                 root over or round (--samples sets another budget)",
                 motion.name,
-                tilt.to_degrees(),
                 describe(config.train.budget)
             );
         }

@@ -19,6 +19,7 @@ fn info_prints_the_clip_facts_and_where_it_was_found() {
         "speed     2.80 m/s",
         "floor     the feet only: any other body on the floor is a fall",
         "tilt      the root leans up to 23° from upright",
+        "turn      the root turns through up to 16° from its first frame",
     ] {
         assert!(stdout.contains(line), "`{line}` missing from\n{stdout}");
     }
@@ -168,6 +169,25 @@ fn every_cached_clip_plays_and_trains() {
         let turns_over = ["backflip", "cartwheel", "getup_faceup", "roll"].contains(&name.as_str());
         assert_eq!(tilt > 120.0, turns_over, "{name}: {tilt}°");
         assert!(turns_over || tilt < 100.0, "{name}: {tilt}°");
+        // Only the clips that spin or flip through a full circle turn past the 270° that gives
+        // them the larger budget too (`TURNING_ROUND_TURN`); the rest under 160°.
+        let turn: f64 = text(&info.stdout)
+            .lines()
+            .find_map(|l| l.strip_prefix("turn      the root turns through up to "))
+            .and_then(|l| l.split('°').next())
+            .and_then(|d| d.parse().ok())
+            .unwrap_or_else(|| panic!("{name}: no turn line in {}", text(&info.stdout)));
+        let turns_round = [
+            "backflip",
+            "cartwheel",
+            "dance_a",
+            "roll",
+            "spin",
+            "spinkick",
+        ]
+        .contains(&name.as_str());
+        assert_eq!(turn > 270.0, turns_round, "{name}: {turn}°");
+        assert!(turns_round || turn < 160.0, "{name}: {turn}°");
         let csv = format!("{name}.csv");
         let play = run(&["motion", "play", name, "--out", &csv]);
         assert!(play.status.success(), "play {name}: {}", text(&play.stderr));

@@ -426,6 +426,21 @@ impl Clip {
             .fold(0.0, f64::max)
     }
 
+    /// The farthest the root turns from its first frame's orientation, radians: the
+    /// frame-to-frame rotations summed as rotation vectors (world frame), so a spin or a flip
+    /// that comes round to where it started counts a full turn (2π), not none. Locomotion sways
+    /// through a few tens of degrees; a spin kick, a spin or a flip turns a full circle.
+    pub fn largest_root_turn(&self) -> f64 {
+        let mut turned = [0.0; 3];
+        let mut largest = 0.0f64;
+        for pair in self.frames.windows(2) {
+            let step = (pair[1].root_rot * pair[0].root_rot.conjugate()).to_rotation_vector();
+            turned = math::add(turned, step);
+            largest = largest.max(math::norm(turned));
+        }
+        largest
+    }
+
     /// The pose at `time` seconds: looping clips repeat with the root carried on by
     /// [`Clip::cycle_offset`] per cycle; others hold their first and last frames.
     pub fn pose_at(&self, time: f64) -> Pose {

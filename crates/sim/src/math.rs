@@ -178,6 +178,11 @@ pub fn scale(a: Vec3, k: f64) -> Vec3 {
     [a[0] * k, a[1] * k, a[2] * k]
 }
 
+/// The length of `a`.
+pub fn norm(a: Vec3) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
 pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -283,7 +288,7 @@ mod tests {
         let omega: Vec3 = [0.2, -0.4, 0.9];
         let dt = 0.01;
         let from = Quat::from_axis_angle([0.6, 0.0, 0.8], 0.5);
-        let n = (omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]).sqrt();
+        let n = norm(omega);
         let step = Quat::from_axis_angle(scale(omega, 1.0 / n), n * dt);
         let to = step * from;
         assert!(close(angular_velocity(from, to, dt), omega, 1e-9));

@@ -113,6 +113,31 @@ fn the_root_tilt_counts_leaning_not_turning() {
     }
 }
 
+#[test]
+fn the_root_turn_counts_a_full_circle_that_comes_back_round() {
+    // Twelve steps of 30° about the vertical end where they began: a full turn, not none.
+    let standing = common::standing_clip(1.0, false);
+    let upright = standing.frames()[0];
+    let about_z = |degrees: f64| Pose {
+        root_rot: Quat::from_axis_angle([0.0, 0.0, 1.0], degrees.to_radians()),
+        ..upright
+    };
+    let clip = |frames| Clip::from_frames("turn", LoopMode::None, frames, 1.0).unwrap();
+    let round: Vec<Pose> = (0..=12).map(|k| about_z(30.0 * k as f64)).collect();
+    let turn = clip(round).largest_root_turn().to_degrees();
+    assert!((turn - 360.0).abs() < 1e-9, "{turn}");
+    // Turning 60° and back counts the 60° reached, not the 120° swept.
+    let there_and_back = vec![about_z(0.0), about_z(30.0), about_z(60.0), about_z(0.0)];
+    let turn = clip(there_and_back).largest_root_turn().to_degrees();
+    assert!((turn - 60.0).abs() < 1e-9, "{turn}");
+    // DeepMimic's locomotion sways its pelvis through less than a twelfth of a turn.
+    for name in ["walk", "jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        let turn = clip.largest_root_turn().to_degrees();
+        assert!(turn > 1.0 && turn < 30.0, "{name}: {turn}°");
+    }
+}
+
 /// The largest change of any rotation between two poses, radians, and of the root position.
 fn pose_gap(a: &Pose, b: &Pose) -> (f64, f64) {
     let rot = a
