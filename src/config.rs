@@ -684,10 +684,11 @@ mod tests {
     #[test]
     fn fuzz_config_toml_never_panics_and_names_the_file() {
         let default_text = RunConfig::default().to_toml();
-        let seeds: [&[u8]; 4] = [
+        let seeds: [&[u8]; 5] = [
             include_bytes!("../configs/default.toml"),
             include_bytes!("../configs/paper.toml"),
             include_bytes!("../configs/quick.toml"),
+            include_bytes!("../configs/steer.toml"),
             default_text.as_bytes(),
         ];
         crate::fuzz::survive("config", 2, &seeds, &[], |bytes| {
@@ -781,9 +782,14 @@ mod tests {
         for (name, text) in [
             ("paper.toml", include_str!("../configs/paper.toml")),
             ("quick.toml", include_str!("../configs/quick.toml")),
+            ("steer.toml", include_str!("../configs/steer.toml")),
         ] {
             RunConfig::from_toml(text, name).unwrap();
         }
+        let steer =
+            RunConfig::from_toml(include_str!("../configs/steer.toml"), "steer.toml").unwrap();
+        assert!(steer.steer.enabled);
+        assert_eq!(steer.env.max_root_distance, 2.0);
         let paper =
             RunConfig::from_toml(include_str!("../configs/paper.toml"), "paper.toml").unwrap();
         assert_eq!(paper.train.actor_hidden, vec![1024, 1024]);
