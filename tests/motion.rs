@@ -160,23 +160,14 @@ fn every_cached_clip_plays_and_trains() {
         }
         // Only the clips that turn over lean past the 120° that gives them a larger budget
         // (stride's `TURNING_OVER_TILT`); the rest stay under a hundred degrees.
-        let tilt: f64 = text(&info.stdout)
-            .lines()
-            .find_map(|l| l.strip_prefix("tilt      the root leans up to "))
-            .and_then(|l| l.split('°').next())
-            .and_then(|d| d.parse().ok())
-            .unwrap_or_else(|| panic!("{name}: no tilt line in {}", text(&info.stdout)));
+        let stdout = text(&info.stdout);
+        let tilt = degrees_after(&stdout, "tilt      the root leans up to ");
         let turns_over = ["backflip", "cartwheel", "getup_faceup", "roll"].contains(&name.as_str());
         assert_eq!(tilt > 120.0, turns_over, "{name}: {tilt}°");
         assert!(turns_over || tilt < 100.0, "{name}: {tilt}°");
         // Only the clips that spin or flip through a full circle turn past the 270° that gives
         // them the larger budget too (`TURNING_ROUND_TURN`); the rest under 160°.
-        let turn: f64 = text(&info.stdout)
-            .lines()
-            .find_map(|l| l.strip_prefix("turn      the root turns through up to "))
-            .and_then(|l| l.split('°').next())
-            .and_then(|d| d.parse().ok())
-            .unwrap_or_else(|| panic!("{name}: no turn line in {}", text(&info.stdout)));
+        let turn = degrees_after(&stdout, "turn      the root turns through up to ");
         let turns_round = [
             "backflip",
             "cartwheel",
@@ -219,6 +210,16 @@ fn every_cached_clip_plays_and_trains() {
 
 /// The quick configuration's path (tests run from the package root).
 const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
+
+/// The number of degrees that follows `prefix` on one of `stdout`'s lines.
+fn degrees_after(stdout: &str, prefix: &str) -> f64 {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix(prefix))
+        .and_then(|l| l.split('°').next())
+        .and_then(|d| d.parse().ok())
+        .unwrap_or_else(|| panic!("no line `{prefix}…°` in {stdout}"))
+}
 
 #[test]
 fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
