@@ -144,6 +144,9 @@ pub struct SteerSection {
     /// Each new command restarts the reference's path at the character's root, so that the
     /// stray limit (`env.max_root_distance`) counts from the last command.
     pub recenter: bool,
+    /// The reference leans into its turns as a runner does (atan(v·ω/g) toward the inside),
+    /// its rate of turn coming on gradually; the discriminator's turning samples lean alike.
+    pub bank: bool,
 }
 
 impl Default for SteerSection {
@@ -157,6 +160,7 @@ impl Default for SteerSection {
             style_turning: steer.style_turning,
             heading_reward_weight: steer.heading_reward_weight,
             recenter: steer.recenter,
+            bank: steer.bank,
         }
     }
 }
@@ -177,6 +181,7 @@ impl SteerSection {
             style_turning: self.style_turning,
             heading_reward_weight: self.heading_reward_weight,
             recenter: self.recenter,
+            bank: self.bank,
         })
     }
 

@@ -52,7 +52,10 @@ impl HumanoidTask {
             ReferenceSampler::with_motions(humanoid, motions, frame_dt).map_err(EnvError::other)?;
         // A steered reference turns: so do the discriminator's samples of the clip.
         let turning = config.env.steer.filter(|s| s.style_turning);
-        reference.set_turning(turning.map(|s| s.turn_rate));
+        reference.set_turning(
+            turning.map(|s| s.turn_rate),
+            turning.is_some_and(|s| s.bank),
+        );
         Ok(Self { envs, reference })
     }
 

@@ -114,6 +114,80 @@ fn the_reference_turns_to_the_command_at_the_turn_rate_and_keeps_the_clips_speed
 }
 
 #[test]
+fn a_banked_reference_leans_into_its_turn_and_comes_upright_at_the_command() {
+    let Some(clip) = jog() else { return };
+    let h = humanoid();
+    let banked = SteerConfig {
+        bank: true,
+        ..external()
+    };
+    let mut steered = env_of(&h, &clip, Some(banked), 0);
+    let mut plain = env_of(&h, &clip, None, 0);
+    steered.set_command(90f64.to_radians()).unwrap();
+    let zeros = [0.0f32; ACTION_DIM];
+    let dt = 1.0 / 30.0;
+    let speed = clip.speed();
+    let most_change = sim::env::BANK_LEAN_RATE * 9.81 / speed * dt;
+    let (mut last_rate, mut deepest) = (0.0, 0.0f64);
+    for step in 1..=90u32 {
+        steered.step(&zeros).unwrap();
+        plain.step(&zeros).unwrap();
+        let steering = steered.steering().expect("steered");
+        let (turn, rate) = (steering.turn(), steering.turn_velocity());
+        // The rate of turn comes on and goes off gradually (the step that lands on the
+        // command slowing by up to a quarter more), never past the turn rate.
+        assert!(
+            (rate - last_rate).abs() <= 1.25 * most_change,
+            "step {step}: the rate of turn jumped from {last_rate} to {rate} rad/s"
+        );
+        assert!(
+            rate >= 0.0 && rate <= 90f64.to_radians() + 1e-9,
+            "step {step}: {rate}"
+        );
+        last_rate = rate;
+        // The reference is the upright turned clip leant by atan(v·ω/g) about the floor below
+        // its root, toward the inside of the turn (left).
+        let lean = sim::env::bank_angle(speed, rate);
+        deepest = deepest.max(lean);
+        let (q, p) = (
+            steered.reference_data().qpos(),
+            plain.reference_data().qpos(),
+        );
+        let direction = steering.reference_direction();
+        let tilt = Quat::from_axis_angle([direction.cos(), direction.sin(), 0.0], -lean);
+        let upright = Quat::from_axis_angle([0.0, 0.0, 1.0], turn)
+            * Quat::new(p[3], p[4], p[5], p[6]).normalized();
+        let root = Quat::new(q[3], q[4], q[5], q[6]);
+        assert!(
+            root.angle_to(tilt * upright) < 1e-9,
+            "step {step}: the root is {} rad from the leant turned clip's",
+            root.angle_to(tilt * upright)
+        );
+        assert!(
+            (q[2] - p[2] * lean.cos()).abs() < 1e-9,
+            "step {step}: height"
+        );
+        let up = root.rotate([0.0, 0.0, 1.0]);
+        let left = [-direction.sin(), direction.cos()];
+        let upright_up = upright.rotate([0.0, 0.0, 1.0]);
+        let inwards = |u: [f64; 3]| u[0] * left[0] + u[1] * left[1];
+        assert!(
+            inwards(up) - inwards(upright_up) >= -1e-12,
+            "step {step}: leans outwards"
+        );
+        assert_eq!(q[7..], p[7..], "step {step}: the joints are the clip's");
+    }
+    // At jog's speed and 90°/s the lean reaches atan(2.8·π/2 / 9.81), about 24°; by 3 s the
+    // reference has reached the command and stands upright again.
+    let full = sim::env::bank_angle(speed, 90f64.to_radians());
+    assert!((deepest - full).abs() < 1e-9, "{deepest} against {full}");
+    assert!(full.to_degrees() > 20.0 && full.to_degrees() < 28.0);
+    let steering = steered.steering().expect("steered");
+    assert_eq!(steering.turn(), 90f64.to_radians());
+    assert_eq!(steering.turn_velocity(), 0.0);
+}
+
+#[test]
 fn the_command_is_in_the_observation_after_the_imitations_numbers() {
     let Some(clip) = jog() else { return };
     let h = humanoid();
@@ -271,7 +345,7 @@ const YAW_RATE_INDEX: usize = 1 + 6 + 3 + 2;
 #[test]
 fn the_discriminators_turning_samples_differ_from_the_clips_by_the_yaw_rate_alone() {
     let Some(clip) = jog() else { return };
-    let mut sampler = ReferenceSampler::new(humanoid(), clip, 1.0 / 30.0).unwrap();
+    let mut sampler = ReferenceSampler::new(humanoid(), clip.clone(), 1.0 / 30.0).unwrap();
     let (mut plain, mut turning) = (vec![0f32; AMP_OBS_DIM], vec![0f32; AMP_OBS_DIM]);
     for (time, yaw_rate) in [(0.1, 1.2), (0.37, -0.8), (0.55, PI / 2.0)] {
         sampler.write_sample(time, &mut plain);
@@ -301,8 +375,34 @@ fn the_discriminators_turning_samples_differ_from_the_clips_by_the_yaw_rate_alon
         let mean = rates.iter().sum::<f64>() / rates.len() as f64;
         (rates.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / rates.len() as f64).sqrt()
     };
+    // Banked, a turning sample leans too: its root lower by the lean's cosine, its joints
+    // and the unturned samples unchanged.
+    let mut banked = ReferenceSampler::new(humanoid(), clip.clone(), 1.0 / 30.0).unwrap();
+    banked.set_turning(Some(3.0), true);
+    let mut leant = vec![0f32; AMP_OBS_DIM];
+    for (time, yaw_rate) in [(0.1, 1.2), (0.37, -0.8)] {
+        sampler.write_turning_sample(time, yaw_rate, &mut turning);
+        banked.write_turning_sample(time, yaw_rate, &mut leant);
+        let lean = sim::env::bank_angle(clip.speed(), yaw_rate);
+        for frame in [0, AMP_FRAME_DIM] {
+            let expected = f64::from(turning[frame]) * lean.cos();
+            assert!(
+                (f64::from(leant[frame]) - expected).abs() < 1e-5,
+                "t {time}: height"
+            );
+            let joints = frame + YAW_RATE_INDEX + 1..frame + AMP_FRAME_DIM - 12;
+            assert_eq!(leant[joints.clone()], turning[joints], "t {time}: joints");
+        }
+        assert!(leant != turning, "t {time}: the sample did not lean");
+        banked.write_turning_sample(time, 0.0, &mut leant);
+        sampler.write_sample(time, &mut plain);
+        assert_eq!(
+            leant, plain,
+            "t {time}: a sample that does not turn does not lean"
+        );
+    }
     let clip_spread = spread(&mut sampler);
-    sampler.set_turning(Some(3.0));
+    sampler.set_turning(Some(3.0), false);
     let turning_spread = spread(&mut sampler);
     let expected = clip_spread.hypot(3.0 / 3f64.sqrt());
     assert!(

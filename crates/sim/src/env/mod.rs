@@ -70,7 +70,9 @@ pub use features::{
 pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
-pub use steer::{Commands, STEER_OBS_DIM, SteerConfig, Steering, clip_direction};
+pub use steer::{
+    BANK_LEAN_RATE, Commands, STEER_OBS_DIM, SteerConfig, Steering, bank_angle, clip_direction,
+};
 pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 
 use features::Snapshot;
@@ -864,7 +866,8 @@ impl Env {
         self.policy_steps += 1;
         let dt = self.policy_dt();
         if let Some(steering) = &mut self.steering {
-            steering.advance(self.policy_steps, &mut self.rng, dt);
+            let clip_speed = self.motions.clip(self.clip_index).speed();
+            steering.advance(self.policy_steps, &mut self.rng, dt, clip_speed);
         }
 
         if broken {
@@ -968,7 +971,8 @@ impl Env {
         );
         if let Some(steering) = &mut self.steering {
             let q = self.sim.qpos();
-            steering.apply(&mut self.reference, [q[0], q[1]]);
+            let clip_speed = self.motions.clip(self.clip_index).speed();
+            steering.apply(&mut self.reference, [q[0], q[1]], clip_speed);
         }
         features::update_kinematics(&mut self.reference);
         self.ref_snapshot = Snapshot::read(&self.humanoid, &self.reference);

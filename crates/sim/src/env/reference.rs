@@ -32,6 +32,8 @@ pub struct ReferenceSampler {
     scratch: ClipScratch,
     /// With steering's style turning: samples turn at a yaw rate drawn within ± this (rad/s).
     turning: Option<f64>,
+    /// Turning samples lean into their turns ([`super::SteerConfig::bank`]).
+    bank: bool,
 }
 
 impl std::fmt::Debug for ReferenceSampler {
@@ -75,6 +77,7 @@ impl ReferenceSampler {
             motions,
             frame_dt,
             turning: None,
+            bank: false,
         })
     }
 
@@ -112,9 +115,12 @@ impl ReferenceSampler {
 
     /// Makes every sample turn: its root's yaw rate gains a rate drawn uniformly within
     /// ±`max_yaw_rate` (rad/s), the same for both of its frames, as a steered reference's path
-    /// turns ([`super::SteerConfig::style_turning`]); `None`: the clip as it is.
-    pub fn set_turning(&mut self, max_yaw_rate: Option<f64>) {
+    /// turns ([`super::SteerConfig::style_turning`]); `None`: the clip as it is. With `bank`
+    /// each sample also leans into its turn as a banked reference does
+    /// ([`super::steer::lean_into_turn`], along the clip's own direction of travel).
+    pub fn set_turning(&mut self, max_yaw_rate: Option<f64>, bank: bool) {
         self.turning = max_yaw_rate.filter(|r| *r > 0.0);
+        self.bank = bank;
     }
 
     /// Writes the AMP frame of the clip at `time` into `out` ([`AMP_FRAME_DIM`]).
@@ -132,6 +138,11 @@ impl ReferenceSampler {
             &mut self.data,
         );
         if yaw_rate != 0.0 {
+            if self.bank {
+                let clip = self.motions.clip(self.clip_index);
+                let direction = super::steer::clip_direction(clip);
+                super::steer::lean_into_turn(&mut self.data, direction, clip.speed(), yaw_rate);
+            }
             super::steer::add_yaw_rate(&mut self.data, yaw_rate);
         }
         features::update_kinematics(&mut self.data);

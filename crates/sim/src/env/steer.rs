@@ -15,7 +15,9 @@
 //! commanded direction of travel in the root's heading frame (cos, sin). Optionally a share of
 //! the task reward goes to travelling the commanded way at the clip's speed
 //! ([`Steering::heading_reward`], AMP's target-heading reward), and the discriminator's
-//! samples of the clip turn as the reference does ([`SteerConfig::style_turning`]).
+//! samples of the clip turn as the reference does ([`SteerConfig::style_turning`]). With
+//! [`SteerConfig::bank`] the reference leans into its turns as a runner does
+//! ([`lean_into_turn`]), its rate of turn coming on and off smoothly.
 
 use std::f64::consts::PI;
 
@@ -67,6 +69,51 @@ pub struct SteerConfig {
     /// then counts from the last command, and a character that turned late is not held to
     /// the lag it built up before.
     pub recenter: bool,
+    /// Whether the reference leans into its turns: its whole pose tilted toward the inside
+    /// by [`bank_angle`] (atan(v·ω/g) of the clip's speed and the path's rate of turn) about
+    /// the floor below its root, its rate of turn changing gradually enough
+    /// ([`BANK_LEAN_RATE`]) that the lean does too. Upright, a reference turning at 90°/s at
+    /// a jog's 2.8 m/s asks for 0.45 g of sideways grip and none of the 24° lean that holds
+    /// it. The discriminator's turning samples ([`SteerConfig::style_turning`]) lean alike.
+    pub bank: bool,
+}
+
+/// Standard gravity (m/s²), which a banked turn's lean balances.
+const GRAVITY: f64 = 9.81;
+
+/// The fastest a banked reference's lean changes (rad/s, about 57°/s): its rate of turn
+/// changes by at most this × g / v per second (v the clip's speed), reaching jog's 90°/s in
+/// 0.45 s.
+pub const BANK_LEAN_RATE: f64 = 1.0;
+
+/// The lean (rad, positive to the left) that balances a turn at `yaw_rate` (rad/s, positive
+/// to the left) at `speed` (m/s): atan(v·ω/g), where gravity and the sideways grip's
+/// reaction sum to a force through the body's lean.
+pub fn bank_angle(speed: f64, yaw_rate: f64) -> f64 {
+    (speed * yaw_rate / GRAVITY).atan()
+}
+
+/// Leans the state in `data` into a turn at `yaw_rate` (rad/s) along `direction` (yaw of
+/// travel, rad) at `speed` (m/s): the whole pose rotated by [`bank_angle`] about the line
+/// along `direction` on the floor below the root, the root's world velocity with it (its
+/// angular velocity, in its own frame, and the joints' are unchanged).
+pub fn lean_into_turn(data: &mut Data, direction: f64, speed: f64, yaw_rate: f64) {
+    let lean = bank_angle(speed, yaw_rate);
+    if lean == 0.0 {
+        return;
+    }
+    // A positive rotation about the direction of travel tips the top to the right.
+    let tilt = Quat::from_axis_angle([direction.cos(), direction.sin(), 0.0], -lean);
+    let qpos = data.qpos_mut();
+    let above_floor = tilt.rotate([0.0, 0.0, qpos[2]]);
+    qpos[0] += above_floor[0];
+    qpos[1] += above_floor[1];
+    qpos[2] = above_floor[2];
+    let root = Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]);
+    qpos[3..7].copy_from_slice(&(tilt * root).normalized().to_array());
+    let qvel = data.qvel_mut();
+    let v = tilt.rotate([qvel[0], qvel[1], qvel[2]]);
+    qvel[..3].copy_from_slice(&v);
 }
 
 /// The scale of [`Steering::heading_reward`]'s speed shortfall (AMP's, per (m/s)²).
@@ -82,6 +129,7 @@ impl Default for SteerConfig {
             style_turning: true,
             heading_reward_weight: 0.0,
             recenter: false,
+            bank: false,
         }
     }
 }
@@ -245,6 +293,11 @@ impl Steering {
         self.turn
     }
 
+    /// How fast the reference path turned over the last step (rad/s, positive to the left).
+    pub fn turn_velocity(&self) -> f64 {
+        self.turn_velocity
+    }
+
     /// The commanded direction of travel in the world (yaw, rad).
     pub fn commanded_direction(&self) -> f64 {
         wrap_angle(self.clip_direction + self.command)
@@ -256,12 +309,33 @@ impl Steering {
     }
 
     /// After policy step `step` (counted from the reset) of `dt` seconds: a due command is
-    /// drawn, and the reference turns toward the command by at most the turn rate.
-    pub fn advance(&mut self, step: u64, rng: &mut EnvRng, dt: f64) {
+    /// drawn, and the reference turns toward the command by at most the turn rate (banked,
+    /// [`SteerConfig::bank`], of a clip moving at `clip_speed` m/s: its rate of turn also
+    /// changing by at most [`BANK_LEAN_RATE`] × g / `clip_speed` per second).
+    pub fn advance(&mut self, step: u64, rng: &mut EnvRng, dt: f64, clip_speed: f64) {
         self.draw_if_due(step, rng, dt);
         let remaining = wrap_angle(self.command - self.turn);
         let limit = self.config.turn_rate * dt;
-        let change = remaining.clamp(-limit, limit);
+        let change = if self.config.bank && clip_speed > 0.0 {
+            let acceleration = BANK_LEAN_RATE * GRAVITY / clip_speed;
+            // The fastest rate from which the turn, slowing by `step_change` a step, still
+            // stops at the command: w·dt·(w/step_change + 1)/2 = remaining.
+            let step_change = acceleration * dt;
+            let stoppable =
+                step_change * ((0.25 + 2.0 * remaining.abs() / (step_change * dt)).sqrt() - 0.5);
+            let wanted = remaining.signum() * stoppable.min(self.config.turn_rate);
+            let rate =
+                self.turn_velocity + (wanted - self.turn_velocity).clamp(-step_change, step_change);
+            // Never past the command: the step that would reach it lands on it.
+            let change = rate * dt;
+            if (remaining - change) * remaining <= 0.0 {
+                remaining
+            } else {
+                change
+            }
+        } else {
+            remaining.clamp(-limit, limit)
+        };
         if change != 0.0 {
             // Keep the path continuous: the rotated pivot stays where it was.
             let before = rotate_xy(self.pivot, self.turn);
@@ -279,8 +353,9 @@ impl Steering {
     /// path: the root's position, rotation and world velocity rotated by `turn` about z, the
     /// root's yaw rate raised by the turn's; after a new command with
     /// [`SteerConfig::recenter`], the path is shifted to put the root at `character_root`
-    /// (x, y). The kinematics are left to the caller.
-    pub fn apply(&mut self, data: &mut Data, character_root: [f64; 2]) {
+    /// (x, y); banked ([`SteerConfig::bank`]), the pose leans into the turn for a clip moving
+    /// at `clip_speed` (m/s). The kinematics are left to the caller.
+    pub fn apply(&mut self, data: &mut Data, character_root: [f64; 2], clip_speed: f64) {
         let qpos = data.qpos_mut();
         self.pivot = [qpos[0], qpos[1]];
         let [x, y] = rotate_xy(self.pivot, self.turn);
@@ -297,6 +372,10 @@ impl Steering {
         let [vx, vy] = rotate_xy([qvel[0], qvel[1]], self.turn);
         qvel[0] = vx;
         qvel[1] = vy;
+        if self.config.bank {
+            let direction = self.reference_direction();
+            lean_into_turn(data, direction, clip_speed, self.turn_velocity);
+        }
         add_yaw_rate(data, self.turn_velocity);
     }
 
@@ -433,17 +512,17 @@ mod tests {
         steering.set_command(90f64.to_radians());
         // 90°/s: after half a second, 45°; after a second, 90° and no further.
         for step in 1..=15 {
-            steering.advance(step, &mut rng, dt);
+            steering.advance(step, &mut rng, dt, 2.8);
         }
         assert!((steering.turn().to_degrees() - 45.0).abs() < 1e-9);
         for step in 16..=45 {
-            steering.advance(step, &mut rng, dt);
+            steering.advance(step, &mut rng, dt, 2.8);
         }
         assert!((steering.turn().to_degrees() - 90.0).abs() < 1e-9);
         // The short way round: from 90° to −150° is 120° further on, through 180°.
         steering.set_command((-150f64).to_radians());
         for step in 46..=60 {
-            steering.advance(step, &mut rng, dt);
+            steering.advance(step, &mut rng, dt, 2.8);
         }
         assert!((steering.turn().to_degrees() - 135.0).abs() < 1e-9);
     }
@@ -463,7 +542,7 @@ mod tests {
         let mut last = steering.command();
         assert!(last.abs() <= config.max_turn + 1e-12);
         for step in 1..=300 {
-            steering.advance(step, &mut rng, dt);
+            steering.advance(step, &mut rng, dt, 2.8);
             if steering.command() != last {
                 assert_eq!(
                     step % 60,
