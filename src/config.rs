@@ -516,7 +516,7 @@ impl RunConfig {
     /// that do not state `env.max_root_distance` (older versions left it out when unset)
     /// never ended an episode for straying, and runs before `env.fall_contact` ended one
     /// whenever a body other than the feet touched the ground; steered runs before `steer.style_turning` showed
-    /// the discriminator the clip's own straight samples.
+    /// the discriminator the clip's own straight samples, and before `steer.bank` turned upright.
     pub fn from_run_file(path: &Path) -> anyhow::Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| bad_input(format!("cannot read config {}: {e}", path.display())))?;
@@ -543,6 +543,7 @@ impl RunConfig {
             steer
                 .entry("style_turning")
                 .or_insert(toml::Value::Boolean(false));
+            steer.entry("bank").or_insert(toml::Value::Boolean(false));
         }
         RunConfig::from_toml(&toml::to_string(&table)?, source)
     }
@@ -779,6 +780,14 @@ mod tests {
         assert!(!RunConfig::from_run_file(&path).unwrap().steer.style_turning);
         std::fs::write(&path, steered.to_toml()).unwrap();
         assert!(RunConfig::from_run_file(&path).unwrap().steer.style_turning);
+        // And one from before banking turned upright; today's lean into their turns.
+        let mut legacy = steered.to_table();
+        legacy["steer"].as_table_mut().unwrap().remove("bank");
+        std::fs::write(&path, toml::to_string(&legacy).unwrap()).unwrap();
+        assert!(!RunConfig::from_run_file(&path).unwrap().steer.bank);
+        assert!(RunConfig::default().steer.bank);
+        std::fs::write(&path, steered.to_toml()).unwrap();
+        assert!(RunConfig::from_run_file(&path).unwrap().steer.bank);
         let _ = std::fs::remove_dir_all(dir);
     }
 

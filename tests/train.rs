@@ -250,7 +250,10 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     };
     ok(&out);
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
-    assert!(config.contains("[steer]\nenabled = true"), "{config}");
+    assert!(
+        config.contains("[steer]\nbank = true\nenabled = true"),
+        "{config}"
+    );
     // Random commands from the seed: a row per command of each episode, the heading figures.
     let out = stride(&[
         "eval",
@@ -362,7 +365,7 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
         let dir = grid.join(cell);
         let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
         assert!(
-            config.contains("[steer]\nenabled = true"),
+            config.contains("[steer]\nbank = true\nenabled = true"),
             "{cell}: {config}"
         );
         for file in ["eval.json", "eval-random.json", "eval-steer.json"] {

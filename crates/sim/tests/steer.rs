@@ -52,7 +52,12 @@ fn reference_root(env: &Env) -> ([f64; 2], f64) {
 fn the_reference_turns_to_the_command_at_the_turn_rate_and_keeps_the_clips_speed() {
     let Some(clip) = jog() else { return };
     let h = humanoid();
-    let mut steered = env_of(&h, &clip, Some(external()), 0);
+    // Upright, the rate of turn starts and stops at once (banked: the next test).
+    let upright = SteerConfig {
+        bank: false,
+        ..external()
+    };
+    let mut steered = env_of(&h, &clip, Some(upright), 0);
     let mut plain = env_of(&h, &clip, None, 0);
     assert_eq!(steered.obs_dim(), OBS_DIM + STEER_OBS_DIM);
     assert_eq!(plain.obs_dim(), OBS_DIM);
@@ -117,11 +122,8 @@ fn the_reference_turns_to_the_command_at_the_turn_rate_and_keeps_the_clips_speed
 fn a_banked_reference_leans_into_its_turn_and_comes_upright_at_the_command() {
     let Some(clip) = jog() else { return };
     let h = humanoid();
-    let banked = SteerConfig {
-        bank: true,
-        ..external()
-    };
-    let mut steered = env_of(&h, &clip, Some(banked), 0);
+    assert!(external().bank, "steering banks by default");
+    let mut steered = env_of(&h, &clip, Some(external()), 0);
     let mut plain = env_of(&h, &clip, None, 0);
     steered.set_command(90f64.to_radians()).unwrap();
     let zeros = [0.0f32; ACTION_DIM];

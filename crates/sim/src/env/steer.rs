@@ -129,7 +129,7 @@ impl Default for SteerConfig {
             style_turning: true,
             heading_reward_weight: 0.0,
             recenter: false,
-            bank: false,
+            bank: true,
         }
     }
 }
@@ -501,8 +501,10 @@ mod tests {
 
     #[test]
     fn the_turn_reaches_the_command_at_the_turn_rate() {
+        // Upright, the rate of turn starts and stops at once.
         let config = SteerConfig {
             commands: Commands::External,
+            bank: false,
             ..SteerConfig::default()
         };
         let mut steering = Steering::new(config);
