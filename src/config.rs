@@ -423,6 +423,12 @@ impl RootExcursion {
             })
     }
 
+    /// Whether the root turns over (leans past [`TURNING_OVER_TILT`]) or round (turns past
+    /// [`TURNING_ROUND_TURN`]).
+    pub fn is_acrobatic(self) -> bool {
+        self.tilt > TURNING_OVER_TILT || self.turn > TURNING_ROUND_TURN
+    }
+
     /// What makes the motion acrobatic, in words, or `None` if it is not: `turns its root over
     /// (171° from upright)`, `turns its root round (360°)`.
     pub fn acrobatics(self) -> Option<String> {
@@ -450,7 +456,7 @@ pub fn default_budget(motion: &str, root: RootExcursion) -> amp::Budget {
     let samples = match motion {
         "walk" => WALK_SAMPLES,
         "jog" => JOG_SAMPLES,
-        _ if root.acrobatics().is_some() => ACROBATICS_SAMPLES,
+        _ if root.is_acrobatic() => ACROBATICS_SAMPLES,
         _ => DEFAULT_SAMPLES,
     };
     amp::Budget::Samples(samples)

@@ -317,22 +317,7 @@ impl Steering {
         let remaining = wrap_angle(self.command - self.turn);
         let limit = self.config.turn_rate * dt;
         let change = if self.config.bank && clip_speed > 0.0 {
-            let acceleration = BANK_LEAN_RATE * GRAVITY / clip_speed;
-            // The fastest rate from which the turn, slowing by `step_change` a step, still
-            // stops at the command: w·dt·(w/step_change + 1)/2 = remaining.
-            let step_change = acceleration * dt;
-            let stoppable =
-                step_change * ((0.25 + 2.0 * remaining.abs() / (step_change * dt)).sqrt() - 0.5);
-            let wanted = remaining.signum() * stoppable.min(self.config.turn_rate);
-            let rate =
-                self.turn_velocity + (wanted - self.turn_velocity).clamp(-step_change, step_change);
-            // Never past the command: the step that would reach it lands on it.
-            let change = rate * dt;
-            if (remaining - change) * remaining <= 0.0 {
-                remaining
-            } else {
-                change
-            }
+            self.banked_change(remaining, dt, clip_speed)
         } else {
             remaining.clamp(-limit, limit)
         };
@@ -347,6 +332,27 @@ impl Steering {
             ];
         }
         self.turn_velocity = change / dt;
+    }
+
+    /// A banked turn's step (rad) toward a command `remaining` radians away: the rate of turn
+    /// changes by at most [`BANK_LEAN_RATE`] × g / `clip_speed` per second, up to the turn rate,
+    /// slowing in time to stop at the command and never passing it.
+    fn banked_change(&self, remaining: f64, dt: f64, clip_speed: f64) -> f64 {
+        let step_change = BANK_LEAN_RATE * GRAVITY / clip_speed * dt;
+        // The fastest rate from which the turn, slowing by `step_change` a step, still stops at
+        // the command: w·dt·(w/step_change + 1)/2 = remaining.
+        let stoppable =
+            step_change * ((0.25 + 2.0 * remaining.abs() / (step_change * dt)).sqrt() - 0.5);
+        let wanted = remaining.signum() * stoppable.min(self.config.turn_rate);
+        let rate =
+            self.turn_velocity + (wanted - self.turn_velocity).clamp(-step_change, step_change);
+        let change = rate * dt;
+        // The step that would reach the command lands on it.
+        if (remaining - change) * remaining <= 0.0 {
+            remaining
+        } else {
+            change
+        }
     }
 
     /// Turns the reference state in `data` (the clip's state, just written) onto the steered
