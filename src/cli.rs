@@ -191,7 +191,10 @@ pub struct TrainArgs {
     /// Start from the networks and normalisers of another run (a run directory or checkpoint)
     /// of the same network sizes, e.g. an imitation run for a steered one (the command's
     /// inputs start with zero weights); optimisers, replay buffer and balancer start fresh.
-    #[arg(long, value_name = "RUN")]
+    /// An exported policy (`FILE.onnx` with its contract, or `pretrained`: the one shipped
+    /// for --motion) gives the policy and its normaliser (and the value function if it was
+    /// exported with it); the rest starts fresh.
+    #[arg(long, value_name = "RUN|FILE.onnx|pretrained")]
     pub init: Option<PathBuf>,
 
     /// Set a configuration key (repeatable), as in a config file: `balancer.beta=0.85`,

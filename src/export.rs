@@ -395,6 +395,10 @@ pub struct ExportedPolicy {
     pub contract: Contract,
     policy: Plan,
     disc: Option<Plan>,
+    /// The policy graph's bytes, for [`ExportedPolicy::networks`].
+    policy_bytes: Vec<u8>,
+    /// Where it was read from, for messages.
+    path: PathBuf,
 }
 
 impl ExportedPolicy {
@@ -444,7 +448,7 @@ impl ExportedPolicy {
     ) -> anyhow::Result<ExportedPolicy> {
         let humanoid = sim::Humanoid::new().map_err(|e| anyhow::anyhow!("{e}"))?;
         check_layout(&contract, &humanoid, contract_path)?;
-        let policy = load_graph(path, policy, &contract.policy)?;
+        let plan = load_graph(path, policy, &contract.policy)?;
         let disc = match (&contract.discriminator, disc) {
             (Some(file), Some(bytes)) => {
                 Some(load_graph(&path.with_file_name(&file.file), bytes, file)?)
@@ -453,9 +457,36 @@ impl ExportedPolicy {
         };
         Ok(ExportedPolicy {
             contract,
-            policy,
+            policy: plan,
             disc,
+            policy_bytes: policy.to_vec(),
+            path: path.to_path_buf(),
         })
+    }
+
+    /// The policy's network and, when the export has one (`--with-value`), the value
+    /// function's, read back from the graph's weights: what `train --init` starts from.
+    pub fn networks(&self) -> anyhow::Result<(ExportedNetwork, Option<ExportedNetwork>)> {
+        let model = pb::ModelProto::decode(&self.policy_bytes[..])
+            .map_err(|e| bad_input(format!("{}: not an ONNX model: {e}", self.path.display())))?;
+        let graph = model.graph.unwrap_or_default();
+        let outputs = &self.contract.policy.outputs;
+        let read = |output: &str| {
+            read_network(&graph, output).map_err(|why| {
+                bad_input(format!(
+                    "{}: the `{output}` network's weights cannot be read back ({why}); only \
+                     graphs `stride export` wrote can be trained further",
+                    self.path.display()
+                ))
+            })
+        };
+        let policy = read("action")?;
+        let value = outputs
+            .iter()
+            .any(|o| o == "value")
+            .then(|| read("value"))
+            .transpose()?;
+        Ok((policy, value))
     }
 
     /// The mean actions for raw observations (`[rows, obs_dim]`).
@@ -558,6 +589,75 @@ fn load_graph(path: &Path, bytes: &[u8], file: &OnnxFile) -> anyhow::Result<Plan
     Ok(plan)
 }
 
+/// The network `add_network` wrote for `output`, from the graph's initializers.
+fn read_network(graph: &pb::GraphProto, output: &str) -> Result<ExportedNetwork, String> {
+    let tensor = |name: String| -> Result<(Vec<i64>, Vec<f32>), String> {
+        let t = graph
+            .initializer
+            .iter()
+            .find(|t| t.name == name)
+            .ok_or_else(|| format!("no initializer `{name}`"))?;
+        if t.data_type != pb::tensor_proto::DataType::Float as i32 {
+            return Err(format!("`{name}` is not float"));
+        }
+        let values: Vec<f32> = if t.raw_data.is_empty() {
+            t.float_data.clone()
+        } else if t.raw_data.len() % 4 == 0 {
+            t.raw_data
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()
+        } else {
+            return Err(format!("`{name}` holds {} bytes", t.raw_data.len()));
+        };
+        let expected: i64 = t.dims.iter().product();
+        if t.dims.iter().any(|&d| d < 0) || expected != values.len() as i64 {
+            return Err(format!(
+                "`{name}` is {:?} but holds {} numbers",
+                t.dims,
+                values.len()
+            ));
+        }
+        Ok((t.dims.clone(), values))
+    };
+    let p = output;
+    let (_, shift) = tensor(format!("{p}/shift"))?;
+    let (_, scale) = tensor(format!("{p}/scale"))?;
+    let (_, clip) = tensor(format!("{p}/clip_max"))?;
+    let clip = *clip.first().ok_or("an empty clip")?;
+    let mut layers = Vec::new();
+    while graph
+        .initializer
+        .iter()
+        .any(|t| t.name == format!("{p}/layer{}/weight", layers.len()))
+    {
+        let k = layers.len();
+        let (dims, weight) = tensor(format!("{p}/layer{k}/weight"))?;
+        let (_, bias) = tensor(format!("{p}/layer{k}/bias"))?;
+        let [d_in, d_out] = dims[..] else {
+            return Err(format!("`{p}/layer{k}/weight` is not a matrix"));
+        };
+        if bias.len() as i64 != d_out {
+            return Err(format!("`{p}/layer{k}/bias` does not fit its weight"));
+        }
+        layers.push(amp::nets::DenseLayer {
+            weight,
+            bias,
+            d_in: d_in as usize,
+            d_out: d_out as usize,
+        });
+    }
+    if layers.is_empty() {
+        return Err(format!("no `{p}/layer0/weight`"));
+    }
+    Ok(ExportedNetwork {
+        shift,
+        scale,
+        clip,
+        layers,
+    })
+}
+
 fn run_plan(plan: &Plan, input: &[f32], rows: usize) -> amp::PolicyResult {
     let inference = |e: TractError| amp::TrainError::Inference(e.to_string());
     let width = input.len() / rows.max(1);
@@ -650,6 +750,82 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The networks read back from an export's graph are the ones written, and a trainer
+    /// started from them (`train --init FILE.onnx`) acts and values as the exported run does —
+    /// also a steered one, whose command inputs start with zero weights.
+    #[test]
+    fn an_exported_policy_reads_back_into_a_trainer() {
+        let mut config = RunConfig::from_toml(
+            &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml"))
+                .unwrap(),
+            "quick.toml",
+        )
+        .unwrap();
+        config.run.motion = "jog".into();
+        config.run.threads = 1;
+        let motion = crate::motion::resolve_motions("jog").unwrap();
+        let setup = Setup::new(
+            config.clone(),
+            motion.name.clone(),
+            motion.set.clone(),
+            true,
+        )
+        .unwrap();
+        let mut trainer = setup.new_trainer().unwrap();
+        for _ in 0..2 {
+            trainer.iteration().unwrap();
+        }
+        let (policy, value) = (trainer.exported_policy(), trainer.exported_value());
+        let graph = policy_graph(&policy, Some(&value)).graph.unwrap();
+        assert_eq!(read_network(&graph, "action").unwrap(), policy);
+        assert_eq!(read_network(&graph, "value").unwrap(), value);
+        let missing = read_network(&graph, "logit").unwrap_err();
+        assert!(
+            missing.contains("no initializer `logit/shift`"),
+            "{missing}"
+        );
+
+        let mut env = setup.task_of(true, 32).unwrap();
+        let obs_dim = amp::Dims::of(&env).obs_dim;
+        let mut obs = vec![0.0; 32 * obs_dim];
+        env.reset(&mut obs).unwrap();
+        let mut steered_config = config;
+        steered_config.steer.enabled = true;
+        for (steered, cfg) in [(false, setup.config.clone()), (true, steered_config)] {
+            let fresh = Setup::new(cfg, motion.name.clone(), motion.set.clone(), true).unwrap();
+            let mut started = fresh.new_trainer().unwrap();
+            started
+                .warm_start_exported(&policy, Some(&value), trainer.samples_done())
+                .unwrap();
+            let wide = started.exported_policy().shift.len();
+            assert_eq!(wide > obs_dim, steered);
+            // A command in the extra inputs changes nothing until training moves its weights.
+            let rows: Vec<f32> = obs
+                .chunks(obs_dim)
+                .flat_map(|row| {
+                    let mut row = row.to_vec();
+                    row.resize(wide, 0.7);
+                    row
+                })
+                .collect();
+            assert_close(
+                &started.mean_actions(&rows),
+                &trainer.mean_actions(&obs),
+                "action",
+            );
+            assert_close(&started.values(&rows), &trainer.values(&obs), "value");
+        }
+        // Another network size is refused, naming the network.
+        let mut wrong = policy.clone();
+        wrong.layers.pop();
+        let mut started = setup.new_trainer().unwrap();
+        let e = started
+            .warm_start_exported(&wrong, None, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("policy network"), "{e}");
     }
 
     /// Within 1e-5 relative to the larger of the number and the output's largest magnitude.

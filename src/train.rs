@@ -152,7 +152,7 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
     let init = args
         .init
         .as_deref()
-        .map(|path| crate::eval::load(path, None))
+        .map(|path| InitFrom::read(path, &motion.name, &config))
         .transpose()?;
     prepare_new_dir(&dir)?;
     // Held until training ends: a second writer of this folder is refused.
@@ -164,17 +164,7 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
     let setup = Setup::new(config, motion.name.clone(), motion.set, args.quiet)?;
     let mut trainer = setup.new_trainer()?;
     if let Some(init) = &init {
-        trainer.warm_start(&init.trainer).map_err(|e| {
-            bad_input(format!(
-                "--init {}: its networks do not fit this run: {e}",
-                init.checkpoint.display()
-            ))
-        })?;
-        eprintln!(
-            "stride: starting from the networks of {} (iteration {})",
-            init.checkpoint.display(),
-            init.trainer.iterations_done()
-        );
+        init.warm_start(&mut trainer)?;
     }
     write_atomically(&dir.join(CONFIG_FILE), setup.config.to_toml().as_bytes())?;
     eprintln!(
@@ -194,6 +184,104 @@ fn start(args: &TrainArgs) -> anyhow::Result<Outcome> {
         .transpose()?;
     let metrics = MetricsLog::create(&dir.join(METRICS_FILE), events)?;
     setup.train(trainer, &dir, metrics)
+}
+
+/// What `--init` starts a run from.
+enum InitFrom {
+    /// Another run's checkpoint: every network and normaliser.
+    Run(Box<crate::eval::Loaded>),
+    /// An exported policy: its network and normaliser, and the value function's if exported.
+    Exported {
+        policy: amp::ExportedNetwork,
+        value: Option<amp::ExportedNetwork>,
+        samples: u64,
+        name: String,
+    },
+}
+
+impl InitFrom {
+    /// `path`: a run directory or checkpoint, an exported `.onnx` file, or `pretrained` (the
+    /// policy shipped for `motion`). An exported policy must act as `config` does (the same
+    /// action offset and torque limit), or its actions would mean something else here.
+    fn read(path: &Path, motion: &str, config: &RunConfig) -> anyhow::Result<InitFrom> {
+        let exported = if path == Path::new(crate::pretrained::PRETRAINED) {
+            crate::pretrained::load(motion)
+                .map_err(|e| bad_input(format!("--init {}: {e:#}", path.display())))?
+                .0
+        } else if path.extension().is_some_and(|e| e == "onnx") {
+            crate::export::ExportedPolicy::load(path)?
+        } else {
+            return Ok(InitFrom::Run(Box::new(crate::eval::load(path, None)?)));
+        };
+        let contract = &exported.contract;
+        let action = &contract.action;
+        // As the configuration file spells them.
+        let word = |value: serde_json::Value| value.as_str().unwrap_or_default().to_owned();
+        for (what, theirs, ours) in [
+            (
+                "env.action_offset",
+                serde_json::json!(action.offset),
+                serde_json::json!(config.env.action_offset),
+            ),
+            (
+                "env.torque_limit",
+                serde_json::json!(action.torque_limit),
+                serde_json::json!(config.env.torque_limit),
+            ),
+        ]
+        .map(|(what, theirs, ours)| (what, word(theirs), word(ours)))
+        {
+            if theirs != ours {
+                return Err(bad_input(format!(
+                    "--init {}: the policy was trained with {what} = {theirs}, this run has \
+                     {ours}; its actions would mean something else here",
+                    path.display()
+                )));
+            }
+        }
+        let (policy, value) = exported.networks()?;
+        Ok(InitFrom::Exported {
+            policy,
+            value,
+            samples: contract.samples,
+            name: path.display().to_string(),
+        })
+    }
+
+    /// Puts the networks into `trainer` and says so.
+    fn warm_start(&self, trainer: &mut Trainer<HumanoidTask>) -> anyhow::Result<()> {
+        let (name, result, what) = match self {
+            InitFrom::Run(loaded) => (
+                loaded.checkpoint.display().to_string(),
+                trainer.warm_start(&loaded.trainer),
+                format!("iteration {}", loaded.trainer.iterations_done()),
+            ),
+            InitFrom::Exported {
+                policy,
+                value,
+                samples,
+                name,
+            } => (
+                name.clone(),
+                trainer.warm_start_exported(policy, value.as_ref(), *samples),
+                format!(
+                    "an exported policy of {samples} samples; {} start fresh",
+                    if value.is_some() {
+                        "its value function too, the discriminator and the optimisers"
+                    } else {
+                        "the value function, the discriminator and the optimisers"
+                    }
+                ),
+            ),
+        };
+        result.map_err(|e| {
+            bad_input(format!(
+                "--init {name}: its networks do not fit this run: {e}"
+            ))
+        })?;
+        eprintln!("stride: starting from the networks of {name} ({what})");
+        Ok(())
+    }
 }
 
 fn resume(dir: &Path, args: &TrainArgs) -> anyhow::Result<Outcome> {

@@ -338,6 +338,50 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
         text(&out.stderr)
     );
     assert!(!other.join("config.toml").exists());
+    // Or from the policy shipped for the motion (the default networks): after one iteration
+    // it still stands from the clip's start, as a fresh policy does not.
+    let shipped = root.join("shipped");
+    let shipped_s = shipped.to_str().unwrap();
+    let from_shipped = |more: &[&str], out: &str| {
+        let args = [
+            &[
+                "train",
+                "--motion",
+                "jog",
+                "--steer",
+                "--init",
+                "pretrained",
+            ][..],
+            more,
+            &["--iterations", "1", "--out", out][..],
+        ]
+        .concat();
+        stride(&args).unwrap()
+    };
+    let out = from_shipped(&[], shipped_s);
+    ok(&out);
+    let said = text(&out.stderr);
+    assert!(
+        said.contains("starting from the networks of pretrained (an exported policy of"),
+        "{said}"
+    );
+    assert!(
+        said.contains("check: 0 of 5 episodes from the clip's start fell"),
+        "{said}"
+    );
+    // A policy trained to other actions is refused, naming the setting.
+    let offset = root.join("offset");
+    let out = from_shipped(
+        &["--set", "env.action_offset=\"none\""],
+        offset.to_str().unwrap(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("env.action_offset"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!offset.join("config.toml").exists());
 
     // A steered grid: its cells train with --steer, each gets eval-steer.json beside the
     // imitation's evaluations, and its report has the steered section.

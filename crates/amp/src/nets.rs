@@ -185,9 +185,24 @@ impl Mlp {
     /// own (appended) start with zero weights, so the copy computes what this one does until
     /// training moves them. `None` when `d_in` is smaller or the network has no layer.
     pub fn widened(&self, d_in: usize, device: &Device) -> Option<Mlp> {
-        let mut layers = self.dense_layers();
+        Self::from_dense_layers(self.dense_layers(), d_in, device)
+    }
+
+    /// The network of `layers` (host numbers, e.g. an exported policy's), taking `d_in`
+    /// inputs, at least the first layer's: the inputs beyond (appended) start with zero
+    /// weights, as in [`Mlp::widened`]. `None` when `d_in` is smaller, there is no layer, or a
+    /// layer's numbers do not fit its sizes or the layer before.
+    pub fn from_dense_layers(
+        mut layers: Vec<DenseLayer>,
+        d_in: usize,
+        device: &Device,
+    ) -> Option<Mlp> {
+        let fits = layers
+            .iter()
+            .all(|l| l.weight.len() == l.d_in * l.d_out && l.bias.len() == l.d_out && l.d_out > 0)
+            && layers.windows(2).all(|w| w[0].d_out == w[1].d_in);
         let first = layers.first_mut()?;
-        if d_in < first.d_in {
+        if !fits || d_in < first.d_in {
             return None;
         }
         // Weights are `[in, out]`, row-major: new inputs are new rows at the end.

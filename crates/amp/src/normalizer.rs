@@ -41,6 +41,28 @@ impl Normalizer {
         })
     }
 
+    /// The normaliser whose [`shift_scale`](Self::shift_scale) is `shift` and `scale` (an
+    /// exported network's), as if it had seen `count` samples. `None` when the two differ in
+    /// length or a number is not finite or a scale not positive.
+    pub fn from_shift_scale(shift: &[f32], scale: &[f32], clip: f32, count: f64) -> Option<Self> {
+        let valid = shift.len() == scale.len()
+            && shift.iter().all(|m| m.is_finite())
+            && scale.iter().all(|s| s.is_finite() && *s > 0.0)
+            && clip.is_finite()
+            && clip > 0.0
+            && count.is_finite()
+            && count > 0.0;
+        valid.then(|| Self {
+            count,
+            mean: shift.iter().map(|&m| f64::from(m)).collect(),
+            m2: scale
+                .iter()
+                .map(|&s| (1.0 / (f64::from(s) * f64::from(s)) - EPSILON).max(0.0) * count)
+                .collect(),
+            clip,
+        })
+    }
+
     /// Number of features.
     pub fn dim(&self) -> usize {
         self.mean.len()

@@ -37,6 +37,13 @@ pub enum TrainError {
         expected: String,
         got: String,
     },
+    /// A network to start from does not fit the trainer's (its sizes or numbers).
+    #[error("the {what} is {got}, expected {expected}")]
+    Network {
+        what: &'static str,
+        expected: String,
+        got: String,
+    },
     /// The environment returned NaN or infinity (an exploded simulation should end its episode
     /// as a failure instead); training stops before the value poisons the networks.
     #[error("environment {env} returned a non-finite {what} ({value})")]
@@ -357,6 +364,94 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             .widened(ours.obs_dim)
             .expect("the sizes were checked above");
         self.learners.amp_norm = theirs.amp_norm.clone();
+        Ok(())
+    }
+
+    /// Starts from an exported policy (and value function, when the export has one) instead
+    /// of the networks drawn at [`Trainer::new`]: `policy`'s layers become the actor's mean,
+    /// its normaliser the observation normaliser, as if it had seen `samples` observations
+    /// (the export's training samples, so new ones move it as they would have moved the
+    /// original's). The observation may be longer than the export's, as in
+    /// [`warm_start`](Self::warm_start). The discriminator, the value function without
+    /// `value`, the optimisers and the rest stay fresh. Call it before the first iteration.
+    ///
+    /// # Errors
+    ///
+    /// [`TrainError::Network`] naming what differs from this trainer's networks.
+    pub fn warm_start_exported(
+        &mut self,
+        policy: &ExportedNetwork,
+        value: Option<&ExportedNetwork>,
+        samples: u64,
+    ) -> Result<(), TrainError> {
+        let dims = self.dims.clone();
+        let device = self.device.clone();
+        let network = |what: &'static str,
+                       net: &ExportedNetwork,
+                       hidden: &[usize],
+                       d_out: usize|
+         -> Result<(Mlp, Normalizer), TrainError> {
+            let shape = |expected: String, got: String| TrainError::Network {
+                what,
+                expected,
+                got,
+            };
+            let sizes = |hidden: &[usize], d_out: usize| format!("{hidden:?} then {d_out}");
+            let got_hidden: Vec<usize> = net
+                .layers
+                .iter()
+                .rev()
+                .skip(1)
+                .rev()
+                .map(|l| l.d_out)
+                .collect();
+            let got_out = net.layers.last().map_or(0, |l| l.d_out);
+            if got_hidden != hidden || got_out != d_out {
+                return Err(shape(sizes(hidden, d_out), sizes(&got_hidden, got_out)));
+            }
+            let d_in = net.shift.len();
+            if net.layers.first().map(|l| l.d_in) != Some(d_in) || d_in > dims.obs_dim {
+                return Err(shape(
+                    format!("at most {} inputs", dims.obs_dim),
+                    format!("{d_in} inputs"),
+                ));
+            }
+            let mlp = Mlp::from_dense_layers(net.layers.clone(), dims.obs_dim, &device)
+                .ok_or_else(|| {
+                    shape(
+                        "layers whose numbers fit their sizes".into(),
+                        "others".into(),
+                    )
+                })?;
+            let norm = Normalizer::from_shift_scale(
+                &net.shift,
+                &net.scale,
+                net.clip,
+                samples.max(1) as f64,
+            )
+            .and_then(|n| n.widened(dims.obs_dim))
+            .ok_or_else(|| {
+                shape(
+                    "a finite normaliser with positive scales".into(),
+                    "another".into(),
+                )
+            })?;
+            Ok((mlp, norm))
+        };
+        let (actor, obs_norm) = network(
+            "policy network",
+            policy,
+            &self.config.actor_hidden,
+            dims.action_dim,
+        )?;
+        let critic = value
+            .map(|v| network("value network", v, &self.config.critic_hidden, 1))
+            .transpose()?;
+        self.learners.actor.mean = actor;
+        self.learners.obs_norm = obs_norm;
+        if let Some((critic, _)) = critic {
+            self.learners.critic = critic;
+        }
         Ok(())
     }
 
