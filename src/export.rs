@@ -677,10 +677,8 @@ mod tests {
     use crate::train::Setup;
     use amp::VecEnv;
 
-    /// A run's policy of a few iterations (normalisers that have seen real states), the
-    /// observations of its own rollouts, and the same policy through ONNX and tract.
-    #[test]
-    fn tract_runs_the_exported_policy_as_stride_does() {
+    /// `configs/quick.toml` on jog, one thread.
+    fn quick_jog_config() -> RunConfig {
         let mut config = RunConfig::from_toml(
             &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml"))
                 .unwrap(),
@@ -689,6 +687,14 @@ mod tests {
         .unwrap();
         config.run.motion = "jog".into();
         config.run.threads = 1;
+        config
+    }
+
+    /// A run's policy of a few iterations (normalisers that have seen real states), the
+    /// observations of its own rollouts, and the same policy through ONNX and tract.
+    #[test]
+    fn tract_runs_the_exported_policy_as_stride_does() {
+        let mut config = quick_jog_config();
         // The default networks' widths: the products whose sums tract orders its own way.
         let defaults = RunConfig::default();
         config.train.actor_hidden = defaults.train.actor_hidden;
@@ -757,14 +763,7 @@ mod tests {
     /// also a steered one, whose command inputs start with zero weights.
     #[test]
     fn an_exported_policy_reads_back_into_a_trainer() {
-        let mut config = RunConfig::from_toml(
-            &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml"))
-                .unwrap(),
-            "quick.toml",
-        )
-        .unwrap();
-        config.run.motion = "jog".into();
-        config.run.threads = 1;
+        let config = quick_jog_config();
         let motion = crate::motion::resolve_motions("jog").unwrap();
         let setup = Setup::new(
             config.clone(),
