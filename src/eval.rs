@@ -496,7 +496,9 @@ impl Subject {
                 )
             }
             RolloutSource::Pretrained(name) => {
-                let (policy, path) = crate::pretrained::load(name)?;
+                let (policy, path) = crate::pretrained::load(name).map_err(|e| {
+                    bad_input(format!("--policy {}: {e:#}", crate::pretrained::PRETRAINED))
+                })?;
                 (
                     policy,
                     path,

@@ -36,12 +36,13 @@ const SHIPPED: [(&str, &[u8], &str); 3] = [
     ),
 ];
 
-/// The shipped policy of `motion`, checked and loaded as `eval --policy` loads a file.
+/// The shipped policy of `motion`, checked and loaded as `eval --policy` loads a file; the
+/// error names the shipped ones (the caller names its flag).
 pub fn load(motion: &str) -> anyhow::Result<(ExportedPolicy, PathBuf)> {
     let Some((_, onnx, contract)) = SHIPPED.iter().find(|(m, _, _)| *m == motion) else {
         let names: Vec<&str> = SHIPPED.iter().map(|(m, _, _)| *m).collect();
         return Err(bad_input(format!(
-            "--policy {PRETRAINED}: no policy is shipped for `{motion}`; the shipped ones are \
+            "no policy is shipped for `{motion}`; the shipped ones are \
              {} (train one with `stride train --motion {motion}`)",
             names.join(", ")
         )));

@@ -12,6 +12,7 @@ use amp::{Budget, HumanoidTask, IterationMetrics, Trainer};
 use anyhow::Context;
 use balancer::{Bounds, Scheme};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::json;
 
 use crate::cli::TrainArgs;
 use crate::config::{OTHER_MOTION_BOUNDS, RunConfig};
@@ -215,29 +216,24 @@ impl InitFrom {
         };
         let contract = &exported.contract;
         let action = &contract.action;
-        // As the configuration file spells them.
-        let word = |value: serde_json::Value| value.as_str().unwrap_or_default().to_owned();
-        for (what, theirs, ours) in [
-            (
-                "env.action_offset",
-                serde_json::json!(action.offset),
-                serde_json::json!(config.env.action_offset),
-            ),
-            (
-                "env.torque_limit",
-                serde_json::json!(action.torque_limit),
-                serde_json::json!(config.env.torque_limit),
-            ),
-        ]
-        .map(|(what, theirs, ours)| (what, word(theirs), word(ours)))
-        {
-            if theirs != ours {
-                return Err(bad_input(format!(
-                    "--init {}: the policy was trained with {what} = {theirs}, this run has \
-                     {ours}; its actions would mean something else here",
-                    path.display()
-                )));
-            }
+        let refuse = |what: &str, theirs: serde_json::Value, ours: serde_json::Value| {
+            // As the configuration file spells them.
+            let word = |v: &serde_json::Value| v.as_str().unwrap_or_default().to_owned();
+            bad_input(format!(
+                "--init {}: the policy was trained with {what} = {}, this run has {}; its \
+                 actions would mean something else here",
+                path.display(),
+                word(&theirs),
+                word(&ours)
+            ))
+        };
+        if action.offset != config.env.action_offset {
+            let (theirs, ours) = (json!(action.offset), json!(config.env.action_offset));
+            return Err(refuse("env.action_offset", theirs, ours));
+        }
+        if action.torque_limit != config.env.torque_limit {
+            let (theirs, ours) = (json!(action.torque_limit), json!(config.env.torque_limit));
+            return Err(refuse("env.torque_limit", theirs, ours));
         }
         let (policy, value) = exported.networks()?;
         Ok(InitFrom::Exported {

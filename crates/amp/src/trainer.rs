@@ -397,15 +397,10 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                 got,
             };
             let sizes = |hidden: &[usize], d_out: usize| format!("{hidden:?} then {d_out}");
-            let got_hidden: Vec<usize> = net
-                .layers
-                .iter()
-                .rev()
-                .skip(1)
-                .rev()
-                .map(|l| l.d_out)
-                .collect();
-            let got_out = net.layers.last().map_or(0, |l| l.d_out);
+            let (got_out, got_hidden) = match net.layers.split_last() {
+                Some((last, hidden)) => (last.d_out, hidden.iter().map(|l| l.d_out).collect()),
+                None => (0, Vec::new()),
+            };
             if got_hidden != hidden || got_out != d_out {
                 return Err(shape(sizes(hidden, d_out), sizes(&got_hidden, got_out)));
             }
