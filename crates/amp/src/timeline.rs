@@ -241,23 +241,25 @@ pub struct Track {
     readings: Vec<Reading>,
 }
 
-/// The intervals between a track's readings: start, length, share of it on a core (from the
-/// CPU clock, or 1 in a phase and 0 outside where the clock is unknown), and the phase read
-/// at its end.
+/// The intervals between a track's readings: start, length, seconds of it on a core (from the
+/// CPU clock, or all of it in a phase and none outside where the clock is unknown), and the
+/// phase read at its end. The seconds on a core are not capped at the length: a sampler late
+/// between a clock and the time it stamps on it moves CPU time into the next interval, and
+/// capping would lose it from the totals.
 fn intervals(track: &Track) -> impl Iterator<Item = (f64, f64, f64, Phase)> + '_ {
     track.readings.windows(2).filter_map(|w| {
         let dt = w[1].t - w[0].t;
         if dt <= 0.0 {
             return None;
         }
-        let busy = if w[1].cpu.is_finite() && w[0].cpu.is_finite() {
-            ((w[1].cpu - w[0].cpu) / dt).clamp(0.0, 1.0)
+        let on_core = if w[1].cpu.is_finite() && w[0].cpu.is_finite() {
+            (w[1].cpu - w[0].cpu).max(0.0)
         } else if w[1].phase == Phase::None {
             0.0
         } else {
-            1.0
+            dt
         };
-        Some((w[0].t, dt, busy, w[1].phase))
+        Some((w[0].t, dt, on_core, w[1].phase))
     })
 }
 
@@ -301,15 +303,27 @@ pub fn record<T>(period: Duration, work: impl FnOnce() -> T) -> (T, Timeline) {
     let caller = registry.join(caller_name);
     rayon::broadcast(|ctx| std::mem::forget(registry.join(format!("pool thread {}", ctx.index()))));
     let stop = AtomicBool::new(false);
-    let epoch = Instant::now();
     let (result, seconds, tracks) = std::thread::scope(|scope| {
-        let sampler = scope.spawn(|| sample(&registry, &stop, epoch, period));
-        let result = work();
-        let seconds = epoch.elapsed().as_secs_f64();
+        // The work starts once every thread has a first reading, so none of its CPU time
+        // falls before the tracks begin (a loaded machine can be slow to start the sampler);
+        // the sampler sends the instant its readings count from.
+        let (started, epoch) = std::sync::mpsc::sync_channel(1);
+        let sampler = scope.spawn(|| sample(&registry, &stop, started, period));
+        // An error here means the sampler ended before its first sweep, which only a panic
+        // does; joining it below passes the panic on.
+        let epoch = epoch.recv().ok();
+        let (result, seconds) = match epoch {
+            Some(epoch) => {
+                let result = work();
+                (Some(result), epoch.elapsed().as_secs_f64())
+            }
+            None => (None, 0.0),
+        };
         stop.store(true, Ordering::Release);
         let tracks = sampler
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        let result = result.expect("the sampler sends its start unless it panics");
         (result, seconds, tracks)
     });
     rayon::broadcast(|_| leave());
@@ -323,9 +337,17 @@ pub fn record<T>(period: Duration, work: impl FnOnce() -> T) -> (T, Timeline) {
 }
 
 /// The sampler's loop: a reading of every thread still there, every `period`, and a last one
-/// when `stop` is set.
-fn sample(registry: &Registry, stop: &AtomicBool, epoch: Instant, period: Duration) -> Vec<Track> {
+/// when `stop` is set. The instant the readings count from goes to `started` once the first
+/// ones are taken.
+fn sample(
+    registry: &Registry,
+    stop: &AtomicBool,
+    started: std::sync::mpsc::SyncSender<Instant>,
+    period: Duration,
+) -> Vec<Track> {
     let mut tracks: Vec<Track> = Vec::new();
+    let epoch = Instant::now();
+    let mut started = Some(started);
     loop {
         let done = stop.load(Ordering::Acquire);
         let slots = registry.slots.lock().unwrap_or_else(|e| e.into_inner());
@@ -350,6 +372,10 @@ fn sample(registry: &Registry, stop: &AtomicBool, epoch: Instant, period: Durati
             });
         }
         drop(slots);
+        if let Some(started) = started.take() {
+            // The receiver waits for this; if it is gone there is nobody to tell.
+            let _ = started.send(epoch);
+        }
         if done {
             return tracks;
         }
@@ -364,8 +390,8 @@ impl Timeline {
             .iter()
             .map(|track| {
                 let mut busy_s: Vec<(Phase, f64)> = PHASES.iter().map(|&p| (p, 0.0)).collect();
-                for (_, dt, busy, phase) in intervals(track) {
-                    busy_s[phase as usize].1 += dt * busy;
+                for (_, _, on_core, phase) in intervals(track) {
+                    busy_s[phase as usize].1 += on_core;
                 }
                 ThreadSummary {
                     name: track.name.clone(),
@@ -402,6 +428,7 @@ impl Timeline {
             let mut time = vec![[0.0f64; PHASES.len()]; columns];
             let mut busy = vec![0.0f64; columns];
             for (start, dt, on_core, phase) in intervals(track) {
+                let share_on_core = (on_core / dt).min(1.0);
                 // Split the interval over the columns it covers.
                 let (mut t, end) = (start, start + dt);
                 while t < end {
@@ -416,7 +443,7 @@ impl Timeline {
                     };
                     let piece = end.min(column_end) - t;
                     time[c][phase as usize] += piece;
-                    busy[c] += piece * on_core;
+                    busy[c] += piece * share_on_core;
                     let next = t + piece;
                     if next <= t {
                         break; // a remainder below the clock's resolution
@@ -598,7 +625,9 @@ mod tests {
             .lines()
             .find(|l| l.starts_with("rollout worker 1 "))
             .unwrap();
-        // Waiting for most of the recording.
-        assert!(row.to_ascii_uppercase().contains("WWWW"), "{text}");
+        // Drawn waiting, and in nothing else: blank where a loaded machine kept it off a core.
+        let row = row[row.find('|').unwrap() + 1..row.rfind('|').unwrap()].to_ascii_uppercase();
+        assert!(row.contains('W'), "{text}");
+        assert!(row.chars().all(|c| c == 'W' || c == ' '), "{text}");
     }
 }
