@@ -108,9 +108,6 @@ impl ModuleMapper for Step<'_> {
     fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
         let slot = self.slot;
         self.slot += 1;
-        if self.adam.moments.len() <= slot {
-            self.adam.moments.resize_with(slot + 1, Moments::default);
-        }
         let (id, tensor, mapper) = param.consume();
         let Some(grad) = self.grads.remove::<D>(id) else {
             return Param::from_mapped_value(id, tensor, mapper);
@@ -130,19 +127,9 @@ impl ModuleMapper for Step<'_> {
             values.len(),
             "a gradient of its parameter's size"
         );
-        let state = &mut self.adam.moments[slot];
-        let first_step = state.steps == 0;
-        if first_step {
-            state.first = vec![0.0; values.len()];
-            state.second = vec![0.0; values.len()];
-        }
-        assert_eq!(
-            state.first.len(),
-            values.len(),
-            "moments of the parameter's size"
-        );
-        state.steps += 1;
-        let k = StepConstants::at(state.steps, self.lr, self.grad_scale, self.adam.epsilon);
+        let (state, k, first_step) = self
+            .adam
+            .begin(slot, values.len(), self.lr, self.grad_scale);
         let finite = update(
             values,
             grad,
@@ -169,7 +156,82 @@ impl ModuleVisitor for Sizes {
     }
 }
 
+/// One parameter on the host for [`Adam::step_host`]: `rows` rows of `cols` values at row
+/// stride `stride` in `values`, its gradient laid out the same in `grad`.
+pub(crate) struct HostParam<'a> {
+    pub values: &'a mut [f32],
+    pub grad: &'a [f32],
+    pub rows: usize,
+    pub cols: usize,
+    pub stride: usize,
+}
+
 impl Adam {
+    /// The moments of parameter `slot` (`len` values) advanced by a step, with the step's
+    /// constants and whether it is the first.
+    fn begin(
+        &mut self,
+        slot: usize,
+        len: usize,
+        lr: f32,
+        grad_scale: f32,
+    ) -> (&mut Moments, StepConstants, bool) {
+        if self.moments.len() <= slot {
+            self.moments.resize_with(slot + 1, Moments::default);
+        }
+        let state = &mut self.moments[slot];
+        let first_step = state.steps == 0;
+        if first_step {
+            state.first = vec![0.0; len];
+            state.second = vec![0.0; len];
+        }
+        assert_eq!(state.first.len(), len, "moments of the parameter's size");
+        state.steps += 1;
+        let k = StepConstants::at(state.steps, lr, grad_scale, self.epsilon);
+        (state, k, first_step)
+    }
+
+    /// One step of host parameters, given in the order [`Adam::step`] visits the module they
+    /// were copied from, with the same arithmetic: the moments stay those of the module.
+    ///
+    /// # Panics
+    ///
+    /// If a parameter's buffers do not hold its rows, or its size is not the one this
+    /// optimiser has stepped before in its place.
+    pub(crate) fn step_host<'a>(
+        &mut self,
+        lr: f32,
+        params: impl IntoIterator<Item = HostParam<'a>>,
+        grad_scale: f32,
+    ) {
+        for (slot, p) in params.into_iter().enumerate() {
+            let span = p.rows.saturating_sub(1) * p.stride + p.cols;
+            assert!(
+                p.cols <= p.stride && p.values.len() >= span && p.grad.len() >= span,
+                "buffers holding the parameter's rows"
+            );
+            let (state, k, first_step) = self.begin(slot, p.rows * p.cols, lr, grad_scale);
+            let mut finite = true;
+            for (r, (first, second)) in state
+                .first
+                .chunks_exact_mut(p.cols.max(1))
+                .zip(state.second.chunks_exact_mut(p.cols.max(1)))
+                .enumerate()
+            {
+                let at = r * p.stride..r * p.stride + p.cols;
+                finite &= update(
+                    &mut p.values[at.clone()],
+                    &p.grad[at],
+                    first,
+                    second,
+                    k,
+                    first_step,
+                );
+            }
+            self.non_finite |= !finite;
+        }
+    }
+
     /// A fresh optimiser; `epsilon` is added to the square root of the second moment.
     pub fn new(epsilon: f32) -> Self {
         Self {

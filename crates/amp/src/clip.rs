@@ -77,6 +77,12 @@ pub(crate) fn grad_norm_and_clip_factor<M: Module>(
     (norm, max_norm.map_or(1.0, |max| clip_factor(norm, max)))
 }
 
+/// As [`grad_norm_and_clip_factor`], from the sum of the squared gradients.
+pub(crate) fn norm_and_clip_factor(squared_sum: f64, max_norm: Option<f32>) -> (f32, f32) {
+    let norm = squared_sum.sqrt() as f32;
+    (norm, max_norm.map_or(1.0, |max| clip_factor(norm, max)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

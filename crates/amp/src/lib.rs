@@ -84,6 +84,7 @@ pub mod denormals;
 pub mod disc;
 pub mod env;
 pub mod eval;
+mod host_net;
 pub mod humanoid;
 pub mod metrics;
 pub mod nets;

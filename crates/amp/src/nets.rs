@@ -268,6 +268,25 @@ const ROW_PADDING: usize = 16;
 /// matrix–vector path, which rounds differently on a strided view.
 const PADDED_MIN_WIDTH: usize = 1024;
 
+/// A host copy of a row-major weight `d_out` wide, its rows padded by a cache line from
+/// [`PADDED_MIN_WIDTH`]; returns the copy and its row stride.
+pub(crate) fn padded_rows(weight: &[f32], d_out: usize) -> (Vec<f32>, usize) {
+    let stride = if d_out >= PADDED_MIN_WIDTH {
+        d_out + ROW_PADDING
+    } else {
+        d_out
+    };
+    let rows = weight.len() / d_out.max(1);
+    let mut padded = vec![0.0f32; rows * stride];
+    for (to, from) in padded
+        .chunks_exact_mut(stride)
+        .zip(weight.chunks_exact(d_out))
+    {
+        to[..d_out].copy_from_slice(from);
+    }
+    (padded, stride)
+}
+
 /// A network's weights for inference on host rows: plain `f32` buffers without autodiff, with
 /// the rows of its wide layers padded by one cache line, multiplied by gemm directly.
 ///
@@ -294,7 +313,7 @@ struct HostLayer {
 }
 
 /// burn-flex's rule for splitting a product over rayon's threads: from 192³ multiply-adds.
-const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
+pub(crate) const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
 
 impl HostLayer {
     /// `out = x·W + b` for `rows` rows of `x`, then the ReLU if `relu`; `out` holds
@@ -363,18 +382,7 @@ impl InferenceMlp {
                     d_in,
                     d_out,
                 } = layer;
-                let stride = if d_out >= PADDED_MIN_WIDTH {
-                    d_out + ROW_PADDING
-                } else {
-                    d_out
-                };
-                let mut padded = vec![0.0f32; d_in * stride];
-                for (to, from) in padded
-                    .chunks_exact_mut(stride)
-                    .zip(weight.chunks_exact(d_out))
-                {
-                    to[..d_out].copy_from_slice(from);
-                }
+                let (padded, stride) = padded_rows(&weight, d_out);
                 HostLayer {
                     weight: padded,
                     stride,

@@ -762,7 +762,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                     advantages: &advantages,
                     returns: &returns,
                 };
-                let stats = learner.update(&batch, config, rng, device);
+                let stats = learner.update(&batch, config, rng);
                 (stats, explained_variance, t.elapsed().as_secs_f64())
             },
             // The reference draw is on this side too: it is a few milliseconds of

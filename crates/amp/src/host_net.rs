@@ -1,0 +1,517 @@
+//! A network trained on plain buffers for the length of one update: the forward pass with
+//! its activations kept, the backward pass written out, gradients in the weights' own layout.
+//!
+//! The PPO update takes hundreds of minibatch steps an iteration (160 of 32 rows in the
+//! paper's configuration), and through burn's autodiff each one records a graph of tensors,
+//! allocates every intermediate and multiplies `[1024, 1024]` weights whose rows lie 4 KiB
+//! apart, a stride that maps a column onto one L1 cache set. Here the network's layers are
+//! copied once into rows padded by a cache line (as the rollout's
+//! [`crate::nets::InferenceMlp`] does), the activations and gradients live in buffers reused
+//! by every step, the products are the gemm calls burn-flex makes, and the trained numbers go
+//! back into the burn module once, at the end ([`assign_parameters`]). The losses' gradients
+//! with respect to the outputs are the caller's ([`crate::ppo`]); the tests hold every
+//! gradient against burn's autodiff.
+
+use std::collections::VecDeque;
+
+use burn::module::{Module, ModuleMapper, Param};
+use burn::tensor::{Tensor, TensorData};
+
+use crate::adam::HostParam;
+use crate::nets::{DenseLayer, Mlp, PARALLEL_THRESHOLD, padded_rows};
+
+/// One layer: `y = x·W + b`, then the ReLU unless it is the last.
+struct Layer {
+    /// `[d_in, stride]`: the weight in the first `d_out` values of each row.
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+    /// The gradients, laid out as the weight and the bias.
+    grad_weight: Vec<f32>,
+    grad_bias: Vec<f32>,
+    d_in: usize,
+    d_out: usize,
+    stride: usize,
+    /// `[rows, stride]`: the layer's output of the last forward pass, after its ReLU.
+    output: Vec<f32>,
+    /// `[rows, stride]`: the loss's gradient with respect to the layer's output before its
+    /// ReLU, in the backward pass.
+    delta: Vec<f32>,
+}
+
+/// A ReLU MLP's parameters and working buffers on the host.
+pub(crate) struct HostNet {
+    layers: Vec<Layer>,
+    /// Rows of the last forward pass.
+    rows: usize,
+}
+
+/// `dst[m, n] = lhs[m, k]·rhs[k, n]`, each operand given with its row and column strides.
+/// With `accumulate`, the product is added to what `dst` holds.
+///
+/// # Safety
+///
+/// Every index `i·rs + j·cs` of each operand, over its shape, lies inside its slice.
+#[allow(clippy::too_many_arguments)]
+unsafe fn product(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    lhs: &[f32],
+    (lhs_rs, lhs_cs): (usize, usize),
+    rhs: &[f32],
+    (rhs_rs, rhs_cs): (usize, usize),
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    let parallelism = if m * n * k >= PARALLEL_THRESHOLD {
+        gemm::Parallelism::Rayon(0)
+    } else {
+        gemm::Parallelism::None
+    };
+    // SAFETY: the caller's bounds; gemm reads `dst` only with `read_dst`.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            dst_rs as isize,
+            false,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+impl HostNet {
+    /// A copy of `net`'s current weights.
+    pub fn new(net: &Mlp) -> Self {
+        let layers = net
+            .dense_layers()
+            .into_iter()
+            .map(|layer| {
+                let DenseLayer {
+                    weight,
+                    bias,
+                    d_in,
+                    d_out,
+                } = layer;
+                let (padded, stride) = padded_rows(&weight, d_out);
+                Layer {
+                    grad_weight: vec![0.0; padded.len()],
+                    grad_bias: vec![0.0; d_out],
+                    weight: padded,
+                    bias,
+                    d_in,
+                    d_out,
+                    stride,
+                    output: Vec::new(),
+                    delta: Vec::new(),
+                }
+            })
+            .collect();
+        Self { layers, rows: 0 }
+    }
+
+    /// Width of the input.
+    pub fn input_dim(&self) -> usize {
+        self.layers.first().map_or(0, |l| l.d_in)
+    }
+
+    /// Width of the output.
+    pub fn output_dim(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.d_out)
+    }
+
+    /// The network on `rows` rows of `input` (`[rows, input_dim]`, row-major); returns the
+    /// output, `[rows, output_dim]` at row stride [`HostNet::output_stride`].
+    pub fn forward(&mut self, input: &[f32], rows: usize) -> &[f32] {
+        assert_eq!(input.len(), rows * self.input_dim(), "input of {rows} rows");
+        self.rows = rows;
+        let last = self.layers.len() - 1;
+        for i in 0..self.layers.len() {
+            let (before, rest) = self.layers.split_at_mut(i);
+            let layer = &mut rest[0];
+            let (x, x_stride) = match before.last() {
+                Some(prev) => (&prev.output[..], prev.stride),
+                None => (input, layer.d_in),
+            };
+            layer.output.resize(rows * layer.stride, 0.0);
+            // SAFETY: `x` holds `rows` rows of `d_in` at stride `x_stride ≥ d_in`, the weight
+            // `d_in` rows of `d_out` at stride `stride ≥ d_out`, the output `rows` rows of
+            // `stride`.
+            unsafe {
+                product(
+                    rows,
+                    layer.d_out,
+                    layer.d_in,
+                    &mut layer.output,
+                    layer.stride,
+                    x,
+                    (x_stride, 1),
+                    &layer.weight,
+                    (layer.stride, 1),
+                );
+            }
+            let relu = i < last;
+            for row in layer.output.chunks_exact_mut(layer.stride) {
+                for (v, b) in row[..layer.d_out].iter_mut().zip(&layer.bias) {
+                    let z = *v + b;
+                    // burn-flex's ReLU: NaN passes through.
+                    *v = if !relu || z.is_nan() || z > 0.0 {
+                        z
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
+        let out = &self.layers[last];
+        &out.output[..rows * out.stride]
+    }
+
+    /// Row stride of [`HostNet::forward`]'s output.
+    pub fn output_stride(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.stride)
+    }
+
+    /// The gradients of every weight and bias, from the loss's gradient with respect to the
+    /// last forward pass's output (`[rows, output_dim]`, row-major) and that pass's `input`.
+    pub fn backward(&mut self, input: &[f32], grad_output: &[f32]) {
+        let rows = self.rows;
+        let last = self.layers.len() - 1;
+        let out = &mut self.layers[last];
+        assert_eq!(grad_output.len(), rows * out.d_out, "a gradient per output");
+        out.delta.resize(rows * out.stride, 0.0);
+        for (to, from) in out
+            .delta
+            .chunks_exact_mut(out.stride)
+            .zip(grad_output.chunks_exact(out.d_out))
+        {
+            to[..out.d_out].copy_from_slice(from);
+        }
+        for i in (0..self.layers.len()).rev() {
+            let (before, rest) = self.layers.split_at_mut(i);
+            let layer = &mut rest[0];
+            let (x, x_stride) = match before.last() {
+                Some(prev) => (&prev.output[..], prev.stride),
+                None => (input, layer.d_in),
+            };
+            // ∂L/∂W = xᵀ·δ, ∂L/∂b = the column sums of δ.
+            // SAFETY: xᵀ is `d_in × rows` read from `x` (`rows` rows at stride `x_stride`), δ
+            // `rows` rows of `d_out` at stride `stride`, the gradient `d_in` rows of
+            // `stride`.
+            unsafe {
+                product(
+                    layer.d_in,
+                    layer.d_out,
+                    rows,
+                    &mut layer.grad_weight,
+                    layer.stride,
+                    x,
+                    (1, x_stride),
+                    &layer.delta,
+                    (layer.stride, 1),
+                );
+            }
+            layer.grad_bias.fill(0.0);
+            for row in layer.delta.chunks_exact(layer.stride) {
+                for (g, d) in layer.grad_bias.iter_mut().zip(&row[..layer.d_out]) {
+                    *g += d;
+                }
+            }
+            // ∂L/∂x = δ·Wᵀ, through the ReLU of the layer before; nothing for the input.
+            let Some(prev) = before.last_mut() else {
+                break;
+            };
+            prev.delta.resize(rows * prev.stride, 0.0);
+            // SAFETY: δ is `rows × d_out` at stride `stride`, Wᵀ `d_out × d_in` read from
+            // the weight (`d_in` rows at stride `stride`), the result `rows` rows of
+            // `prev.stride ≥ d_in`.
+            unsafe {
+                product(
+                    rows,
+                    layer.d_in,
+                    layer.d_out,
+                    &mut prev.delta,
+                    prev.stride,
+                    &layer.delta,
+                    (layer.stride, 1),
+                    &layer.weight,
+                    (1, layer.stride),
+                );
+            }
+            for (d, &y) in prev.delta.iter_mut().zip(&prev.output) {
+                // burn's ReLU passes a gradient only where its output is above zero.
+                if y <= 0.0 {
+                    *d = 0.0;
+                }
+            }
+        }
+    }
+
+    /// The sum of the squared gradients of every parameter.
+    pub fn grad_squared_sum(&self) -> f64 {
+        self.layers
+            .iter()
+            .map(|l| {
+                let weight: f64 = l
+                    .grad_weight
+                    .chunks_exact(l.stride)
+                    .map(|row| squared_sum(&row[..l.d_out]))
+                    .sum();
+                weight + squared_sum(&l.grad_bias)
+            })
+            .sum()
+    }
+
+    /// The parameters with their gradients, in the order burn visits the network's
+    /// (per layer the weight, then the bias), for the optimiser.
+    pub fn params(&mut self) -> impl Iterator<Item = HostParam<'_>> {
+        self.layers.iter_mut().flat_map(|l| {
+            [
+                HostParam {
+                    values: &mut l.weight,
+                    grad: &l.grad_weight,
+                    rows: l.d_in,
+                    cols: l.d_out,
+                    stride: l.stride,
+                },
+                HostParam {
+                    values: &mut l.bias,
+                    grad: &l.grad_bias,
+                    rows: 1,
+                    cols: l.d_out,
+                    stride: l.d_out,
+                },
+            ]
+        })
+    }
+
+    /// The current values of the parameters, unpadded, in [`HostNet::params`]'s order.
+    pub fn values(&self) -> impl Iterator<Item = Vec<f32>> + '_ {
+        self.layers.iter().flat_map(|l| {
+            let weight = l
+                .weight
+                .chunks_exact(l.stride)
+                .flat_map(|row| &row[..l.d_out])
+                .copied()
+                .collect();
+            [weight, l.bias.clone()]
+        })
+    }
+}
+
+/// `Σ x²`: in eight `f32` lanes over blocks of 1,024 values, the blocks added in `f64` (a
+/// million squares added one by one in `f32` lose a part in 10⁴; one by one in `f64` they
+/// took a tenth of the update).
+pub(crate) fn squared_sum(values: &[f32]) -> f64 {
+    values
+        .chunks(1024)
+        .map(|block| {
+            let mut lanes = [0.0f32; 8];
+            let mut chunks = block.chunks_exact(8);
+            for chunk in &mut chunks {
+                for (lane, x) in lanes.iter_mut().zip(chunk) {
+                    *lane += x * x;
+                }
+            }
+            let tail: f32 = chunks.remainder().iter().map(|x| x * x).sum();
+            f64::from(lanes.iter().sum::<f32>() + tail)
+        })
+        .sum()
+}
+
+/// Replaces the values of `module`'s float parameters, in visiting order, by `values`, each
+/// keeping its id, shape and whether it takes gradients.
+///
+/// # Panics
+///
+/// If `values` has fewer entries than the module has float parameters, or an entry of
+/// another size than its parameter: the caller built them from this module.
+pub(crate) fn assign_parameters<M: Module>(module: M, values: impl Iterator<Item = Vec<f32>>) -> M {
+    struct Assign(VecDeque<Vec<f32>>);
+    impl ModuleMapper for Assign {
+        fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+            let (id, tensor, mapper) = param.consume();
+            let values = self.0.pop_front().expect("a value per parameter");
+            let shape = tensor.shape();
+            assert_eq!(values.len(), shape.num_elements(), "a parameter's size");
+            let device = tensor.device();
+            let mut fresh = Tensor::from_data(TensorData::new(values, shape), &device);
+            if tensor.is_require_grad() {
+                fresh = fresh.require_grad();
+            }
+            Param::from_mapped_value(id, fresh, mapper)
+        }
+    }
+    let mut assign = Assign(values.collect());
+    let module = module.map(&mut assign);
+    assert!(assign.0.is_empty(), "a parameter per value");
+    module
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::seeded;
+    use burn::optim::GradientsParams;
+    use burn::tensor::Device;
+    use rand::RngExt;
+
+    fn random(n: usize, rng: &mut dyn rand::Rng) -> Vec<f32> {
+        (0..n).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect()
+    }
+
+    /// burn's gradients of `Σ c·y` for fixed `c`, against the host backward pass, on a
+    /// network with padded (1024-wide) and unpadded layers and a row count off the kernels'
+    /// tile sizes.
+    #[test]
+    fn forward_and_gradients_match_burn_autodiff() {
+        let device = Device::flex().autodiff();
+        let mut rng = seeded(7);
+        let (input, output, rows) = (13, 5, 37);
+        let net = Mlp::new(input, &[1024, 64], output, 0.5, &mut rng, &device);
+        let x = random(rows * input, &mut rng);
+        let c = random(rows * output, &mut rng);
+
+        let mut host = HostNet::new(&net);
+        let stride = host.output_stride();
+        let y_host: Vec<f32> = host
+            .forward(&x, rows)
+            .chunks_exact(stride)
+            .flat_map(|r| &r[..output])
+            .copied()
+            .collect();
+        host.backward(&x, &c);
+
+        let y = net.forward(Tensor::from_data(
+            TensorData::new(x, [rows, input]),
+            &device,
+        ));
+        let loss =
+            (y.clone() * Tensor::from_data(TensorData::new(c, [rows, output]), &device)).sum();
+        let y_burn = y.into_data().try_into_vec::<f32>().unwrap();
+        for (a, b) in y_host.iter().zip(&y_burn) {
+            assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{a} vs {b}");
+        }
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        let mut checked = 0;
+        for (layer, host_layer) in net.layers.iter().zip(&host.layers) {
+            let gw = grads.get::<2>(layer.weight.id).unwrap().into_data();
+            let gw = gw.try_into_vec::<f32>().unwrap();
+            let host_gw: Vec<f32> = host_layer
+                .grad_weight
+                .chunks_exact(host_layer.stride)
+                .flat_map(|r| &r[..host_layer.d_out])
+                .copied()
+                .collect();
+            let gb = grads
+                .get::<1>(layer.bias.as_ref().unwrap().id)
+                .unwrap()
+                .into_data()
+                .try_into_vec::<f32>()
+                .unwrap();
+            for (a, b) in host_gw
+                .iter()
+                .zip(&gw)
+                .chain(host_layer.grad_bias.iter().zip(&gb))
+            {
+                assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{a} vs {b}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 13 * 1024 + 1024 + 1024 * 64 + 64 + 64 * 5 + 5);
+        let norm: f64 = net
+            .layers
+            .iter()
+            .flat_map(|l| {
+                let w = grads.get::<2>(l.weight.id).unwrap().into_data();
+                let b = grads
+                    .get::<1>(l.bias.as_ref().unwrap().id)
+                    .unwrap()
+                    .into_data();
+                let mut v = w.try_into_vec::<f32>().unwrap();
+                v.extend(b.try_into_vec::<f32>().unwrap());
+                v
+            })
+            .map(|g| f64::from(g) * f64::from(g))
+            .sum();
+        assert!(
+            (host.grad_squared_sum() - norm).abs() <= 1e-4 * norm,
+            "{norm}"
+        );
+    }
+
+    /// A central difference of the loss along one weight, against the backward pass.
+    #[test]
+    fn gradients_match_finite_differences() {
+        let device = Device::flex();
+        let mut rng = seeded(3);
+        let (input, output, rows) = (6, 3, 9);
+        let net = Mlp::new(input, &[16, 16], output, 1.0, &mut rng, &device);
+        let x = random(rows * input, &mut rng);
+        let c = random(rows * output, &mut rng);
+        let loss = |host: &mut HostNet| -> f64 {
+            let stride = host.output_stride();
+            let y = host.forward(&x, rows);
+            y.chunks_exact(stride)
+                .flat_map(|r| &r[..output])
+                .zip(&c)
+                .map(|(y, c)| f64::from(y * c))
+                .sum()
+        };
+        let mut host = HostNet::new(&net);
+        loss(&mut host);
+        host.backward(&x, &c);
+        for (layer, index) in [(0usize, 5usize), (1, 16 * 3 + 7), (2, 2)] {
+            let analytic = host.layers[layer].grad_weight[index];
+            let h = 1e-2f32;
+            let at = |host: &mut HostNet, delta: f32| {
+                host.layers[layer].weight[index] += delta;
+                let l = loss(host);
+                host.layers[layer].weight[index] -= delta;
+                l
+            };
+            let numeric = (at(&mut host, h) - at(&mut host, -h)) / f64::from(2.0 * h);
+            assert!(
+                (f64::from(analytic) - numeric).abs() <= 2e-3 * numeric.abs().max(1.0),
+                "layer {layer} weight {index}: {analytic} vs {numeric}"
+            );
+        }
+    }
+
+    #[test]
+    fn assigned_parameters_keep_their_ids_and_come_back_as_written() {
+        let device = Device::flex().autodiff();
+        let net = Mlp::new(4, &[1024], 2, 0.5, &mut seeded(1), &device);
+        let ids: Vec<_> = net.layers.iter().map(|l| l.weight.id).collect();
+        let mut host = HostNet::new(&net);
+        for p in host.params() {
+            p.values.iter_mut().for_each(|v| *v += 1.0);
+        }
+        let expected: Vec<Vec<f32>> = host.values().collect();
+        let net = assign_parameters(net, host.values());
+        assert_eq!(
+            ids,
+            net.layers.iter().map(|l| l.weight.id).collect::<Vec<_>>()
+        );
+        assert!(net.layers[0].weight.val().is_require_grad());
+        let back: Vec<Vec<f32>> = HostNet::new(&net).values().collect();
+        assert_eq!(back, expected);
+    }
+}
