@@ -495,6 +495,42 @@ mod tests {
         }
     }
 
+    /// Adam on the host buffers, given burn's gradients, steps to burn's parameters bit for
+    /// bit (padded rows included), with clipping, over two steps.
+    #[test]
+    fn host_adam_steps_are_the_modules_bit_for_bit() {
+        use crate::adam::Adam;
+        let device = Device::flex().autodiff();
+        let mut rng = seeded(2);
+        let mut net = Mlp::new(5, &[1024], 3, 0.5, &mut rng, &device);
+        let mut host = HostNet::new(&net);
+        let (mut module_adam, mut host_adam) = (Adam::new(1e-5), Adam::new(1e-5));
+        for step in 0..2 {
+            let x = random(7 * 5, &mut rng);
+            let y = net.forward(Tensor::from_data(TensorData::new(x, [7, 5]), &device));
+            let grads = GradientsParams::from_grads(y.powi_scalar(2).sum().backward(), &net);
+            for (layer, host_layer) in net.layers.iter().zip(&mut host.layers) {
+                let gw = grads.get::<2>(layer.weight.id).unwrap().into_data();
+                let gw = gw.try_into_vec::<f32>().unwrap();
+                for (to, from) in host_layer
+                    .grad_weight
+                    .chunks_exact_mut(host_layer.stride)
+                    .zip(gw.chunks_exact(host_layer.d_out))
+                {
+                    to[..host_layer.d_out].copy_from_slice(from);
+                }
+                let gb = grads.get::<1>(layer.bias.as_ref().unwrap().id).unwrap();
+                host_layer.grad_bias = gb.into_data().try_into_vec::<f32>().unwrap();
+            }
+            let scale = 0.5 + 0.25 * step as f32;
+            net = module_adam.step(1e-3, net, grads, scale);
+            host_adam.step_host(1e-3, host.params(), scale);
+        }
+        let expected: Vec<Vec<f32>> = HostNet::new(&net).values().collect();
+        assert_eq!(host.values().collect::<Vec<_>>(), expected);
+        assert_eq!(host_adam, module_adam);
+    }
+
     #[test]
     fn assigned_parameters_keep_their_ids_and_come_back_as_written() {
         let device = Device::flex().autodiff();
