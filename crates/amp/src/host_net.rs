@@ -18,19 +18,15 @@ use burn::module::{Module, ModuleMapper, Param};
 use burn::tensor::{Tensor, TensorData};
 
 use crate::adam::HostParam;
-use crate::nets::{DenseLayer, Mlp, PARALLEL_THRESHOLD, padded_rows};
+use crate::nets::{HostLayer, Mlp, parallelism};
 
-/// One layer: `y = x·W + b`, then the ReLU unless it is the last.
+/// One layer (`y = x·W + b`, then the ReLU unless it is the last) with its gradients and
+/// working buffers.
 struct Layer {
-    /// `[d_in, stride]`: the weight in the first `d_out` values of each row.
-    weight: Vec<f32>,
-    bias: Vec<f32>,
+    params: HostLayer,
     /// The gradients, laid out as the weight and the bias.
     grad_weight: Vec<f32>,
     grad_bias: Vec<f32>,
-    d_in: usize,
-    d_out: usize,
-    stride: usize,
     /// `[rows, stride]`: the layer's output of the last forward pass, after its ReLU.
     output: Vec<f32>,
     /// `[rows, stride]`: the loss's gradient with respect to the layer's output before its
@@ -66,11 +62,6 @@ unsafe fn product(
     if m == 0 || n == 0 {
         return;
     }
-    let parallelism = if m * n * k >= PARALLEL_THRESHOLD {
-        gemm::Parallelism::Rayon(0)
-    } else {
-        gemm::Parallelism::None
-    };
     // SAFETY: the caller's bounds; gemm reads `dst` only with `read_dst`.
     unsafe {
         gemm::gemm(
@@ -92,7 +83,7 @@ unsafe fn product(
             false,
             false,
             false,
-            parallelism,
+            parallelism(m * n * k, true),
         );
     }
 }
@@ -103,22 +94,12 @@ impl HostNet {
         let layers = net
             .dense_layers()
             .into_iter()
-            .map(|layer| {
-                let DenseLayer {
-                    weight,
-                    bias,
-                    d_in,
-                    d_out,
-                } = layer;
-                let (padded, stride) = padded_rows(&weight, d_out);
+            .map(|dense| {
+                let params = HostLayer::new(dense);
                 Layer {
-                    grad_weight: vec![0.0; padded.len()],
-                    grad_bias: vec![0.0; d_out],
-                    weight: padded,
-                    bias,
-                    d_in,
-                    d_out,
-                    stride,
+                    grad_weight: vec![0.0; params.weight.len()],
+                    grad_bias: vec![0.0; params.d_out],
+                    params,
                     output: Vec::new(),
                     delta: Vec::new(),
                 }
@@ -129,12 +110,12 @@ impl HostNet {
 
     /// Width of the input.
     pub fn input_dim(&self) -> usize {
-        self.layers.first().map_or(0, |l| l.d_in)
+        self.layers.first().map_or(0, |l| l.params.d_in)
     }
 
     /// Width of the output.
     pub fn output_dim(&self) -> usize {
-        self.layers.last().map_or(0, |l| l.d_out)
+        self.layers.last().map_or(0, |l| l.params.d_out)
     }
 
     /// The network on `rows` rows of `input` (`[rows, input_dim]`, row-major); returns the
@@ -146,47 +127,23 @@ impl HostNet {
         for i in 0..self.layers.len() {
             let (before, rest) = self.layers.split_at_mut(i);
             let layer = &mut rest[0];
+            let stride = layer.params.stride;
             let (x, x_stride) = match before.last() {
-                Some(prev) => (&prev.output[..], prev.stride),
-                None => (input, layer.d_in),
+                Some(prev) => (&prev.output[..], prev.params.stride),
+                None => (input, layer.params.d_in),
             };
-            layer.output.resize(rows * layer.stride, 0.0);
-            // SAFETY: `x` holds `rows` rows of `d_in` at stride `x_stride ≥ d_in`, the weight
-            // `d_in` rows of `d_out` at stride `stride ≥ d_out`, the output `rows` rows of
-            // `stride`.
-            unsafe {
-                product(
-                    rows,
-                    layer.d_out,
-                    layer.d_in,
-                    &mut layer.output,
-                    layer.stride,
-                    x,
-                    (x_stride, 1),
-                    &layer.weight,
-                    (layer.stride, 1),
-                );
-            }
-            let relu = i < last;
-            for row in layer.output.chunks_exact_mut(layer.stride) {
-                for (v, b) in row[..layer.d_out].iter_mut().zip(&layer.bias) {
-                    let z = *v + b;
-                    // burn-flex's ReLU: NaN passes through.
-                    *v = if !relu || z.is_nan() || z > 0.0 {
-                        z
-                    } else {
-                        0.0
-                    };
-                }
-            }
+            layer.output.resize(rows * stride, 0.0);
+            layer
+                .params
+                .forward(x, x_stride, rows, i < last, true, &mut layer.output, stride);
         }
         let out = &self.layers[last];
-        &out.output[..rows * out.stride]
+        &out.output[..rows * out.params.stride]
     }
 
     /// Row stride of [`HostNet::forward`]'s output.
     pub fn output_stride(&self) -> usize {
-        self.layers.last().map_or(0, |l| l.stride)
+        self.layers.last().map_or(0, |l| l.params.stride)
     }
 
     /// The gradients of every weight and bias, from the loss's gradient with respect to the
@@ -195,21 +152,25 @@ impl HostNet {
         let rows = self.rows;
         let last = self.layers.len() - 1;
         let out = &mut self.layers[last];
-        assert_eq!(grad_output.len(), rows * out.d_out, "a gradient per output");
-        out.delta.resize(rows * out.stride, 0.0);
+        assert_eq!(
+            grad_output.len(),
+            rows * out.params.d_out,
+            "a gradient per output"
+        );
+        out.delta.resize(rows * out.params.stride, 0.0);
         for (to, from) in out
             .delta
-            .chunks_exact_mut(out.stride)
-            .zip(grad_output.chunks_exact(out.d_out))
+            .chunks_exact_mut(out.params.stride)
+            .zip(grad_output.chunks_exact(out.params.d_out))
         {
-            to[..out.d_out].copy_from_slice(from);
+            to[..out.params.d_out].copy_from_slice(from);
         }
         for i in (0..self.layers.len()).rev() {
             let (before, rest) = self.layers.split_at_mut(i);
             let layer = &mut rest[0];
             let (x, x_stride) = match before.last() {
-                Some(prev) => (&prev.output[..], prev.stride),
-                None => (input, layer.d_in),
+                Some(prev) => (&prev.output[..], prev.params.stride),
+                None => (input, layer.params.d_in),
             };
             // ∂L/∂W = xᵀ·δ, ∂L/∂b = the column sums of δ.
             // SAFETY: xᵀ is `d_in × rows` read from `x` (`rows` rows at stride `x_stride`), δ
@@ -217,20 +178,20 @@ impl HostNet {
             // `stride`.
             unsafe {
                 product(
-                    layer.d_in,
-                    layer.d_out,
+                    layer.params.d_in,
+                    layer.params.d_out,
                     rows,
                     &mut layer.grad_weight,
-                    layer.stride,
+                    layer.params.stride,
                     x,
                     (1, x_stride),
                     &layer.delta,
-                    (layer.stride, 1),
+                    (layer.params.stride, 1),
                 );
             }
             layer.grad_bias.fill(0.0);
-            for row in layer.delta.chunks_exact(layer.stride) {
-                for (g, d) in layer.grad_bias.iter_mut().zip(&row[..layer.d_out]) {
+            for row in layer.delta.chunks_exact(layer.params.stride) {
+                for (g, d) in layer.grad_bias.iter_mut().zip(&row[..layer.params.d_out]) {
                     *g += d;
                 }
             }
@@ -238,21 +199,21 @@ impl HostNet {
             let Some(prev) = before.last_mut() else {
                 break;
             };
-            prev.delta.resize(rows * prev.stride, 0.0);
+            prev.delta.resize(rows * prev.params.stride, 0.0);
             // SAFETY: δ is `rows × d_out` at stride `stride`, Wᵀ `d_out × d_in` read from
             // the weight (`d_in` rows at stride `stride`), the result `rows` rows of
-            // `prev.stride ≥ d_in`.
+            // `prev.params.stride ≥ d_in`.
             unsafe {
                 product(
                     rows,
-                    layer.d_in,
-                    layer.d_out,
+                    layer.params.d_in,
+                    layer.params.d_out,
                     &mut prev.delta,
-                    prev.stride,
+                    prev.params.stride,
                     &layer.delta,
-                    (layer.stride, 1),
-                    &layer.weight,
-                    (1, layer.stride),
+                    (layer.params.stride, 1),
+                    &layer.params.weight,
+                    (1, layer.params.stride),
                 );
             }
             for (d, &y) in prev.delta.iter_mut().zip(&prev.output) {
@@ -271,8 +232,8 @@ impl HostNet {
             .map(|l| {
                 let weight: f64 = l
                     .grad_weight
-                    .chunks_exact(l.stride)
-                    .map(|row| squared_sum(&row[..l.d_out]))
+                    .chunks_exact(l.params.stride)
+                    .map(|row| squared_sum(&row[..l.params.d_out]))
                     .sum();
                 weight + squared_sum(&l.grad_bias)
             })
@@ -285,18 +246,18 @@ impl HostNet {
         self.layers.iter_mut().flat_map(|l| {
             [
                 HostParam {
-                    values: &mut l.weight,
+                    values: &mut l.params.weight,
                     grad: &l.grad_weight,
-                    rows: l.d_in,
-                    cols: l.d_out,
-                    stride: l.stride,
+                    rows: l.params.d_in,
+                    cols: l.params.d_out,
+                    stride: l.params.stride,
                 },
                 HostParam {
-                    values: &mut l.bias,
+                    values: &mut l.params.bias,
                     grad: &l.grad_bias,
                     rows: 1,
-                    cols: l.d_out,
-                    stride: l.d_out,
+                    cols: l.params.d_out,
+                    stride: l.params.d_out,
                 },
             ]
         })
@@ -306,12 +267,13 @@ impl HostNet {
     pub fn values(&self) -> impl Iterator<Item = Vec<f32>> + '_ {
         self.layers.iter().flat_map(|l| {
             let weight = l
+                .params
                 .weight
-                .chunks_exact(l.stride)
-                .flat_map(|row| &row[..l.d_out])
+                .chunks_exact(l.params.stride)
+                .flat_map(|row| &row[..l.params.d_out])
                 .copied()
                 .collect();
-            [weight, l.bias.clone()]
+            [weight, l.params.bias.clone()]
         })
     }
 }
@@ -416,8 +378,8 @@ mod tests {
             let gw = gw.try_into_vec::<f32>().unwrap();
             let host_gw: Vec<f32> = host_layer
                 .grad_weight
-                .chunks_exact(host_layer.stride)
-                .flat_map(|r| &r[..host_layer.d_out])
+                .chunks_exact(host_layer.params.stride)
+                .flat_map(|r| &r[..host_layer.params.d_out])
                 .copied()
                 .collect();
             let gb = grads
@@ -482,9 +444,9 @@ mod tests {
             let analytic = host.layers[layer].grad_weight[index];
             let h = 1e-2f32;
             let at = |host: &mut HostNet, delta: f32| {
-                host.layers[layer].weight[index] += delta;
+                host.layers[layer].params.weight[index] += delta;
                 let l = loss(host);
-                host.layers[layer].weight[index] -= delta;
+                host.layers[layer].params.weight[index] -= delta;
                 l
             };
             let numeric = (at(&mut host, h) - at(&mut host, -h)) / f64::from(2.0 * h);
@@ -514,10 +476,10 @@ mod tests {
                 let gw = gw.try_into_vec::<f32>().unwrap();
                 for (to, from) in host_layer
                     .grad_weight
-                    .chunks_exact_mut(host_layer.stride)
-                    .zip(gw.chunks_exact(host_layer.d_out))
+                    .chunks_exact_mut(host_layer.params.stride)
+                    .zip(gw.chunks_exact(host_layer.params.d_out))
                 {
-                    to[..host_layer.d_out].copy_from_slice(from);
+                    to[..host_layer.params.d_out].copy_from_slice(from);
                 }
                 let gb = grads.get::<1>(layer.bias.as_ref().unwrap().id).unwrap();
                 host_layer.grad_bias = gb.into_data().try_into_vec::<f32>().unwrap();

@@ -302,35 +302,73 @@ pub struct InferenceMlp {
     layers: Vec<HostLayer>,
 }
 
-/// One layer of an [`InferenceMlp`].
-struct HostLayer {
+/// One layer on the host, for [`InferenceMlp`] and the PPO update's [`crate::host_net`].
+pub(crate) struct HostLayer {
     /// `[d_in, stride]`, the weight in the first `d_out` values of each row.
-    weight: Vec<f32>,
-    stride: usize,
-    bias: Vec<f32>,
-    d_in: usize,
-    d_out: usize,
+    pub weight: Vec<f32>,
+    pub stride: usize,
+    pub bias: Vec<f32>,
+    pub d_in: usize,
+    pub d_out: usize,
 }
 
 /// burn-flex's rule for splitting a product over rayon's threads: from 192³ multiply-adds.
-pub(crate) const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
+const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
+
+/// How gemm splits a product of `multiply_adds` over the current rayon pool, if `parallel`:
+/// as burn-flex does.
+pub(crate) fn parallelism(multiply_adds: usize, parallel: bool) -> gemm::Parallelism {
+    if parallel && multiply_adds >= PARALLEL_THRESHOLD {
+        gemm::Parallelism::Rayon(0)
+    } else {
+        gemm::Parallelism::None
+    }
+}
 
 impl HostLayer {
-    /// `out = x·W + b` for `rows` rows of `x`, then the ReLU if `relu`; `out` holds
-    /// `rows × d_out` values.
-    fn forward(&self, x: &[f32], rows: usize, relu: bool, parallel: bool, out: &mut [f32]) {
+    /// The layer of `dense`, its rows padded (see [`padded_rows`]).
+    pub fn new(dense: DenseLayer) -> Self {
+        let DenseLayer {
+            weight,
+            bias,
+            d_in,
+            d_out,
+        } = dense;
+        let (weight, stride) = padded_rows(&weight, d_out);
+        Self {
+            weight,
+            stride,
+            bias,
+            d_in,
+            d_out,
+        }
+    }
+
+    /// `out = x·W + b` for `rows` rows of `x` (at row stride `x_stride`), then the ReLU if
+    /// `relu`; `out` holds `rows` rows of `d_out` values at row stride `out_stride`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn forward(
+        &self,
+        x: &[f32],
+        x_stride: usize,
+        rows: usize,
+        relu: bool,
+        parallel: bool,
+        out: &mut [f32],
+        out_stride: usize,
+    ) {
         let (k, n) = (self.d_in, self.d_out);
-        assert!(x.len() >= rows * k && out.len() >= rows * n, "buffer sizes");
-        let parallelism = if parallel && rows * n * k >= PARALLEL_THRESHOLD {
-            gemm::Parallelism::Rayon(0)
-        } else {
-            gemm::Parallelism::None
-        };
+        let span = |stride: usize, cols: usize| rows.saturating_sub(1) * stride + cols;
+        assert!(
+            x_stride >= k && out_stride >= n && x.len() >= span(x_stride, k),
+            "buffer sizes"
+        );
+        assert!(out.len() >= span(out_stride, n), "buffer sizes");
         if rows > 0 {
-            // SAFETY: `out` holds `rows` rows of `n` (row stride `n`), `x` `rows` rows of `k`
-            // (row stride `k`) and the weight `k` rows of `n` values at row stride
-            // `stride >= n`, all checked or built so; with `read_dst` false, gemm only writes
-            // `out`.
+            // SAFETY: `out` holds `rows` rows of `n` at row stride `out_stride`, `x` `rows`
+            // rows of `k` at row stride `x_stride`, and the weight `k` rows of `n` values at
+            // row stride `stride >= n`, all checked or built so; with `read_dst` false, gemm
+            // only writes `out`.
             unsafe {
                 gemm::gemm(
                     rows,
@@ -338,11 +376,11 @@ impl HostLayer {
                     k,
                     out.as_mut_ptr(),
                     1,
-                    n as isize,
+                    out_stride as isize,
                     false,
                     x.as_ptr(),
                     1,
-                    k as isize,
+                    x_stride as isize,
                     self.weight.as_ptr(),
                     1,
                     self.stride as isize,
@@ -351,12 +389,12 @@ impl HostLayer {
                     false,
                     false,
                     false,
-                    parallelism,
+                    parallelism(rows * n * k, parallel),
                 );
             }
         }
-        for row in out[..rows * n].chunks_exact_mut(n) {
-            for (v, b) in row.iter_mut().zip(&self.bias) {
+        for row in out.chunks_mut(out_stride).take(rows) {
+            for (v, b) in row[..n].iter_mut().zip(&self.bias) {
                 let z = *v + b;
                 // burn-flex's ReLU: NaN passes through.
                 *v = if !relu || z.is_nan() || z > 0.0 {
@@ -372,26 +410,7 @@ impl HostLayer {
 impl InferenceMlp {
     /// A copy of `net`'s current weights.
     pub fn new(net: &Mlp) -> Self {
-        let layers = net
-            .dense_layers()
-            .into_iter()
-            .map(|layer| {
-                let DenseLayer {
-                    weight,
-                    bias,
-                    d_in,
-                    d_out,
-                } = layer;
-                let (padded, stride) = padded_rows(&weight, d_out);
-                HostLayer {
-                    weight: padded,
-                    stride,
-                    bias,
-                    d_in,
-                    d_out,
-                }
-            })
-            .collect();
+        let layers = net.dense_layers().into_iter().map(HostLayer::new).collect();
         Self { layers }
     }
 
@@ -441,7 +460,8 @@ impl InferenceMlp {
                     (&*even, odd)
                 };
                 let src: &[f32] = if i == 0 { x } else { src };
-                layer.forward(src, m, i < last, parallel, dst);
+                let (k, n) = (layer.d_in, layer.d_out);
+                layer.forward(src, k, m, i < last, parallel, dst, n);
             }
             let from = &buffers[last % 2];
             out.extend_from_slice(&from[..m * self.output_dim()]);
