@@ -18,7 +18,7 @@ use burn::module::{Module, ModuleMapper, Param};
 use burn::tensor::{Tensor, TensorData};
 
 use crate::adam::HostParam;
-use crate::nets::{HostLayer, Mlp, parallelism};
+use crate::nets::{HostLayer, Mlp, Strides, parallelism};
 
 /// One layer (`y = x·W + b`, then the ReLU unless it is the last) with its gradients and
 /// working buffers.
@@ -41,27 +41,28 @@ pub(crate) struct HostNet {
     rows: usize,
 }
 
-/// `dst[m, n] = lhs[m, k]·rhs[k, n]`, each operand given with its row and column strides.
-/// With `accumulate`, the product is added to what `dst` holds.
+/// `dst[m, n] = lhs[m, k]·rhs[k, n]`, each operand laid out as its [`Strides`] say.
 ///
 /// # Safety
 ///
-/// Every index `i·rs + j·cs` of each operand, over its shape, lies inside its slice.
+/// Every operand's slice holds its shape at its strides ([`Strides::span`]).
 #[allow(clippy::too_many_arguments)]
 unsafe fn product(
     m: usize,
     n: usize,
     k: usize,
     dst: &mut [f32],
-    dst_rs: usize,
+    dst_at: Strides,
     lhs: &[f32],
-    (lhs_rs, lhs_cs): (usize, usize),
+    lhs_at: Strides,
     rhs: &[f32],
-    (rhs_rs, rhs_cs): (usize, usize),
+    rhs_at: Strides,
 ) {
     if m == 0 || n == 0 {
         return;
     }
+    debug_assert!(dst.len() >= dst_at.span(m, n) && lhs.len() >= lhs_at.span(m, k));
+    debug_assert!(rhs.len() >= rhs_at.span(k, n));
     // SAFETY: the caller's bounds; gemm reads `dst` only with `read_dst`.
     unsafe {
         gemm::gemm(
@@ -69,15 +70,15 @@ unsafe fn product(
             n,
             k,
             dst.as_mut_ptr(),
-            1,
-            dst_rs as isize,
+            dst_at.col as isize,
+            dst_at.row as isize,
             false,
             lhs.as_ptr(),
-            lhs_cs as isize,
-            lhs_rs as isize,
+            lhs_at.col as isize,
+            lhs_at.row as isize,
             rhs.as_ptr(),
-            rhs_cs as isize,
-            rhs_rs as isize,
+            rhs_at.col as isize,
+            rhs_at.row as isize,
             0.0,
             1.0,
             false,
@@ -118,32 +119,48 @@ impl HostNet {
         self.layers.last().map_or(0, |l| l.params.d_out)
     }
 
+    /// How layer `i`'s output and its gradient are laid out for `rows` rows: a hidden
+    /// layer's a column (one unit over the rows) after another, since gemm 0.19 multiplies 32
+    /// rows by a `[1024, 1024]` weight 1.4–1.5× as fast into a column-major result as into a
+    /// row-major one; the last layer's row after row, as the losses read it.
+    fn output_layout(&self, i: usize, rows: usize) -> Strides {
+        if i + 1 == self.layers.len() {
+            Strides::row_major(self.layers[i].params.d_out)
+        } else {
+            Strides::col_major(rows)
+        }
+    }
+
+    /// Layer `i`'s input: the network's (row-major) or the layer before's output.
+    fn input_of<'a>(
+        layers: &'a [Layer],
+        input: &'a [f32],
+        rows: usize,
+        d_in: usize,
+    ) -> (&'a [f32], Strides) {
+        match layers.last() {
+            Some(prev) => (&prev.output[..], Strides::col_major(rows)),
+            None => (input, Strides::row_major(d_in)),
+        }
+    }
+
     /// The network on `rows` rows of `input` (`[rows, input_dim]`, row-major); returns the
-    /// output, `[rows, output_dim]` at row stride [`HostNet::output_stride`].
+    /// output, `[rows, output_dim]`, row-major.
     pub fn forward(&mut self, input: &[f32], rows: usize) -> &[f32] {
         assert_eq!(input.len(), rows * self.input_dim(), "input of {rows} rows");
         self.rows = rows;
         let last = self.layers.len() - 1;
         for i in 0..self.layers.len() {
+            let out_at = self.output_layout(i, rows);
             let (before, rest) = self.layers.split_at_mut(i);
             let layer = &mut rest[0];
-            let stride = layer.params.stride;
-            let (x, x_stride) = match before.last() {
-                Some(prev) => (&prev.output[..], prev.params.stride),
-                None => (input, layer.params.d_in),
-            };
-            layer.output.resize(rows * stride, 0.0);
+            let (x, x_at) = Self::input_of(before, input, rows, layer.params.d_in);
+            layer.output.resize(rows * layer.params.d_out, 0.0);
             layer
                 .params
-                .forward(x, x_stride, rows, i < last, true, &mut layer.output, stride);
+                .forward(x, x_at, rows, i < last, true, &mut layer.output, out_at);
         }
-        let out = &self.layers[last];
-        &out.output[..rows * out.params.stride]
-    }
-
-    /// Row stride of [`HostNet::forward`]'s output.
-    pub fn output_stride(&self) -> usize {
-        self.layers.last().map_or(0, |l| l.params.stride)
+        &self.layers[last].output
     }
 
     /// The gradients of every weight and bias, from the loss's gradient with respect to the
@@ -157,63 +174,60 @@ impl HostNet {
             rows * out.params.d_out,
             "a gradient per output"
         );
-        out.delta.resize(rows * out.params.stride, 0.0);
-        for (to, from) in out
-            .delta
-            .chunks_exact_mut(out.params.stride)
-            .zip(grad_output.chunks_exact(out.params.d_out))
-        {
-            to[..out.params.d_out].copy_from_slice(from);
-        }
+        out.delta.clear();
+        out.delta.extend_from_slice(grad_output);
         for i in (0..self.layers.len()).rev() {
+            let delta_at = self.output_layout(i, rows);
             let (before, rest) = self.layers.split_at_mut(i);
             let layer = &mut rest[0];
-            let (x, x_stride) = match before.last() {
-                Some(prev) => (&prev.output[..], prev.params.stride),
-                None => (input, layer.params.d_in),
-            };
+            let (d_in, d_out, stride) =
+                (layer.params.d_in, layer.params.d_out, layer.params.stride);
+            let (x, x_at) = Self::input_of(before, input, rows, d_in);
             // ∂L/∂W = xᵀ·δ, ∂L/∂b = the column sums of δ.
-            // SAFETY: xᵀ is `d_in × rows` read from `x` (`rows` rows at stride `x_stride`), δ
-            // `rows` rows of `d_out` at stride `stride`, the gradient `d_in` rows of
-            // `stride`.
+            // SAFETY: xᵀ is `d_in × rows` read from `x` at its strides swapped, δ `rows ×
+            // d_out` at its own, the gradient `d_in` rows of `stride ≥ d_out`.
             unsafe {
                 product(
-                    layer.params.d_in,
-                    layer.params.d_out,
+                    d_in,
+                    d_out,
                     rows,
                     &mut layer.grad_weight,
-                    layer.params.stride,
+                    Strides::row_major(stride),
                     x,
-                    (1, x_stride),
+                    Strides {
+                        row: x_at.col,
+                        col: x_at.row,
+                    },
                     &layer.delta,
-                    (layer.params.stride, 1),
+                    delta_at,
                 );
             }
-            layer.grad_bias.fill(0.0);
-            for row in layer.delta.chunks_exact(layer.params.stride) {
-                for (g, d) in layer.grad_bias.iter_mut().zip(&row[..layer.params.d_out]) {
-                    *g += d;
-                }
+            for (j, g) in layer.grad_bias.iter_mut().enumerate() {
+                *g = (0..rows)
+                    .map(|r| layer.delta[r * delta_at.row + j * delta_at.col])
+                    .sum();
             }
             // ∂L/∂x = δ·Wᵀ, through the ReLU of the layer before; nothing for the input.
             let Some(prev) = before.last_mut() else {
                 break;
             };
-            prev.delta.resize(rows * prev.params.stride, 0.0);
-            // SAFETY: δ is `rows × d_out` at stride `stride`, Wᵀ `d_out × d_in` read from
-            // the weight (`d_in` rows at stride `stride`), the result `rows` rows of
-            // `prev.params.stride ≥ d_in`.
+            prev.delta.resize(rows * d_in, 0.0);
+            // SAFETY: δ is `rows × d_out` at its strides, Wᵀ `d_out × d_in` read from the
+            // weight (`d_in` rows at stride `stride`), the result `rows × d_in` column-major.
             unsafe {
                 product(
                     rows,
-                    layer.params.d_in,
-                    layer.params.d_out,
+                    d_in,
+                    d_out,
                     &mut prev.delta,
-                    prev.params.stride,
+                    Strides::col_major(rows),
                     &layer.delta,
-                    (layer.params.stride, 1),
+                    delta_at,
                     &layer.params.weight,
-                    (1, layer.params.stride),
+                    Strides {
+                        row: 1,
+                        col: stride,
+                    },
                 );
             }
             for (d, &y) in prev.delta.iter_mut().zip(&prev.output) {
@@ -352,7 +366,7 @@ mod tests {
         let c = random(rows * output, &mut rng);
 
         let mut host = HostNet::new(&net);
-        let stride = host.output_stride();
+        let stride = host.output_dim();
         let y_host: Vec<f32> = host
             .forward(&x, rows)
             .chunks_exact(stride)
@@ -429,7 +443,7 @@ mod tests {
         let x = random(rows * input, &mut rng);
         let c = random(rows * output, &mut rng);
         let loss = |host: &mut HostNet| -> f64 {
-            let stride = host.output_stride();
+            let stride = host.output_dim();
             let y = host.forward(&x, rows);
             y.chunks_exact(stride)
                 .flat_map(|r| &r[..output])

@@ -344,43 +344,40 @@ impl HostLayer {
         }
     }
 
-    /// `out = x·W + b` for `rows` rows of `x` (at row stride `x_stride`), then the ReLU if
-    /// `relu`; `out` holds `rows` rows of `d_out` values at row stride `out_stride`.
+    /// `out = x·W + b` for `rows` rows of `x`, then the ReLU if `relu`; `x` holds `rows × d_in`
+    /// values laid out as `x_at` says, `out` `rows × d_out` as `out_at` says.
     #[allow(clippy::too_many_arguments)]
     pub fn forward(
         &self,
         x: &[f32],
-        x_stride: usize,
+        x_at: Strides,
         rows: usize,
         relu: bool,
         parallel: bool,
         out: &mut [f32],
-        out_stride: usize,
+        out_at: Strides,
     ) {
         let (k, n) = (self.d_in, self.d_out);
-        let span = |stride: usize, cols: usize| rows.saturating_sub(1) * stride + cols;
         assert!(
-            x_stride >= k && out_stride >= n && x.len() >= span(x_stride, k),
+            x.len() >= x_at.span(rows, k) && out.len() >= out_at.span(rows, n),
             "buffer sizes"
         );
-        assert!(out.len() >= span(out_stride, n), "buffer sizes");
         if rows > 0 {
-            // SAFETY: `out` holds `rows` rows of `n` at row stride `out_stride`, `x` `rows`
-            // rows of `k` at row stride `x_stride`, and the weight `k` rows of `n` values at
-            // row stride `stride >= n`, all checked or built so; with `read_dst` false, gemm
-            // only writes `out`.
+            // SAFETY: `out` holds `rows × n` and `x` `rows × k` at their strides, checked
+            // above, and the weight `k` rows of `n` values at row stride `stride >= n`, built
+            // so; with `read_dst` false, gemm only writes `out`.
             unsafe {
                 gemm::gemm(
                     rows,
                     n,
                     k,
                     out.as_mut_ptr(),
-                    1,
-                    out_stride as isize,
+                    out_at.col as isize,
+                    out_at.row as isize,
                     false,
                     x.as_ptr(),
-                    1,
-                    x_stride as isize,
+                    x_at.col as isize,
+                    x_at.row as isize,
                     self.weight.as_ptr(),
                     1,
                     self.stride as isize,
@@ -393,16 +390,58 @@ impl HostLayer {
                 );
             }
         }
-        for row in out.chunks_mut(out_stride).take(rows) {
-            for (v, b) in row[..n].iter_mut().zip(&self.bias) {
-                let z = *v + b;
-                // burn-flex's ReLU: NaN passes through.
-                *v = if !relu || z.is_nan() || z > 0.0 {
-                    z
-                } else {
-                    0.0
-                };
+        // burn-flex's ReLU: NaN passes through.
+        let activate = |v: &mut f32, b: f32| {
+            let z = *v + b;
+            *v = if !relu || z.is_nan() || z > 0.0 {
+                z
+            } else {
+                0.0
+            };
+        };
+        if out_at.col == 1 {
+            for row in out.chunks_mut(out_at.row).take(rows) {
+                for (v, &b) in row[..n].iter_mut().zip(&self.bias) {
+                    activate(v, b);
+                }
             }
+        } else {
+            for (j, &b) in self.bias.iter().enumerate() {
+                for r in 0..rows {
+                    activate(&mut out[r * out_at.row + j * out_at.col], b);
+                }
+            }
+        }
+    }
+}
+
+/// Where element `(r, c)` of a matrix lies in its buffer: at `r·row + c·col`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Strides {
+    pub row: usize,
+    pub col: usize,
+}
+
+impl Strides {
+    /// Rows of `stride` values, one after another.
+    pub fn row_major(stride: usize) -> Self {
+        Self {
+            row: stride,
+            col: 1,
+        }
+    }
+
+    /// Columns of `rows` values, one after another.
+    pub fn col_major(rows: usize) -> Self {
+        Self { row: 1, col: rows }
+    }
+
+    /// The length a `rows × cols` matrix laid out so needs.
+    pub fn span(self, rows: usize, cols: usize) -> usize {
+        if rows == 0 || cols == 0 {
+            0
+        } else {
+            (rows - 1) * self.row + (cols - 1) * self.col + 1
         }
     }
 }
@@ -460,8 +499,11 @@ impl InferenceMlp {
                     (&*even, odd)
                 };
                 let src: &[f32] = if i == 0 { x } else { src };
-                let (k, n) = (layer.d_in, layer.d_out);
-                layer.forward(src, k, m, i < last, parallel, dst, n);
+                let (x_at, out_at) = (
+                    Strides::row_major(layer.d_in),
+                    Strides::row_major(layer.d_out),
+                );
+                layer.forward(src, x_at, m, i < last, parallel, dst, out_at);
             }
             let from = &buffers[last % 2];
             out.extend_from_slice(&from[..m * self.output_dim()]);

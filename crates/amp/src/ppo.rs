@@ -329,7 +329,7 @@ fn actor_step(
             (&fixed, None)
         }
     };
-    let stride = actor.output_stride();
+    let stride = actor.output_dim();
     let mut grad_mean = vec![0.0f32; idx.len() * action_dim];
     let mean = actor.forward(&obs, idx.len());
     let mut stats = surrogate_gradient(
@@ -377,7 +377,7 @@ fn critic_step(
     let obs = batch.gathered(batch.obs, idx);
     let returns = batch.gathered(batch.returns, idx);
     let m = idx.len();
-    let stride = critic.output_stride();
+    let stride = critic.output_dim();
     let values = critic.forward(&obs, m);
     // ½·mean (V − R)², its gradient scaled by the loss's weight.
     let scale = config.value_loss_weight / m as f32;
@@ -538,7 +538,7 @@ mod tests {
             let advantages = random(m, 2.0);
             // Old log-probs around the current ones, so that some ratios leave [0.8, 1.2].
             let mut host = HostNet::new(&actor.mean);
-            let stride = host.output_stride();
+            let stride = host.output_dim();
             let mean = host.forward(&obs, m).to_vec();
             let log_std = current_log_std(&actor, action_dim, &config);
             let noise = random(m, 0.5);
