@@ -34,6 +34,9 @@ struct Layer {
     delta: Vec<f32>,
 }
 
+/// The largest minibatch whose hidden layers [`HostNet`] lays out column-major.
+const COLUMN_MAJOR_MAX_ROWS: usize = 64;
+
 /// A ReLU MLP's parameters and working buffers on the host.
 pub(crate) struct HostNet {
     layers: Vec<Layer>,
@@ -119,28 +122,29 @@ impl HostNet {
         self.layers.last().map_or(0, |l| l.params.d_out)
     }
 
-    /// How layer `i`'s output and its gradient are laid out for `rows` rows: a hidden
-    /// layer's a column (one unit over the rows) after another, since gemm 0.19 multiplies 32
-    /// rows by a `[1024, 1024]` weight 1.4–1.5× as fast into a column-major result as into a
-    /// row-major one; the last layer's row after row, as the losses read it.
+    /// How layer `i`'s output and its gradient are laid out for `rows` rows (its input, for
+    /// layer `i + 1`). A hidden layer's are column-major for minibatches of up to
+    /// [`COLUMN_MAJOR_MAX_ROWS`]: gemm 0.19 multiplies 32 rows by a `[1024, 1024]` weight
+    /// 1.4–1.5× as fast into a column-major result as into a row-major one; at the default's
+    /// 1,024 rows the column-major update was 1.15× slower, so larger minibatches keep rows,
+    /// padded as the weights are. The last layer's are row-major, as the losses read them.
     fn output_layout(&self, i: usize, rows: usize) -> Strides {
+        let params = &self.layers[i].params;
         if i + 1 == self.layers.len() {
-            Strides::row_major(self.layers[i].params.d_out)
-        } else {
+            Strides::row_major(params.d_out)
+        } else if rows <= COLUMN_MAJOR_MAX_ROWS {
             Strides::col_major(rows)
+        } else {
+            Strides::row_major(params.stride)
         }
     }
 
-    /// Layer `i`'s input: the network's (row-major) or the layer before's output.
-    fn input_of<'a>(
-        layers: &'a [Layer],
-        input: &'a [f32],
-        rows: usize,
-        d_in: usize,
-    ) -> (&'a [f32], Strides) {
-        match layers.last() {
-            Some(prev) => (&prev.output[..], Strides::col_major(rows)),
-            None => (input, Strides::row_major(d_in)),
+    /// Layer `i`'s input and its layout: the network's (row-major) or the layer before's
+    /// output.
+    fn input_layout(&self, i: usize, rows: usize) -> Strides {
+        match i {
+            0 => Strides::row_major(self.input_dim()),
+            _ => self.output_layout(i - 1, rows),
         }
     }
 
@@ -151,11 +155,13 @@ impl HostNet {
         self.rows = rows;
         let last = self.layers.len() - 1;
         for i in 0..self.layers.len() {
-            let out_at = self.output_layout(i, rows);
+            let (x_at, out_at) = (self.input_layout(i, rows), self.output_layout(i, rows));
             let (before, rest) = self.layers.split_at_mut(i);
             let layer = &mut rest[0];
-            let (x, x_at) = Self::input_of(before, input, rows, layer.params.d_in);
-            layer.output.resize(rows * layer.params.d_out, 0.0);
+            let x = before.last().map_or(input, |prev| &prev.output[..]);
+            layer
+                .output
+                .resize(out_at.span(rows, layer.params.d_out), 0.0);
             layer
                 .params
                 .forward(x, x_at, rows, i < last, true, &mut layer.output, out_at);
@@ -177,12 +183,12 @@ impl HostNet {
         out.delta.clear();
         out.delta.extend_from_slice(grad_output);
         for i in (0..self.layers.len()).rev() {
-            let delta_at = self.output_layout(i, rows);
+            let (x_at, delta_at) = (self.input_layout(i, rows), self.output_layout(i, rows));
             let (before, rest) = self.layers.split_at_mut(i);
             let layer = &mut rest[0];
             let (d_in, d_out, stride) =
                 (layer.params.d_in, layer.params.d_out, layer.params.stride);
-            let (x, x_at) = Self::input_of(before, input, rows, d_in);
+            let x = before.last().map_or(input, |prev| &prev.output[..]);
             // ∂L/∂W = xᵀ·δ, ∂L/∂b = the column sums of δ.
             // SAFETY: xᵀ is `d_in × rows` read from `x` at its strides swapped, δ `rows ×
             // d_out` at its own, the gradient `d_in` rows of `stride ≥ d_out`.
@@ -211,16 +217,17 @@ impl HostNet {
             let Some(prev) = before.last_mut() else {
                 break;
             };
-            prev.delta.resize(rows * d_in, 0.0);
+            prev.delta.resize(x_at.span(rows, d_in), 0.0);
             // SAFETY: δ is `rows × d_out` at its strides, Wᵀ `d_out × d_in` read from the
-            // weight (`d_in` rows at stride `stride`), the result `rows × d_in` column-major.
+            // weight (`d_in` rows at stride `stride`), the result `rows × d_in` at the layer
+            // before's output strides, sized for them above.
             unsafe {
                 product(
                     rows,
                     d_in,
                     d_out,
                     &mut prev.delta,
-                    Strides::col_major(rows),
+                    x_at,
                     &layer.delta,
                     delta_at,
                     &layer.params.weight,
@@ -354,13 +361,19 @@ mod tests {
     }
 
     /// burn's gradients of `Σ c·y` for fixed `c`, against the host backward pass, on a
-    /// network with padded (1024-wide) and unpadded layers and a row count off the kernels'
-    /// tile sizes.
+    /// network with padded (1024-wide) and unpadded layers, at row counts off the kernels'
+    /// tile sizes with column-major (37) and row-major (100) hidden layers.
     #[test]
     fn forward_and_gradients_match_burn_autodiff() {
+        for rows in [37, 100] {
+            forward_and_gradients_match_burn_autodiff_at(rows);
+        }
+    }
+
+    fn forward_and_gradients_match_burn_autodiff_at(rows: usize) {
         let device = Device::flex().autodiff();
         let mut rng = seeded(7);
-        let (input, output, rows) = (13, 5, 37);
+        let (input, output) = (13, 5);
         let net = Mlp::new(input, &[1024, 64], output, 0.5, &mut rng, &device);
         let x = random(rows * input, &mut rng);
         let c = random(rows * output, &mut rng);
