@@ -30,7 +30,8 @@
 //! 4. GAE(λ) (bootstrapped at time-outs from the terminal observation's value, not at failures),
 //!    then epochs of minibatch PPO steps: clipped surrogate, value loss, action-bound penalty,
 //!    global gradient-norm clipping, Adam with separate learning rates ([`adam::Adam`], one pass
-//!    per parameter).
+//!    per parameter), on host copies of the two networks with the backward pass written out
+//!    (`host_net`) rather than through burn's autodiff.
 //! 5. Discriminator steps: reference samples against policy samples from this rollout and the
 //!    replay buffer; gradient penalty on reference samples (computed as an explicit forward
 //!    expression, since burn has no second-order autodiff), logit regularisation, weight decay.
