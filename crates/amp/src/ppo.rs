@@ -143,13 +143,8 @@ impl PpoLearner<'_> {
     ) -> PpoStats {
         let n = batch.log_probs.len();
         let mut actor = HostNet::new(&self.actor.mean);
-        let mut log_std = self.actor.log_std.as_ref().map(|p| {
-            let values = p
-                .val()
-                .inner()
-                .into_data()
-                .try_into_vec::<f32>()
-                .expect("the crate's tensors are f32");
+        let mut log_std = self.actor.log_std.is_some().then(|| {
+            let values = current_log_std(self.actor, actor.output_dim(), config);
             HostLogStd {
                 grad: vec![0.0; values.len()],
                 values,
@@ -225,7 +220,7 @@ impl PpoBatch<'_> {
 }
 
 /// The clipped surrogate and the action-bound penalty of a minibatch, and their gradients
-/// with respect to the mean actions (written to `grad_mean`, `[m, action_dim]`) and to the
+/// with respect to the mean actions (`mean` and `grad_mean` both `[m, action_dim]`) and to the
 /// trained log-std (added to `grad_log_std` when there is one).
 ///
 /// With `z = (a − μ)/σ`, `ln π = −½·Σz² − Σ ln σ − const`: `∂ln π/∂μ = z/σ` and
@@ -235,7 +230,6 @@ impl PpoBatch<'_> {
 #[allow(clippy::too_many_arguments)]
 fn surrogate_gradient(
     mean: &[f32],
-    mean_stride: usize,
     actions: &[f32],
     old_log_probs: &[f32],
     advantages: &[f32],
@@ -253,7 +247,7 @@ fn surrogate_gradient(
     let bound_weight = config.action_bound_weight;
     let (mut pg_sum, mut bound_sum, mut kl_sum, mut clipped) = (0.0f32, 0.0f32, 0.0f32, 0usize);
     for i in 0..m {
-        let mu = &mean[i * mean_stride..i * mean_stride + dim];
+        let mu = &mean[i * dim..(i + 1) * dim];
         let a = &actions[i * dim..(i + 1) * dim];
         let g = &mut grad_mean[i * dim..(i + 1) * dim];
         let mut quad = 0.0f32;
@@ -329,12 +323,10 @@ fn actor_step(
             (&fixed, None)
         }
     };
-    let stride = actor.output_dim();
     let mut grad_mean = vec![0.0f32; idx.len() * action_dim];
     let mean = actor.forward(&obs, idx.len());
     let mut stats = surrogate_gradient(
         mean,
-        stride,
         &actions,
         &old_log_probs,
         &advantages,
@@ -377,7 +369,6 @@ fn critic_step(
     let obs = batch.gathered(batch.obs, idx);
     let returns = batch.gathered(batch.returns, idx);
     let m = idx.len();
-    let stride = critic.output_dim();
     let values = critic.forward(&obs, m);
     // ½·mean (V − R)², its gradient scaled by the loss's weight.
     let scale = config.value_loss_weight / m as f32;
@@ -386,7 +377,7 @@ fn critic_step(
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            let error = values[i * stride] - r;
+            let error = values[i] - r;
             loss += error * error;
             scale * error
         })
@@ -557,7 +548,6 @@ mod tests {
             let mut grad_log_std = vec![0.0; action_dim];
             let stats = surrogate_gradient(
                 &mean,
-                stride,
                 &actions,
                 &old_log_probs,
                 &advantages,
