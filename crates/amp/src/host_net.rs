@@ -17,15 +17,21 @@ use std::collections::VecDeque;
 use burn::module::{Module, ModuleMapper, Param};
 use burn::tensor::{Tensor, TensorData};
 
+use crate::adam::Adam;
+#[cfg(test)]
 use crate::adam::HostParam;
+use crate::clip::norm_and_clip_factor;
 use crate::nets::{HostLayer, Mlp, Strides, parallelism};
 
 /// One layer (`y = x·W + b`, then the ReLU unless it is the last) with its gradients and
 /// working buffers.
 struct Layer {
     params: HostLayer,
-    /// The gradients, laid out as the weight and the bias.
+    /// The weight's gradient, laid out as the weight: [`HostNet::backward`]'s, which the tests
+    /// hold the fused [`HostNet::step`] to; training never writes a whole one.
+    #[cfg(test)]
     grad_weight: Vec<f32>,
+    /// The bias's gradient.
     grad_bias: Vec<f32>,
     /// `[rows, stride]`: the layer's output of the last forward pass, after its ReLU.
     output: Vec<f32>,
@@ -33,6 +39,10 @@ struct Layer {
     /// ReLU, in the backward pass.
     delta: Vec<f32>,
 }
+
+/// Floats of a weight's gradient that [`HostNet::step`] computes and steps at a time: 128 KiB,
+/// which stays in a core's L2 cache between the product and the optimiser.
+const STEP_BLOCK_FLOATS: usize = 32 * 1024;
 
 /// The largest minibatch whose hidden layers [`HostNet`] lays out column-major.
 const COLUMN_MAJOR_MAX_ROWS: usize = 64;
@@ -101,7 +111,8 @@ impl HostNet {
             .map(|dense| {
                 let params = HostLayer::new(dense);
                 Layer {
-                    grad_weight: vec![0.0; params.weight.len()],
+                    #[cfg(test)]
+                    grad_weight: Vec::new(),
                     grad_bias: vec![0.0; params.d_out],
                     params,
                     output: Vec::new(),
@@ -169,9 +180,25 @@ impl HostNet {
         &self.layers[last].output
     }
 
+    #[cfg(test)]
     /// The gradients of every weight and bias, from the loss's gradient with respect to the
     /// last forward pass's output (`[rows, output_dim]`, row-major) and that pass's `input`.
     pub fn backward(&mut self, input: &[f32], grad_output: &[f32]) {
+        self.backward_deltas(grad_output);
+        for i in 0..self.layers.len() {
+            let d_in = self.layers[i].params.d_in;
+            let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
+            grad.resize(self.layers[i].params.weight.len(), 0.0);
+            self.weight_gradient_rows(i, input, 0, d_in, &mut grad);
+            self.layers[i].grad_weight = grad;
+        }
+    }
+
+    /// Every layer's `δ` (the loss's gradient with respect to its output before its ReLU)
+    /// and its bias's gradient, from the loss's gradient with respect to the last forward
+    /// pass's output (`[rows, output_dim]`, row-major). The weights' gradients are left to
+    /// [`HostNet::backward`] or [`HostNet::step`].
+    fn backward_deltas(&mut self, grad_output: &[f32]) {
         let rows = self.rows;
         let last = self.layers.len() - 1;
         let out = &mut self.layers[last];
@@ -188,26 +215,7 @@ impl HostNet {
             let layer = &mut rest[0];
             let (d_in, d_out, stride) =
                 (layer.params.d_in, layer.params.d_out, layer.params.stride);
-            let x = before.last().map_or(input, |prev| &prev.output[..]);
-            // ∂L/∂W = xᵀ·δ, ∂L/∂b = the column sums of δ.
-            // SAFETY: xᵀ is `d_in × rows` read from `x` at its strides swapped, δ `rows ×
-            // d_out` at its own, the gradient `d_in` rows of `stride ≥ d_out`.
-            unsafe {
-                product(
-                    d_in,
-                    d_out,
-                    rows,
-                    &mut layer.grad_weight,
-                    Strides::row_major(stride),
-                    x,
-                    Strides {
-                        row: x_at.col,
-                        col: x_at.row,
-                    },
-                    &layer.delta,
-                    delta_at,
-                );
-            }
+            // ∂L/∂b = the column sums of δ.
             for (j, g) in layer.grad_bias.iter_mut().enumerate() {
                 *g = (0..rows)
                     .map(|r| layer.delta[r * delta_at.row + j * delta_at.col])
@@ -246,7 +254,47 @@ impl HostNet {
         }
     }
 
-    /// The sum of the squared gradients of every parameter.
+    /// Rows `first..first + count` of layer `i`'s weight gradient, `∂L/∂W = xᵀ·δ`, into
+    /// `dst` (`count` rows at the weight's stride), from the last backward pass's `δ`.
+    fn weight_gradient_rows(
+        &self,
+        i: usize,
+        input: &[f32],
+        first: usize,
+        count: usize,
+        dst: &mut [f32],
+    ) {
+        let rows = self.rows;
+        let (x_at, delta_at) = (self.input_layout(i, rows), self.output_layout(i, rows));
+        let layer = &self.layers[i];
+        let x = match i {
+            0 => input,
+            _ => &self.layers[i - 1].output[..],
+        };
+        assert!(first + count <= layer.params.d_in, "rows of the weight");
+        // SAFETY: xᵀ's rows `first..first + count` are `count × rows` read from `x` at its
+        // strides swapped, starting at column `first`; δ is `rows × d_out` at its own; the
+        // gradient `count` rows of `stride ≥ d_out`, which the assertion in `product` holds.
+        unsafe {
+            product(
+                count,
+                layer.params.d_out,
+                rows,
+                dst,
+                Strides::row_major(layer.params.stride),
+                &x[first * x_at.col..],
+                Strides {
+                    row: x_at.col,
+                    col: x_at.row,
+                },
+                &layer.delta,
+                delta_at,
+            );
+        }
+    }
+
+    #[cfg(test)]
+    /// The sum of the squared gradients of every parameter, after [`HostNet::backward`].
     pub fn grad_squared_sum(&self) -> f64 {
         self.layers
             .iter()
@@ -261,6 +309,111 @@ impl HostNet {
             .sum()
     }
 
+    /// The sum of the squared gradients of every parameter after the last backward pass
+    /// (deltas only): a weight's from the two Gram matrices of its layer's input and `δ`,
+    /// `‖xᵀδ‖² = ⟨x·xᵀ, δ·δᵀ⟩`, `rows²·(d_in + d_out)` multiply-adds where the gradient
+    /// itself takes `rows·d_in·d_out`. It is the gradients' sum up to rounding (a part in
+    /// 10⁵ of it in the tests), in another order.
+    fn delta_grad_squared_sum(&self, input: &[f32]) -> f64 {
+        let rows = self.rows;
+        let (mut x_gram, mut delta_gram) = (vec![0.0f32; rows * rows], vec![0.0f32; rows * rows]);
+        let gram = |dst: &mut [f32], values: &[f32], at: Strides, cols: usize| {
+            // SAFETY: `values` is `rows × cols` at `at`, read again transposed; `dst` is
+            // `rows × rows`, row-major.
+            unsafe {
+                product(
+                    rows,
+                    rows,
+                    cols,
+                    dst,
+                    Strides::row_major(rows),
+                    values,
+                    at,
+                    values,
+                    Strides {
+                        row: at.col,
+                        col: at.row,
+                    },
+                );
+            }
+        };
+        (0..self.layers.len())
+            .map(|i| {
+                let layer = &self.layers[i];
+                let x = match i {
+                    0 => input,
+                    _ => &self.layers[i - 1].output[..],
+                };
+                let (x_at, delta_at) = (self.input_layout(i, rows), self.output_layout(i, rows));
+                gram(&mut x_gram, x, x_at, layer.params.d_in);
+                gram(&mut delta_gram, &layer.delta, delta_at, layer.params.d_out);
+                let weight: f64 = x_gram
+                    .iter()
+                    .zip(&delta_gram)
+                    .map(|(&a, &b)| f64::from(a) * f64::from(b))
+                    .sum();
+                weight + squared_sum(&layer.grad_bias)
+            })
+            .sum()
+    }
+
+    /// The backward pass from the loss's gradient with respect to the last forward pass's
+    /// output (as [`HostNet::backward`]) and one Adam step of every parameter at learning rate
+    /// `lr`, the gradients clipped to the global norm `max_norm` over this network's and
+    /// `extra_squares` (the squared gradients of a parameter the caller steps); returns the
+    /// norm and the clipping factor ([`norm_and_clip_factor`]).
+    ///
+    /// A weight's gradient is computed a block of rows at a time and stepped while the block
+    /// is in cache, never written out whole: with its norm taken from Gram matrices first
+    /// ([`HostNet::delta_grad_squared_sum`]), the step reads the weight and its moments once
+    /// and nothing else of the size of a weight. The parameters are those of
+    /// [`HostNet::backward`] and [`Adam::step_host`] up to the norm's rounding.
+    pub fn step(
+        &mut self,
+        input: &[f32],
+        grad_output: &[f32],
+        optim: &mut Adam,
+        lr: f32,
+        extra_squares: f64,
+        max_norm: Option<f32>,
+    ) -> (f32, f32) {
+        self.backward_deltas(grad_output);
+        let (norm, scale) =
+            norm_and_clip_factor(self.delta_grad_squared_sum(input) + extra_squares, max_norm);
+        let mut block = Vec::new();
+        for i in 0..self.layers.len() {
+            let (d_in, d_out, stride) = {
+                let p = &self.layers[i].params;
+                (p.d_in, p.d_out, p.stride)
+            };
+            let block_rows = (STEP_BLOCK_FLOATS / stride).clamp(1, d_in.max(1));
+            block.resize(block_rows * stride, 0.0);
+            let mut weight_step = optim.slot_step(2 * i, d_in, d_out, lr, scale);
+            for first in (0..d_in).step_by(block_rows) {
+                let count = block_rows.min(d_in - first);
+                self.weight_gradient_rows(i, input, first, count, &mut block);
+                let weight = &mut self.layers[i].params.weight[first * stride..];
+                weight_step.rows(first, weight, stride, &block, stride, count);
+            }
+            let layer = &mut self.layers[i];
+            optim.slot_step(2 * i + 1, 1, d_out, lr, scale).rows(
+                0,
+                &mut layer.params.bias,
+                d_out,
+                &layer.grad_bias,
+                d_out,
+                1,
+            );
+        }
+        (norm, scale)
+    }
+
+    /// How many parameters [`HostNet::step`] steps: a weight and a bias per layer.
+    pub fn param_count(&self) -> usize {
+        2 * self.layers.len()
+    }
+
+    #[cfg(test)]
     /// The parameters with their gradients, in the order burn visits the network's
     /// (per layer the weight, then the bias), for the optimiser.
     pub fn params(&mut self) -> impl Iterator<Item = HostParam<'_>> {
@@ -488,7 +641,6 @@ mod tests {
     /// bit (padded rows included), with clipping, over two steps.
     #[test]
     fn host_adam_steps_are_the_modules_bit_for_bit() {
-        use crate::adam::Adam;
         let device = Device::flex().autodiff();
         let mut rng = seeded(2);
         let mut net = Mlp::new(5, &[1024], 3, 0.5, &mut rng, &device);
@@ -501,6 +653,9 @@ mod tests {
             for (layer, host_layer) in net.layers.iter().zip(&mut host.layers) {
                 let gw = grads.get::<2>(layer.weight.id).unwrap().into_data();
                 let gw = gw.try_into_vec::<f32>().unwrap();
+                host_layer
+                    .grad_weight
+                    .resize(host_layer.params.weight.len(), 0.0);
                 for (to, from) in host_layer
                     .grad_weight
                     .chunks_exact_mut(host_layer.params.stride)
@@ -513,11 +668,52 @@ mod tests {
             }
             let scale = 0.5 + 0.25 * step as f32;
             net = module_adam.step(1e-3, net, grads, scale);
-            host_adam.step_host(1e-3, host.params(), scale);
+            host_adam.step_host(0, 1e-3, host.params(), scale);
         }
         let expected: Vec<Vec<f32>> = HostNet::new(&net).values().collect();
         assert_eq!(host.values().collect::<Vec<_>>(), expected);
         assert_eq!(host_adam, module_adam);
+    }
+
+    /// The fused step (deltas, the norm from Gram matrices, the weights' gradients a block
+    /// at a time with Adam) against the backward pass, the squared sum and `step_host`, over
+    /// three steps, unclipped and clipped, with column-major (37 rows) and row-major (100)
+    /// hidden layers and a 1024-wide layer whose rows do not divide into whole blocks.
+    #[test]
+    fn fused_steps_match_backward_then_adam() {
+        for (rows, max_norm) in [(37, None), (37, Some(0.1)), (100, None), (100, Some(0.1))] {
+            let device = Device::flex().autodiff();
+            let mut rng = seeded(5);
+            let (input, output) = (13, 4);
+            let net = Mlp::new(input, &[1024, 48], output, 0.5, &mut rng, &device);
+            let (mut fused, mut plain) = (HostNet::new(&net), HostNet::new(&net));
+            let (mut fused_adam, mut plain_adam) = (Adam::new(1e-5), Adam::new(1e-5));
+            for _ in 0..3 {
+                let x = random(rows * input, &mut rng);
+                let c = random(rows * output, &mut rng);
+                fused.forward(&x, rows);
+                plain.forward(&x, rows);
+                let extra = 0.25;
+                let (norm, scale) = fused.step(&x, &c, &mut fused_adam, 1e-3, extra, max_norm);
+                plain.backward(&x, &c);
+                let squares = plain.grad_squared_sum() + extra;
+                let (plain_norm, plain_scale) = norm_and_clip_factor(squares, max_norm);
+                assert!(
+                    (norm - plain_norm).abs() <= 1e-5 * plain_norm,
+                    "{norm} vs {plain_norm}"
+                );
+                assert_eq!(scale < 1.0, max_norm.is_some(), "{norm}");
+                assert!((scale - plain_scale).abs() <= 1e-5 * plain_scale);
+                plain_adam.step_host(0, 1e-3, plain.params(), plain_scale);
+            }
+            for (f, p) in fused.values().zip(plain.values()) {
+                for (a, b) in f.iter().zip(&p) {
+                    // Unclipped the same bits; clipped, a scale a part in 10⁵ apart.
+                    let tolerance = if max_norm.is_some() { 1e-6 } else { 0.0 };
+                    assert!((a - b).abs() <= tolerance, "{a} vs {b} ({rows} rows)");
+                }
+            }
+        }
     }
 
     #[test]

@@ -5,7 +5,6 @@
 use rand::Rng;
 
 use crate::adam::{Adam, HostParam};
-use crate::clip::norm_and_clip_factor;
 use crate::config::TrainConfig;
 use crate::env::Done;
 use crate::host_net::{HostNet, assign_parameters, squared_sum};
@@ -335,24 +334,26 @@ fn actor_step(
         &mut grad_mean,
         grad_log_std,
     );
-    actor.backward(&obs, &grad_mean);
     let log_std_squares = log_std.as_deref().map_or(0.0, |l| squared_sum(&l.grad));
-    let (grad_norm, clip) = norm_and_clip_factor(
-        actor.grad_squared_sum() + log_std_squares,
+    let lr = config.actor_lr as f32;
+    let (grad_norm, clip) = actor.step(
+        &obs,
+        &grad_mean,
+        optim,
+        lr,
+        log_std_squares,
         config.max_grad_norm,
     );
-    let log_std_param = log_std.map(|l| HostParam {
-        cols: l.values.len(),
-        stride: l.values.len(),
-        rows: 1,
-        values: &mut l.values,
-        grad: &l.grad,
-    });
-    optim.step_host(
-        config.actor_lr as f32,
-        actor.params().chain(log_std_param),
-        clip,
-    );
+    if let Some(l) = log_std {
+        let param = HostParam {
+            cols: l.values.len(),
+            stride: l.values.len(),
+            rows: 1,
+            values: &mut l.values,
+            grad: &l.grad,
+        };
+        optim.step_host(actor.param_count(), lr, [param], clip);
+    }
     stats.grad_norm = grad_norm;
     stats
 }
@@ -382,9 +383,14 @@ fn critic_step(
             scale * error
         })
         .collect();
-    critic.backward(&obs, &grad);
-    let (grad_norm, clip) = norm_and_clip_factor(critic.grad_squared_sum(), config.max_grad_norm);
-    optim.step_host(config.critic_lr as f32, critic.params(), clip);
+    let (grad_norm, _) = critic.step(
+        &obs,
+        &grad,
+        optim,
+        config.critic_lr as f32,
+        0.0,
+        config.max_grad_norm,
+    );
     (0.5 * loss / m as f32, grad_norm)
 }
 
