@@ -27,9 +27,8 @@ use crate::nets::{HostLayer, Mlp, Strides, parallelism};
 /// working buffers.
 struct Layer {
     params: HostLayer,
-    /// The weight's gradient, laid out as the weight: [`HostNet::backward`]'s, which the tests
-    /// hold the fused [`HostNet::step`] to; training never writes a whole one.
-    #[cfg(test)]
+    /// The weight's gradient, laid out as the weight, where it is computed whole: by
+    /// [`HostNet::backward`], and by [`HostNet::step`] for layers it does not fuse.
     grad_weight: Vec<f32>,
     /// The bias's gradient.
     grad_bias: Vec<f32>,
@@ -38,6 +37,16 @@ struct Layer {
     /// `[rows, stride]`: the loss's gradient with respect to the layer's output before its
     /// ReLU, in the backward pass.
     delta: Vec<f32>,
+}
+
+impl Layer {
+    /// The sum of the squares of the whole weight gradient in `grad_weight`.
+    fn weight_grad_squares(&self) -> f64 {
+        self.grad_weight
+            .chunks_exact(self.params.stride)
+            .map(|row| squared_sum(&row[..self.params.d_out]))
+            .sum()
+    }
 }
 
 /// Floats of a weight's gradient that [`HostNet::step`] computes and steps at a time: 128 KiB,
@@ -111,7 +120,6 @@ impl HostNet {
             .map(|dense| {
                 let params = HostLayer::new(dense);
                 Layer {
-                    #[cfg(test)]
                     grad_weight: Vec::new(),
                     grad_bias: vec![0.0; params.d_out],
                     params,
@@ -298,26 +306,27 @@ impl HostNet {
     pub fn grad_squared_sum(&self) -> f64 {
         self.layers
             .iter()
-            .map(|l| {
-                let weight: f64 = l
-                    .grad_weight
-                    .chunks_exact(l.params.stride)
-                    .map(|row| squared_sum(&row[..l.params.d_out]))
-                    .sum();
-                weight + squared_sum(&l.grad_bias)
-            })
+            .map(|l| l.weight_grad_squares() + squared_sum(&l.grad_bias))
             .sum()
     }
 
-    /// The sum of the squared gradients of every parameter after the last backward pass
-    /// (deltas only): a weight's from the two Gram matrices of its layer's input and `δ`,
-    /// `‖xᵀδ‖² = ⟨x·xᵀ, δ·δᵀ⟩`, `rows²·(d_in + d_out)` multiply-adds where the gradient
-    /// itself takes `rows·d_in·d_out`. It is the gradients' sum up to rounding (a part in
-    /// 10⁵ of it in the tests), in another order.
-    fn delta_grad_squared_sum(&self, input: &[f32]) -> f64 {
+    /// Whether [`HostNet::step`] fuses layer `i`'s weight gradient with its Adam step: where
+    /// the Gram matrices that give its norm take fewer multiply-adds than the gradient,
+    /// `rows·(d_in + d_out) < d_in·d_out` (32-row minibatches of 1024-wide layers, not the
+    /// default's 1,024 rows of 256).
+    fn fuses(&self, i: usize) -> bool {
+        let p = &self.layers[i].params;
+        self.rows * (p.d_in + p.d_out) < p.d_in * p.d_out
+    }
+
+    /// The sum of the squared entries of layer `i`'s weight gradient after the last backward
+    /// pass (deltas only), from the Gram matrices of its input and `δ`: `‖xᵀδ‖² = ⟨x·xᵀ,
+    /// δ·δᵀ⟩`. It is the gradient's up to rounding (a part in 10⁵ in the tests), summed in
+    /// another order.
+    fn weight_grad_squares_from_grams(&self, i: usize, input: &[f32]) -> f64 {
         let rows = self.rows;
-        let (mut x_gram, mut delta_gram) = (vec![0.0f32; rows * rows], vec![0.0f32; rows * rows]);
-        let gram = |dst: &mut [f32], values: &[f32], at: Strides, cols: usize| {
+        let gram = |values: &[f32], at: Strides, cols: usize| {
+            let mut dst = vec![0.0f32; rows * rows];
             // SAFETY: `values` is `rows × cols` at `at`, read again transposed; `dst` is
             // `rows × rows`, row-major.
             unsafe {
@@ -325,7 +334,7 @@ impl HostNet {
                     rows,
                     rows,
                     cols,
-                    dst,
+                    &mut dst,
                     Strides::row_major(rows),
                     values,
                     at,
@@ -336,24 +345,20 @@ impl HostNet {
                     },
                 );
             }
+            dst
         };
-        (0..self.layers.len())
-            .map(|i| {
-                let layer = &self.layers[i];
-                let x = match i {
-                    0 => input,
-                    _ => &self.layers[i - 1].output[..],
-                };
-                let (x_at, delta_at) = (self.input_layout(i, rows), self.output_layout(i, rows));
-                gram(&mut x_gram, x, x_at, layer.params.d_in);
-                gram(&mut delta_gram, &layer.delta, delta_at, layer.params.d_out);
-                let weight: f64 = x_gram
-                    .iter()
-                    .zip(&delta_gram)
-                    .map(|(&a, &b)| f64::from(a) * f64::from(b))
-                    .sum();
-                weight + squared_sum(&layer.grad_bias)
-            })
+        let layer = &self.layers[i];
+        let x = match i {
+            0 => input,
+            _ => &self.layers[i - 1].output[..],
+        };
+        let (x_at, delta_at) = (self.input_layout(i, rows), self.output_layout(i, rows));
+        let x_gram = gram(x, x_at, layer.params.d_in);
+        let delta_gram = gram(&layer.delta, delta_at, layer.params.d_out);
+        x_gram
+            .iter()
+            .zip(&delta_gram)
+            .map(|(&a, &b)| f64::from(a) * f64::from(b))
             .sum()
     }
 
@@ -363,11 +368,12 @@ impl HostNet {
     /// `extra_squares` (the squared gradients of a parameter the caller steps); returns the
     /// norm and the clipping factor ([`norm_and_clip_factor`]).
     ///
-    /// A weight's gradient is computed a block of rows at a time and stepped while the block
-    /// is in cache, never written out whole: with its norm taken from Gram matrices first
-    /// ([`HostNet::delta_grad_squared_sum`]), the step reads the weight and its moments once
-    /// and nothing else of the size of a weight. The parameters are those of
-    /// [`HostNet::backward`] and [`Adam::step_host`] up to the norm's rounding.
+    /// Where it pays ([`HostNet::fuses`]) a weight's gradient is computed a block of rows at a
+    /// time and stepped while the block is in cache, never written out whole: its norm is
+    /// taken first from Gram matrices, and the step reads the weight and its moments and
+    /// nothing else of a weight's size. The parameters are [`HostNet::backward`]'s and
+    /// [`Adam::step_host`]'s, to the bit unless the gradients are clipped (then the norm's
+    /// rounding).
     pub fn step(
         &mut self,
         input: &[f32],
@@ -378,22 +384,41 @@ impl HostNet {
         max_norm: Option<f32>,
     ) -> (f32, f32) {
         self.backward_deltas(grad_output);
-        let (norm, scale) =
-            norm_and_clip_factor(self.delta_grad_squared_sum(input) + extra_squares, max_norm);
+        let mut squares = extra_squares;
+        for i in 0..self.layers.len() {
+            squares += if self.fuses(i) {
+                self.weight_grad_squares_from_grams(i, input)
+            } else {
+                let (d_in, stride) = (self.layers[i].params.d_in, self.layers[i].params.stride);
+                let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
+                grad.resize(d_in * stride, 0.0);
+                self.weight_gradient_rows(i, input, 0, d_in, &mut grad);
+                self.layers[i].grad_weight = grad;
+                self.layers[i].weight_grad_squares()
+            };
+            squares += squared_sum(&self.layers[i].grad_bias);
+        }
+        let (norm, scale) = norm_and_clip_factor(squares, max_norm);
         let mut block = Vec::new();
         for i in 0..self.layers.len() {
             let (d_in, d_out, stride) = {
                 let p = &self.layers[i].params;
                 (p.d_in, p.d_out, p.stride)
             };
-            let block_rows = (STEP_BLOCK_FLOATS / stride).clamp(1, d_in.max(1));
-            block.resize(block_rows * stride, 0.0);
             let mut weight_step = optim.slot_step(2 * i, d_in, d_out, lr, scale);
-            for first in (0..d_in).step_by(block_rows) {
-                let count = block_rows.min(d_in - first);
-                self.weight_gradient_rows(i, input, first, count, &mut block);
-                let weight = &mut self.layers[i].params.weight[first * stride..];
-                weight_step.rows(first, weight, stride, &block, stride, count);
+            if self.fuses(i) {
+                let block_rows = (STEP_BLOCK_FLOATS / stride).clamp(1, d_in.max(1));
+                block.resize(block_rows * stride, 0.0);
+                for first in (0..d_in).step_by(block_rows) {
+                    let count = block_rows.min(d_in - first);
+                    self.weight_gradient_rows(i, input, first, count, &mut block);
+                    let weight = &mut self.layers[i].params.weight[first * stride..];
+                    weight_step.rows(first, weight, stride, &block, stride, count);
+                }
+            } else {
+                let layer = &mut self.layers[i];
+                let grad = &layer.grad_weight;
+                weight_step.rows(0, &mut layer.params.weight, stride, grad, stride, d_in);
             }
             let layer = &mut self.layers[i];
             optim.slot_step(2 * i + 1, 1, d_out, lr, scale).rows(
@@ -677,16 +702,25 @@ mod tests {
 
     /// The fused step (deltas, the norm from Gram matrices, the weights' gradients a block
     /// at a time with Adam) against the backward pass, the squared sum and `step_host`, over
-    /// three steps, unclipped and clipped, with column-major (37 rows) and row-major (100)
-    /// hidden layers and a 1024-wide layer whose rows do not divide into whole blocks.
+    /// three steps, unclipped and clipped: at 37 rows (column-major hidden layers) the two
+    /// wide layers fuse, their rows not dividing into whole blocks, and the narrow ones do
+    /// not; at 100 rows (row-major hidden layers) none does.
     #[test]
     fn fused_steps_match_backward_then_adam() {
         for (rows, max_norm) in [(37, None), (37, Some(0.1)), (100, None), (100, Some(0.1))] {
             let device = Device::flex().autodiff();
             let mut rng = seeded(5);
             let (input, output) = (13, 4);
-            let net = Mlp::new(input, &[1024, 48], output, 0.5, &mut rng, &device);
+            let net = Mlp::new(input, &[64, 1024, 48], output, 0.5, &mut rng, &device);
             let (mut fused, mut plain) = (HostNet::new(&net), HostNet::new(&net));
+            fused.rows = rows;
+            let fusing: Vec<bool> = (0..4).map(|i| fused.fuses(i)).collect();
+            let expected = if rows == 37 {
+                [false, true, true, false]
+            } else {
+                [false; 4]
+            };
+            assert_eq!(fusing, expected, "{rows} rows");
             let (mut fused_adam, mut plain_adam) = (Adam::new(1e-5), Adam::new(1e-5));
             for _ in 0..3 {
                 let x = random(rows * input, &mut rng);
