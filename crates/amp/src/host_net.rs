@@ -384,21 +384,24 @@ impl HostNet {
         max_norm: Option<f32>,
     ) -> (f32, f32) {
         self.backward_deltas(grad_output);
-        let mut squares = extra_squares;
-        for i in 0..self.layers.len() {
-            squares += if self.fuses(i) {
-                self.weight_grad_squares_from_grams(i, input)
-            } else {
-                let (d_in, stride) = (self.layers[i].params.d_in, self.layers[i].params.stride);
-                let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
-                grad.resize(d_in * stride, 0.0);
-                self.weight_gradient_rows(i, input, 0, d_in, &mut grad);
-                self.layers[i].grad_weight = grad;
-                self.layers[i].weight_grad_squares()
-            };
-            squares += squared_sum(&self.layers[i].grad_bias);
-        }
-        let (norm, scale) = norm_and_clip_factor(squares, max_norm);
+        // Summed in [`HostNet::grad_squared_sum`]'s order, so that where nothing fuses the
+        // norm is the same to the bit.
+        let squares: f64 = (0..self.layers.len())
+            .map(|i| {
+                let weight = if self.fuses(i) {
+                    self.weight_grad_squares_from_grams(i, input)
+                } else {
+                    let (d_in, stride) = (self.layers[i].params.d_in, self.layers[i].params.stride);
+                    let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
+                    grad.resize(d_in * stride, 0.0);
+                    self.weight_gradient_rows(i, input, 0, d_in, &mut grad);
+                    self.layers[i].grad_weight = grad;
+                    self.layers[i].weight_grad_squares()
+                };
+                weight + squared_sum(&self.layers[i].grad_bias)
+            })
+            .sum();
+        let (norm, scale) = norm_and_clip_factor(squares + extra_squares, max_norm);
         let mut block = Vec::new();
         for i in 0..self.layers.len() {
             let (d_in, d_out, stride) = {
