@@ -10,7 +10,9 @@
 //! by every step, the products are the gemm calls burn-flex makes, and the trained numbers go
 //! back into the burn module once, at the end ([`assign_parameters`]). The losses' gradients
 //! with respect to the outputs are the caller's ([`crate::ppo`]); the tests hold every
-//! gradient against burn's autodiff.
+//! gradient against burn's autodiff. A training step ([`HostNet::step`]) takes the backward
+//! pass and Adam together: where a wide layer's gradient is dearer than the Gram matrices
+//! that give its norm, it is computed a block of rows at a time and stepped in cache.
 
 use std::collections::VecDeque;
 

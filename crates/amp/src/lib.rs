@@ -31,7 +31,8 @@
 //!    then epochs of minibatch PPO steps: clipped surrogate, value loss, action-bound penalty,
 //!    global gradient-norm clipping, Adam with separate learning rates ([`adam::Adam`], one pass
 //!    per parameter), on host copies of the two networks with the backward pass written out
-//!    (`host_net`) rather than through burn's autodiff.
+//!    (`host_net`) rather than through burn's autodiff; at small minibatches each wide layer's
+//!    weight gradient is stepped a block of rows at a time, never written out whole.
 //! 5. Discriminator steps: reference samples against policy samples from this rollout and the
 //!    replay buffer; gradient penalty on reference samples (computed as an explicit forward
 //!    expression, since burn has no second-order autodiff), logit regularisation, weight decay.
