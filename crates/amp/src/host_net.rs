@@ -196,12 +196,18 @@ impl HostNet {
     pub fn backward(&mut self, input: &[f32], grad_output: &[f32]) {
         self.backward_deltas(grad_output);
         for i in 0..self.layers.len() {
-            let d_in = self.layers[i].params.d_in;
-            let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
-            grad.resize(self.layers[i].params.weight.len(), 0.0);
-            self.weight_gradient_rows(i, input, 0, d_in, &mut grad);
-            self.layers[i].grad_weight = grad;
+            self.whole_weight_gradient(i, input);
         }
+    }
+
+    /// Layer `i`'s whole weight gradient into its `grad_weight`, from the last backward
+    /// pass's `δ`.
+    fn whole_weight_gradient(&mut self, i: usize, input: &[f32]) {
+        let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
+        let params = &self.layers[i].params;
+        grad.resize(params.weight.len(), 0.0);
+        self.weight_gradient_rows(i, input, 0, params.d_in, &mut grad);
+        self.layers[i].grad_weight = grad;
     }
 
     /// Every layer's `δ` (the loss's gradient with respect to its output before its ReLU)
@@ -393,11 +399,7 @@ impl HostNet {
                 let weight = if self.fuses(i) {
                     self.weight_grad_squares_from_grams(i, input)
                 } else {
-                    let (d_in, stride) = (self.layers[i].params.d_in, self.layers[i].params.stride);
-                    let mut grad = std::mem::take(&mut self.layers[i].grad_weight);
-                    grad.resize(d_in * stride, 0.0);
-                    self.weight_gradient_rows(i, input, 0, d_in, &mut grad);
-                    self.layers[i].grad_weight = grad;
+                    self.whole_weight_gradient(i, input);
                     self.layers[i].weight_grad_squares()
                 };
                 weight + squared_sum(&self.layers[i].grad_bias)
