@@ -141,6 +141,10 @@ pub struct SteerSection {
     /// The share of the task reward given to travelling the commanded way at the clip's
     /// speed (AMP's target-heading reward), 0 to 1; 0: the imitation reward alone.
     pub heading_reward_weight: f64,
+    /// What that reward prices: `speed` (AMP's, the shortfall of the speed along the
+    /// command) or `velocity` (the velocity's distance from the clip's speed along the
+    /// command: sideways travel costs too).
+    pub heading_reward: sim::HeadingReward,
     /// Each new command restarts the reference's path at the character's root, so that the
     /// stray limit (`env.max_root_distance`) counts from the last command.
     pub recenter: bool,
@@ -159,6 +163,7 @@ impl Default for SteerSection {
             interval: steer.interval,
             style_turning: steer.style_turning,
             heading_reward_weight: steer.heading_reward_weight,
+            heading_reward: steer.heading_reward,
             recenter: steer.recenter,
             bank: steer.bank,
         }
@@ -180,6 +185,7 @@ impl SteerSection {
             },
             style_turning: self.style_turning,
             heading_reward_weight: self.heading_reward_weight,
+            heading_reward: self.heading_reward,
             recenter: self.recenter,
             bank: self.bank,
         })
@@ -853,6 +859,7 @@ mod tests {
                 "steer.heading_reward_weight",
             ),
             ("[steer]\nturn_rate = 0.0\n", "steer.turn_rate"),
+            ("[steer]\nheading_reward = \"lateral\"\n", "`lateral`"),
             ("[env.reward]\npose_scal = 1.0\n", "pose_scal"),
             ("not toml at all", "x.toml"),
         ] {

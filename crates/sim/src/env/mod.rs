@@ -71,7 +71,8 @@ pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
 pub use steer::{
-    BANK_LEAN_RATE, Commands, STEER_OBS_DIM, SteerConfig, Steering, bank_angle, clip_direction,
+    BANK_LEAN_RATE, Commands, HeadingReward, STEER_OBS_DIM, SteerConfig, Steering, bank_angle,
+    clip_direction,
 };
 pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 

@@ -14,7 +14,8 @@
 //! evaluation's schedule). The policy observation gains [`STEER_OBS_DIM`] numbers: the
 //! commanded direction of travel in the root's heading frame (cos, sin). Optionally a share of
 //! the task reward goes to travelling the commanded way at the clip's speed
-//! ([`Steering::heading_reward`], AMP's target-heading reward), and the discriminator's
+//! ([`Steering::heading_reward`], AMP's target-heading reward or, [`HeadingReward::Velocity`],
+//! one that prices sideways travel too), and the discriminator's
 //! samples of the clip turn as the reference does ([`SteerConfig::style_turning`]). With
 //! [`SteerConfig::bank`] the reference leans into its turns as a runner does
 //! ([`lean_into_turn`]), its rate of turn coming on and off smoothly.
@@ -64,6 +65,9 @@ pub struct SteerConfig {
     /// ([`Steering::heading_reward`], AMP's target-heading reward), the imitation's terms
     /// keeping the rest; 0: the imitation reward alone, its turned reference the only pull.
     pub heading_reward_weight: f64,
+    /// What [`Steering::heading_reward`] prices: the speed along the command (AMP's) or the
+    /// whole velocity's distance from the clip's speed along it.
+    pub heading_reward: HeadingReward,
     /// Whether each new command restarts the reference's path at the character's root
     /// (horizontally): how far the root has strayed ([`super::EnvConfig::max_root_distance`])
     /// then counts from the last command, and a character that turned late is not held to
@@ -76,6 +80,22 @@ pub struct SteerConfig {
     /// a jog's 2.8 m/s asks for 0.45 g of sideways grip and none of the 24° lean that holds
     /// it. The discriminator's turning samples ([`SteerConfig::style_turning`]) lean alike.
     pub bank: bool,
+}
+
+/// What the heading reward ([`SteerConfig::heading_reward_weight`]) prices.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum HeadingReward {
+    /// AMP's: the shortfall of the speed along the command, `exp(−k·max(0, v* − d·v)²)`. It
+    /// is second order in the angle: 15° off at jog's 2.8 m/s falls short by 0.1 m/s and
+    /// keeps 99.8 % of the reward.
+    #[default]
+    Speed,
+    /// The velocity's distance from the clip's speed along the command,
+    /// `exp(−k·|v − v*·d|²)`: travelling sideways costs as travelling slowly, so the same 15°
+    /// (0.72 m/s sideways) keeps 87.5 %.
+    Velocity,
 }
 
 /// Standard gravity (m/s²), which a banked turn's lean balances.
@@ -128,6 +148,7 @@ impl Default for SteerConfig {
             commands: Commands::Random,
             style_turning: true,
             heading_reward_weight: 0.0,
+            heading_reward: HeadingReward::Speed,
             recenter: false,
             bank: true,
         }
@@ -385,15 +406,23 @@ impl Steering {
         add_yaw_rate(data, self.turn_velocity);
     }
 
-    /// AMP's target-heading reward, `exp(−k·max(0, v* − d·v)²)`: `d` the commanded direction
-    /// of travel, `v` the root's horizontal velocity (world, m/s), `v*` the clip's speed, `k`
-    /// [`HEADING_REWARD_SCALE`]. 1 at the clip's speed or faster the commanded way; falls
-    /// with the shortfall, whether from going slower or another way.
+    /// The target-heading reward: `d` the commanded direction of travel, `v` the root's
+    /// horizontal velocity (world, m/s), `v*` the clip's speed, `k` [`HEADING_REWARD_SCALE`].
+    /// AMP's ([`HeadingReward::Speed`]), `exp(−k·max(0, v* − d·v)²)`, is 1 at the clip's speed
+    /// or faster the commanded way and falls with the shortfall, whether from going slower or
+    /// another way; [`HeadingReward::Velocity`], `exp(−k·|v − v*·d|²)`, is 1 only at the
+    /// clip's speed exactly the commanded way.
     pub fn heading_reward(&self, root_velocity: [f64; 2], clip_speed: f64) -> f64 {
         let (s, c) = self.commanded_direction().sin_cos();
         let along = c * root_velocity[0] + s * root_velocity[1];
-        let shortfall = (clip_speed - along).max(0.0);
-        (-HEADING_REWARD_SCALE * shortfall * shortfall).exp()
+        let miss = match self.config.heading_reward {
+            HeadingReward::Speed => (clip_speed - along).max(0.0).powi(2),
+            HeadingReward::Velocity => {
+                let sideways = c * root_velocity[1] - s * root_velocity[0];
+                (clip_speed - along).powi(2) + sideways.powi(2)
+            }
+        };
+        (-HEADING_REWARD_SCALE * miss).exp()
     }
 
     /// The task reward with [`SteerConfig::heading_reward_weight`] of it given to
@@ -503,6 +532,51 @@ mod tests {
         ));
         let imitation_only = Steering::new(SteerConfig::default());
         assert_eq!(imitation_only.mix_heading_reward(0.8, [0.0, 0.0], 3.0), 0.8);
+    }
+
+    #[test]
+    fn the_velocity_heading_reward_prices_sideways_travel_too() {
+        let velocity = SteerConfig {
+            commands: Commands::External,
+            heading_reward_weight: 0.3,
+            heading_reward: HeadingReward::Velocity,
+            ..SteerConfig::default()
+        };
+        let mut rng = EnvRng::seed_from_u64(0);
+        let mut steering = Steering::new(velocity);
+        steering.begin(0.0, [0.0, 0.0], &mut rng, 1.0 / 30.0);
+        steering.set_command(90f64.to_radians());
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        // The command is +y: the clip's speed along it is the whole reward.
+        assert!(close(steering.heading_reward([0.0, 3.0], 3.0), 1.0));
+        // Faster is a miss too, as slower is.
+        assert!(close(
+            steering.heading_reward([0.0, 4.0], 3.0),
+            (-0.25f64).exp()
+        ));
+        assert!(close(
+            steering.heading_reward([0.0, 2.0], 3.0),
+            (-0.25f64).exp()
+        ));
+        // 20° off at the clip's speed: AMP's keeps nearly all of it, this one prices the
+        // sideways 1.03 m/s and the 0.18 m/s short along the command.
+        let off = 70f64.to_radians();
+        let (sin, cos) = off.sin_cos();
+        let v = [3.0 * cos, 3.0 * sin];
+        let priced = steering.heading_reward(v, 3.0);
+        let miss = (3.0 - 3.0 * sin).powi(2) + (3.0 * cos).powi(2);
+        assert!(close(priced, (-0.25 * miss).exp()), "{priced}");
+        let mut amp = Steering::new(SteerConfig {
+            heading_reward: HeadingReward::Speed,
+            ..velocity
+        });
+        amp.begin(0.0, [0.0, 0.0], &mut rng, 1.0 / 30.0);
+        amp.set_command(90f64.to_radians());
+        assert!(amp.heading_reward(v, 3.0) > 0.99);
+        assert!(priced < 0.8, "{priced}");
+        // Sideways to the left or to the right costs alike.
+        let mirrored = steering.heading_reward([-v[0], v[1]], 3.0);
+        assert!(close(mirrored, priced));
     }
 
     #[test]
