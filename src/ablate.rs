@@ -56,7 +56,14 @@ pub struct Grid {
     /// Every cell trains steered (`--steer`) and gets the steered evaluation too.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub steer: bool,
+    /// What every cell starts from (`train --init`): a path template ([`Cell::init`]),
+    /// absolute, or `pretrained`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<String>,
 }
+
+/// The placeholders an `--init` template may hold, each replaced by the cell's value.
+const INIT_PLACEHOLDERS: [&str; 3] = ["{motion}", "{scheme}", "{seed}"];
 
 /// One `--set KEY=V1,V2,…`: a key and its values, each as TOML text.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -87,6 +94,14 @@ pub struct Setting {
 }
 
 impl Cell {
+    /// The grid's `--init` template with this cell's motion, scheme and seed put in.
+    pub fn init(&self, template: &str) -> String {
+        template
+            .replace("{motion}", &self.motion)
+            .replace("{scheme}", &self.scheme)
+            .replace("{seed}", &self.seed.to_string())
+    }
+
     pub fn name(&self) -> String {
         let mut name = format!("{}-{}-{}", self.motion, self.scheme, self.seed);
         for setting in &self.settings {
@@ -153,10 +168,42 @@ impl Grid {
             samples: args.samples,
             settings,
             steer: args.steer,
+            init: args.init.as_deref().map(init_template).transpose()?,
         };
         grid.check_size().map_err(bad_input)?;
         grid.check_settings()?;
+        grid.check_init()?;
         Ok(grid)
+    }
+
+    /// Every cell's `--init` path exists: checked before anything runs, so that a grid does
+    /// not stop at its first cell whose imitation run is missing.
+    fn check_init(&self) -> anyhow::Result<()> {
+        let Some(template) = &self.init else {
+            return Ok(());
+        };
+        if template == crate::pretrained::PRETRAINED {
+            return Ok(());
+        }
+        let missing: Vec<String> = self
+            .cells()
+            .iter()
+            .map(|cell| cell.init(template))
+            .filter(|path| !Path::new(path).exists())
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        match missing.as_slice() {
+            [] => Ok(()),
+            [first, rest @ ..] => Err(bad_input(format!(
+                "--init {template}: {first} does not exist{}",
+                if rest.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (nor {} other cells' paths)", rest.len())
+                }
+            ))),
+        }
     }
 
     /// Every combination of the swept values applies to the grid's configuration and
@@ -548,6 +595,34 @@ fn run_task(out: &Path, index: usize, threads: Option<usize>) -> anyhow::Result<
     run_cell(out, &grid, cell, &plan, threads)
 }
 
+/// An `--init` template as the grid records it: `pretrained`, or a path made absolute (so
+/// that array tasks started elsewhere find it) whose only `{…}` are [`INIT_PLACEHOLDERS`].
+fn init_template(text: &str) -> anyhow::Result<String> {
+    if text == crate::pretrained::PRETRAINED {
+        return Ok(text.to_owned());
+    }
+    let mut rest = text.to_owned();
+    for placeholder in INIT_PLACEHOLDERS {
+        rest = rest.replace(placeholder, "");
+    }
+    if let Some(start) = rest.find('{') {
+        let end = rest[start..]
+            .find('}')
+            .map_or(rest.len(), |e| start + e + 1);
+        return Err(bad_input(format!(
+            "--init {text}: `{}` is not a placeholder (the cell's {})",
+            &rest[start..end],
+            INIT_PLACEHOLDERS.join(", ")
+        )));
+    }
+    let absolute =
+        std::path::absolute(text).with_context(|| format!("cannot resolve the path {text}"))?;
+    absolute
+        .to_str()
+        .map(str::to_owned)
+        .ok_or_else(|| bad_input(format!("--init {text}: the path is not UTF-8")))
+}
+
 fn split_list(text: &str) -> Vec<String> {
     text.split(',')
         .map(str::trim)
@@ -716,6 +791,9 @@ fn train_child(
             if grid.steer {
                 command.arg("--steer");
             }
+            if let Some(template) = &grid.init {
+                command.arg("--init").arg(cell.init(template));
+            }
         }
     }
     if let Some(n) = grid.iterations {
@@ -829,6 +907,25 @@ mod tests {
         assert!(matches!(plan(&dir).unwrap(), Plan::Start));
         assert!(!dir.join(CONFIG_FILE).exists());
         std::fs::remove_dir_all(out).unwrap();
+    }
+
+    #[test]
+    fn an_init_template_takes_the_cells_values_and_names_an_unknown_placeholder() {
+        let cell = Cell {
+            motion: "run".into(),
+            scheme: "auto".into(),
+            seed: 2,
+            settings: Vec::new(),
+        };
+        let template = init_template("runs/{motion}-{scheme}-{seed}/x{seed}").unwrap();
+        assert!(Path::new(&template).is_absolute(), "{template}");
+        let path = cell.init(&template);
+        assert!(path.ends_with("runs/run-auto-2/x2"), "{path}");
+        assert_eq!(init_template("pretrained").unwrap(), "pretrained");
+        let err = init_template("runs/{motion}-{cell}").unwrap_err().to_string();
+        assert!(err.contains("`{cell}` is not a placeholder"), "{err}");
+        let err = init_template("runs/{motion}-{seed").unwrap_err().to_string();
+        assert!(err.contains("`{seed` is not a placeholder"), "{err}");
     }
 
     #[test]

@@ -267,6 +267,13 @@ pub struct AblateArgs {
     #[arg(long)]
     pub steer: bool,
 
+    /// Start every cell from another run's networks (`train --init`): a run directory,
+    /// checkpoint or exported policy in which `{motion}`, `{scheme}` and `{seed}` stand for
+    /// the cell's, e.g. `runs/imitation/{motion}-full-{seed}` for a steered grid that starts
+    /// each seed from its own imitation run, or `pretrained`. Every cell's path must exist.
+    #[arg(long, value_name = "TEMPLATE")]
+    pub init: Option<String>,
+
     /// Iterations per run (overrides the configuration's budget).
     #[arg(long, value_name = "N", conflicts_with = "samples")]
     pub iterations: Option<u64>,

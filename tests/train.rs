@@ -383,10 +383,12 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     );
     assert!(!offset.join("config.toml").exists());
 
-    // A steered grid: its cells train with --steer, each gets eval-steer.json beside the
-    // imitation's evaluations, and its report has the steered section.
+    // A steered grid: its cells train with --steer, each starting from its seed's imitation
+    // run (`--init` with placeholders), each gets eval-steer.json beside the imitation's
+    // evaluations, and its report has the steered section.
     let grid = root.join("grid");
     let grid_s = grid.to_str().unwrap();
+    let template = root.join("{motion}-imitation-{seed}");
     let args = [
         "ablate",
         "--motions",
@@ -398,13 +400,35 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
         "--config",
         QUICK,
         "--steer",
+        "--init",
+        template.to_str().unwrap(),
         "--out",
         grid_s,
     ];
-    ok(&stride(&args).unwrap());
+    let imitation = root.join("jog-imitation-0");
+    let missing = stride(&args).unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    let said = text(&missing.stderr);
+    assert!(
+        said.contains(&format!("{} does not exist", imitation.display())),
+        "{said}"
+    );
+    assert!(!grid.join("grid.json").exists());
+    std::fs::rename(&plain, &imitation).unwrap();
+    let out = stride(&args).unwrap();
+    ok(&out);
+    let said = text(&out.stderr);
+    for cell in ["jog-fixed-0", "jog-full-0"] {
+        let started = format!(
+            "[{cell}] starting from the networks of {}",
+            imitation.display()
+        );
+        assert!(said.contains(&started), "{said}");
+    }
     let record: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(grid.join("grid.json")).unwrap()).unwrap();
     assert_eq!(record["steer"], true);
+    assert_eq!(record["init"], template.to_str().unwrap());
     for cell in ["jog-fixed-0", "jog-full-0"] {
         let dir = grid.join(cell);
         let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
