@@ -922,9 +922,13 @@ mod tests {
         let path = cell.init(&template);
         assert!(path.ends_with("runs/run-auto-2/x2"), "{path}");
         assert_eq!(init_template("pretrained").unwrap(), "pretrained");
-        let err = init_template("runs/{motion}-{cell}").unwrap_err().to_string();
+        let err = init_template("runs/{motion}-{cell}")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("`{cell}` is not a placeholder"), "{err}");
-        let err = init_template("runs/{motion}-{seed").unwrap_err().to_string();
+        let err = init_template("runs/{motion}-{seed")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("`{seed` is not a placeholder"), "{err}");
     }
 

@@ -1,6 +1,7 @@
 //! Learning curves as pictures: `curves.png` and `curves.svg` of one or several runs' metrics
-//! over samples — episode length, falls, pose error, task and style reward, α. `train` keeps a
-//! run's own up to date at each checkpoint; `stride plot` overlays runs.
+//! over samples — episode length, falls, pose error, task and style reward, α, and for a
+//! steered run its heading error. `train` keeps a run's own up to date at each checkpoint;
+//! `stride plot` overlays runs.
 
 use std::path::{Path, PathBuf};
 
@@ -29,10 +30,15 @@ const PANELS: [(&str, &str); 6] = [
     ("alpha", "α (task weight)"),
 ];
 
-/// One run's curves: its label and, per panel, (million samples, smoothed value) points.
+/// The panel a steered run adds (its metrics.csv has the column; others leave it empty).
+const STEER_PANEL: (&str, &str) = ("heading_error_deg", "heading error (°, every step)");
+
+/// One run's curves: its label and, per panel ([`PANELS`], then [`STEER_PANEL`]), (million
+/// samples, smoothed value) points.
 struct Curves {
     label: String,
     panels: Vec<Vec<(f64, f64)>>,
+    steered: bool,
 }
 
 impl Curves {
@@ -46,16 +52,23 @@ impl Curves {
         }
         let metrics = Metrics::read(&path)?;
         let samples = metrics.column("samples")?;
-        let mut panels = Vec::with_capacity(PANELS.len());
+        let mut panels = Vec::with_capacity(PANELS.len() + 1);
         for (column, _) in PANELS {
             let values = metrics.column(column)?;
             panels.push(smooth(&samples, &values));
         }
+        let heading = metrics.column(STEER_PANEL.0).ok();
+        let steered = heading.is_some();
+        panels.push(heading.map_or_else(Vec::new, |values| smooth(&samples, &values)));
         let label = dir.file_name().map_or_else(
             || dir.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        Ok(Curves { label, panels })
+        Ok(Curves {
+            label,
+            panels,
+            steered,
+        })
     }
 }
 
@@ -140,8 +153,10 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let areas = root.split_evenly((2, 3));
-    for (p, (area, (_, caption))) in areas.iter().zip(PANELS).enumerate() {
+    let steered = runs.iter().any(|r| r.steered);
+    let areas = root.split_evenly(if steered { (2, 4) } else { (2, 3) });
+    let shown = PANELS.iter().chain(steered.then_some(&STEER_PANEL));
+    for (p, (area, (_, caption))) in areas.iter().zip(shown).enumerate() {
         let points = runs.iter().flat_map(|r| r.panels[p].iter());
         let (x_max, lo, hi) = points.fold(
             (1e-3f64, f64::INFINITY, f64::NEG_INFINITY),

@@ -863,13 +863,21 @@ impl MetricsLog {
     fn append(&mut self, metrics: &IterationMetrics) -> anyhow::Result<()> {
         let named = metrics.named_values();
         let mut text = String::new();
-        if self.columns.is_none() {
+        let columns = self.columns.get_or_insert_with(|| {
             let names: Vec<String> = named.iter().map(|(n, _)| n.clone()).collect();
             text.push_str(&names.join(","));
             text.push('\n');
-            self.columns = Some(names);
-        }
-        let row: Vec<String> = named.iter().map(|(_, v)| format_value(*v)).collect();
+            names
+        });
+        // A resumed run keeps its file's columns: one saved before a column existed goes on
+        // without it, so that every row has the header's length.
+        let row: Vec<String> = columns
+            .iter()
+            .map(|column| {
+                let value = named.iter().find(|(n, _)| n == column).map(|(_, v)| *v);
+                format_value(value.unwrap_or(f64::NAN))
+            })
+            .collect();
         text.push_str(&row.join(","));
         text.push('\n');
         self.file
@@ -1044,6 +1052,41 @@ mod tests {
         assert_eq!(
             chosen(&["stride", "train", "--config", other.to_str().unwrap()]),
             None
+        );
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_resumed_log_keeps_its_files_columns() {
+        let dir = std::env::temp_dir().join(format!("stride-metrics-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(METRICS_FILE);
+        let metrics = |iteration: u64, extra: &[(&str, f64)]| IterationMetrics {
+            iteration,
+            extra: extra.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
+            ..IterationMetrics::default()
+        };
+        let mut log = MetricsLog::create(&path, None).unwrap();
+        log.append(&metrics(1, &[("pose_error", 0.25)])).unwrap();
+        log.append(&metrics(2, &[("pose_error", 0.5)])).unwrap();
+        drop(log);
+        // Resumed from iteration 1 by a build that reports one more metric.
+        let mut log = MetricsLog::truncate(&path, 1, None).unwrap();
+        let more = [("pose_error", 0.75), ("heading_error_deg", 12.0)];
+        log.append(&metrics(2, &more)).unwrap();
+        drop(log);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 3, "{text}");
+        let width = lines[0].split(',').count();
+        assert!(
+            lines.iter().all(|l| l.split(',').count() == width),
+            "{text}"
+        );
+        assert!(!lines[0].contains("heading_error_deg"), "{text}");
+        assert!(
+            lines[1].ends_with(",0.250000") && lines[2].ends_with(",0.750000"),
+            "{text}"
         );
         let _ = std::fs::remove_dir_all(dir);
     }

@@ -386,14 +386,6 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                 });
             }
         }
-        if d.extra_metrics != env_dims.extra_metrics {
-            return Err(CheckpointError::Mismatch {
-                path: path.to_owned(),
-                what: "extra_metric_names",
-                checkpoint: format!("{:?}", d.extra_metrics),
-                env: format!("{:?}", env_dims.extra_metrics),
-            });
-        }
         let n = d.num_envs;
         if state.obs_norm.dim() != d.obs_dim || state.amp_norm.dim() != d.amp_obs_dim {
             return Err(bad(
@@ -475,10 +467,16 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             replay,
             balancer: state.balancer,
         };
+        // The extra metrics are what the environment reports now (a steered run saved before
+        // it reported its heading error resumes reporting it): names, not state.
+        let dims = Dims {
+            extra_metrics: env_dims.extra_metrics,
+            ..state.dims
+        };
         let mut trainer = Trainer::assemble(
             state.config,
             env,
-            state.dims,
+            dims,
             device,
             learners,
             state.rng,

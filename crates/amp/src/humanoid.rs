@@ -12,6 +12,9 @@ use crate::env::{
 
 /// Names of the per-step values the humanoid reports besides rewards.
 pub const EXTRA_METRICS: [&str; 1] = ["pose_error"];
+/// What a steered humanoid reports besides [`EXTRA_METRICS`]: the angle between the root's
+/// velocity and the command ([`sim::env::StepOutcome::heading_error_deg`]).
+pub const STEER_METRICS: [&str; 1] = ["heading_error_deg"];
 
 /// Environments imitating a clip (or a set of clips), and reference AMP samples from it.
 pub struct HumanoidTask {
@@ -115,14 +118,25 @@ impl HumanoidTask {
     }
 }
 
-/// What `sim` left in a part's buffers after a step, into [`StepBuffers`].
+/// What `sim` left in a part's buffers after a step, into [`StepBuffers`]; `out.extra`'s rows
+/// hold the pose error, then the heading error where the environments are steered.
 fn copy_step(part: &sim::env::VecEnvPart<'_>, out: &mut StepBuffers) {
     out.obs.copy_from_slice(part.observations());
     out.terminal_obs
         .copy_from_slice(part.terminal_observations());
     out.task_reward.copy_from_slice(part.rewards());
     out.amp_obs.copy_from_slice(part.amp_observations());
-    out.extra.copy_from_slice(part.pose_errors());
+    let steered = out.extra.len() > part.num_envs() * EXTRA_METRICS.len();
+    if steered {
+        let rows = out
+            .extra
+            .chunks_exact_mut(EXTRA_METRICS.len() + STEER_METRICS.len());
+        for ((row, pose), heading) in rows.zip(part.pose_errors()).zip(part.heading_errors_deg()) {
+            row.copy_from_slice(&[*pose, *heading]);
+        }
+    } else {
+        out.extra.copy_from_slice(part.pose_errors());
+    }
     for (done, env_done) in out.done.iter_mut().zip(part.dones()) {
         *done = match env_done {
             sim::Done::No => Done::Running,
@@ -170,7 +184,17 @@ impl VecEnv for HumanoidTask {
     }
 
     fn extra_metric_names(&self) -> Vec<String> {
-        EXTRA_METRICS.iter().map(|s| s.to_string()).collect()
+        let steered = self
+            .envs
+            .envs()
+            .first()
+            .is_some_and(|e| e.steering().is_some());
+        let steer: &[&str] = if steered { &STEER_METRICS } else { &[] };
+        EXTRA_METRICS
+            .iter()
+            .chain(steer)
+            .map(|s| s.to_string())
+            .collect()
     }
 
     fn reset(&mut self, obs: &mut [f32]) -> Result<(), EnvError> {

@@ -223,6 +223,37 @@ fn the_command_is_in_the_observation_after_the_imitations_numbers() {
 }
 
 #[test]
+fn a_step_reports_the_angle_between_the_roots_velocity_and_the_command() {
+    let Some(clip) = jog() else { return };
+    let h = humanoid();
+    let mut env = env_of(&h, &clip, Some(external()), 0);
+    let zeros = [0.0f32; ACTION_DIM];
+    let mut errors = Vec::new();
+    for step in 0..20 {
+        // Along the clip, then a quarter turn left: the character is still going the old way.
+        if step == 10 {
+            env.set_command(PI / 2.0).unwrap();
+        }
+        let outcome = env.step(&zeros).unwrap();
+        let v = env.data().qvel();
+        let travelled = v[1].atan2(v[0]);
+        let commanded = env.steering().unwrap().commanded_direction();
+        let expected = wrap_angle(commanded - travelled).abs().to_degrees();
+        assert!(
+            (f64::from(outcome.heading_error_deg) - expected).abs() < 1e-3,
+            "step {step}: {} against {expected}",
+            outcome.heading_error_deg
+        );
+        errors.push(outcome.heading_error_deg);
+    }
+    let mean = |e: &[f32]| e.iter().sum::<f32>() / e.len() as f32;
+    assert!(mean(&errors[..10]) < 30.0, "{errors:?}");
+    assert!(mean(&errors[10..]) > 60.0, "{errors:?}");
+    let mut plain = env_of(&h, &clip, None, 0);
+    assert_eq!(plain.step(&zeros).unwrap().heading_error_deg, 0.0);
+}
+
+#[test]
 fn a_steered_snapshot_continues_bit_for_bit() {
     let Some(clip) = jog() else { return };
     let h = humanoid();

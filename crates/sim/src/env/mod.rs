@@ -357,6 +357,10 @@ pub struct StepOutcome {
     pub done: Done,
     /// RMS over joints of the angle between simulated and reference joint rotations (rad).
     pub pose_error: f32,
+    /// Steered: the angle (degrees, 0 to 180) between the root's horizontal velocity and the
+    /// commanded direction of travel ([`Steering::heading_error_deg`]); 0 for an
+    /// environment that is not steered.
+    pub heading_error_deg: f32,
     /// The reward's terms.
     pub terms: RewardTerms,
 }
@@ -879,6 +883,7 @@ impl Env {
                 reward: 0.0,
                 done: Done::Failure,
                 pose_error: POSE_ERROR_OF_A_BROKEN_STATE as f32,
+                heading_error_deg: self.steering.as_ref().map_or(0.0, |_| 180.0),
                 terms: RewardTerms::default(),
             };
         }
@@ -903,10 +908,15 @@ impl Env {
         } else {
             Done::No
         };
+        let heading_error_deg = self.steering.as_ref().map_or(0.0, |steering| {
+            let v = self.sim_snapshot.root_linvel;
+            steering.heading_error_deg([v[0], v[1]]) as f32
+        });
         StepOutcome {
             reward: terms.total as f32,
             done,
             pose_error: pose_error as f32,
+            heading_error_deg,
             terms,
         }
     }

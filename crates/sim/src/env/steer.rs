@@ -406,6 +406,17 @@ impl Steering {
         add_yaw_rate(data, self.turn_velocity);
     }
 
+    /// The angle (degrees, 0 to 180) between a horizontal velocity (world, m/s) and the
+    /// commanded direction of travel: a training's per-step heading error. It sways with the
+    /// stride and counts the seconds of each turn, so it reads above `stride eval --steer`'s
+    /// figure (travel over half a second, from 1 s after each command change).
+    pub fn heading_error_deg(&self, velocity: [f64; 2]) -> f64 {
+        let travelled = velocity[1].atan2(velocity[0]);
+        wrap_angle(self.commanded_direction() - travelled)
+            .abs()
+            .to_degrees()
+    }
+
     /// The target-heading reward: `d` the commanded direction of travel, `v` the root's
     /// horizontal velocity (world, m/s), `v*` the clip's speed, `k` [`HEADING_REWARD_SCALE`].
     /// AMP's ([`HeadingReward::Speed`]), `exp(−k·max(0, v* − d·v)²)`, is 1 at the clip's speed
@@ -532,6 +543,30 @@ mod tests {
         ));
         let imitation_only = Steering::new(SteerConfig::default());
         assert_eq!(imitation_only.mix_heading_reward(0.8, [0.0, 0.0], 3.0), 0.8);
+    }
+
+    #[test]
+    fn the_heading_error_is_the_angle_from_the_command_to_the_velocity() {
+        let config = SteerConfig {
+            commands: Commands::External,
+            ..SteerConfig::default()
+        };
+        let mut steering = Steering::new(config);
+        let mut rng = EnvRng::seed_from_u64(0);
+        // A clip travelling along +y, its path turned 60° left: commanded at 150° in the world.
+        steering.begin(90f64.to_radians(), [0.0, 0.0], &mut rng, 1.0 / 30.0);
+        steering.set_command(60f64.to_radians());
+        let at = |degrees: f64| {
+            let (s, c) = degrees.to_radians().sin_cos();
+            steering.heading_error_deg([2.0 * c, 2.0 * s])
+        };
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        assert!(close(at(150.0), 0.0));
+        assert!(close(at(120.0), 30.0), "{}", at(120.0));
+        assert!(close(at(-150.0), 60.0), "across the wrap: {}", at(-150.0));
+        assert!(close(at(-30.0), 180.0));
+        // The clip's own way, before the turn: the whole command off.
+        assert!(close(at(90.0), 60.0));
     }
 
     #[test]

@@ -60,7 +60,8 @@ const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
 ///   rows of environments that did not finish hold their observation as well;
 /// * [`rewards`](VecEnv::rewards) `[N]` (task reward), [`dones`](VecEnv::dones) `[N]`,
 ///   [`terminated`](VecEnv::terminated) and [`truncated`](VecEnv::truncated) `[N]` (1.0 on a
-///   failure or a time limit, else 0.0), [`pose_errors`](VecEnv::pose_errors) `[N]`,
+///   failure or a time limit, else 0.0), [`pose_errors`](VecEnv::pose_errors) and
+///   [`heading_errors_deg`](VecEnv::heading_errors_deg) `[N]`,
 ///   [`episode_lengths`](VecEnv::episode_lengths) `[N]` (policy steps of the episode that
 ///   ended, 0 where none did);
 /// * [`amp_observations`](VecEnv::amp_observations) `[N, AMP_OBS_DIM]`: each environment's
@@ -85,6 +86,7 @@ pub struct VecEnv {
     terminated: Vec<f32>,
     truncated: Vec<f32>,
     pose_errors: Vec<f32>,
+    heading_errors_deg: Vec<f32>,
     episode_lengths: Vec<u32>,
     terminal_root_pos: Vec<f64>,
     terminal_ref_root_pos: Vec<f64>,
@@ -122,6 +124,7 @@ struct Rows<'a> {
     terminated: &'a mut f32,
     truncated: &'a mut f32,
     pose_error: &'a mut f32,
+    heading_error_deg: &'a mut f32,
     episode_length: &'a mut u32,
     terminal_root_pos: &'a mut [f64],
     terminal_ref_root_pos: &'a mut [f64],
@@ -183,6 +186,7 @@ impl VecEnv {
             terminated: vec![0.0; n],
             truncated: vec![0.0; n],
             pose_errors: vec![0.0; n],
+            heading_errors_deg: vec![0.0; n],
             episode_lengths: vec![0; n],
             terminal_root_pos: vec![0.0; n * ROOT_POS_DIM],
             terminal_ref_root_pos: vec![0.0; n * ROOT_POS_DIM],
@@ -368,6 +372,7 @@ impl VecEnv {
         self.terminated.fill(0.0);
         self.truncated.fill(0.0);
         self.pose_errors.fill(0.0);
+        self.heading_errors_deg.fill(0.0);
         self.episode_lengths.fill(0);
         &self.obs
     }
@@ -396,6 +401,7 @@ impl VecEnv {
                 self.terminal_root_pos.par_chunks_exact_mut(ROOT_POS_DIM),
                 self.terminal_ref_root_pos
                     .par_chunks_exact_mut(ROOT_POS_DIM),
+                self.heading_errors_deg.par_iter_mut(),
             ),
         );
         on_pool(self.pool.as_ref(), || {
@@ -412,7 +418,7 @@ impl VecEnv {
                     truncated,
                     pose_error,
                     episode_length,
-                    (terminal_root_pos, terminal_ref_root_pos),
+                    (terminal_root_pos, terminal_ref_root_pos, heading_error_deg),
                 )| {
                     let rows = Rows {
                         obs,
@@ -423,6 +429,7 @@ impl VecEnv {
                         terminated,
                         truncated,
                         pose_error,
+                        heading_error_deg,
                         episode_length,
                         terminal_root_pos,
                         terminal_ref_root_pos,
@@ -504,6 +511,12 @@ impl VecEnv {
         &self.pose_errors
     }
 
+    /// `[num_envs]`: steered environments' heading errors (degrees) of the last step
+    /// ([`crate::env::StepOutcome::heading_error_deg`]), 0 where not steered.
+    pub fn heading_errors_deg(&self) -> &[f32] {
+        &self.heading_errors_deg
+    }
+
     /// `[num_envs]`: the length in policy steps of each episode that ended at the last step,
     /// 0 where none did.
     pub fn episode_lengths(&self) -> &[u32] {
@@ -560,6 +573,7 @@ pub struct VecEnvPart<'a> {
     terminated: &'a mut [f32],
     truncated: &'a mut [f32],
     pose_errors: &'a mut [f32],
+    heading_errors_deg: &'a mut [f32],
     episode_lengths: &'a mut [u32],
     terminal_root_pos: &'a mut [f64],
     terminal_ref_root_pos: &'a mut [f64],
@@ -578,6 +592,7 @@ impl VecEnv {
             terminated: &mut self.terminated,
             truncated: &mut self.truncated,
             pose_errors: &mut self.pose_errors,
+            heading_errors_deg: &mut self.heading_errors_deg,
             episode_lengths: &mut self.episode_lengths,
             terminal_root_pos: &mut self.terminal_root_pos,
             terminal_ref_root_pos: &mut self.terminal_ref_root_pos,
@@ -612,6 +627,7 @@ impl<'a> VecEnvPart<'a> {
         let (terminated_a, terminated_b) = self.terminated.split_at_mut(mid);
         let (truncated_a, truncated_b) = self.truncated.split_at_mut(mid);
         let (pose_a, pose_b) = self.pose_errors.split_at_mut(mid);
+        let (heading_a, heading_b) = self.heading_errors_deg.split_at_mut(mid);
         let (len_a, len_b) = self.episode_lengths.split_at_mut(mid);
         let (root_a, root_b) = self.terminal_root_pos.split_at_mut(mid * ROOT_POS_DIM);
         let (ref_a, ref_b) = self.terminal_ref_root_pos.split_at_mut(mid * ROOT_POS_DIM);
@@ -626,6 +642,7 @@ impl<'a> VecEnvPart<'a> {
                 terminated: terminated_a,
                 truncated: truncated_a,
                 pose_errors: pose_a,
+                heading_errors_deg: heading_a,
                 episode_lengths: len_a,
                 terminal_root_pos: root_a,
                 terminal_ref_root_pos: ref_a,
@@ -640,6 +657,7 @@ impl<'a> VecEnvPart<'a> {
                 terminated: terminated_b,
                 truncated: truncated_b,
                 pose_errors: pose_b,
+                heading_errors_deg: heading_b,
                 episode_lengths: len_b,
                 terminal_root_pos: root_b,
                 terminal_ref_root_pos: ref_b,
@@ -674,6 +692,7 @@ impl VecEnvPart<'_> {
                 terminated: &mut self.terminated[i],
                 truncated: &mut self.truncated[i],
                 pose_error: &mut self.pose_errors[i],
+                heading_error_deg: &mut self.heading_errors_deg[i],
                 episode_length: &mut self.episode_lengths[i],
                 terminal_root_pos: &mut self.terminal_root_pos
                     [i * ROOT_POS_DIM..(i + 1) * ROOT_POS_DIM],
@@ -714,6 +733,11 @@ impl VecEnvPart<'_> {
     pub fn pose_errors(&self) -> &[f32] {
         self.pose_errors
     }
+
+    /// The part's rows of [`VecEnv::heading_errors_deg`].
+    pub fn heading_errors_deg(&self) -> &[f32] {
+        self.heading_errors_deg
+    }
 }
 
 fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
@@ -721,6 +745,7 @@ fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
     *rows.reward = outcome.reward;
     *rows.done = outcome.done;
     *rows.pose_error = outcome.pose_error;
+    *rows.heading_error_deg = outcome.heading_error_deg;
     *rows.terminated = f32::from(u8::from(outcome.done == Done::Failure));
     *rows.truncated = f32::from(u8::from(outcome.done == Done::TimeLimit));
     env.write_amp_observation(rows.amp_obs);
