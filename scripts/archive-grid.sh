@@ -2,7 +2,8 @@
 # Copies what `stride report` reads of a grid into a results folder, small enough to commit:
 # grid.json, and per finished cell its summary.json, config.toml, eval.json, eval-random.json
 # and (steered grids) eval-steer.json, and its metrics.csv as metrics.csv.gz with the learning
-# columns only (no timings). Checkpoints stay behind. `stride report DEST` then reports from DEST alone.
+# columns only (no timings; a steered run's heading_error_deg too). Checkpoints stay behind.
+# `stride report DEST` then reports from DEST alone.
 #
 #   scripts/archive-grid.sh GRID DEST
 set -euo pipefail
@@ -14,7 +15,7 @@ src="$1"
 dest="$2"
 mkdir -p "$dest"
 cp "$src/grid.json" "$dest/grid.json"
-columns="iteration,samples,alpha,alpha_raw,task_reward,disc_reward,reward,episode_length,episodes,falls,task_ema,style_ema,disc_loss,disc_accuracy,disc_logit_reference,disc_logit_policy,pose_error"
+columns="iteration,samples,alpha,alpha_raw,task_reward,disc_reward,reward,episode_length,episodes,falls,task_ema,style_ema,disc_loss,disc_accuracy,disc_logit_reference,disc_logit_policy,pose_error,heading_error_deg"
 archived=0
 for cell in "$src"/*/; do
   cell="${cell%/}"
