@@ -10,7 +10,7 @@ use plotters::prelude::*;
 
 use crate::error::bad_input;
 use crate::output::{DrawResult, write_png_atomically, write_svg_atomically};
-use crate::run_dir::{METRICS_FILE, Metrics};
+use crate::run_dir::{METRICS_ARCHIVE, METRICS_FILE, Metrics};
 
 /// The curves file a run directory keeps.
 pub const CURVES_FILE: &str = "curves.png";
@@ -43,14 +43,14 @@ struct Curves {
 
 impl Curves {
     fn read(dir: &Path) -> anyhow::Result<Curves> {
-        let path = dir.join(METRICS_FILE);
-        if !path.is_file() {
+        if !dir.join(METRICS_FILE).is_file() && !dir.join(METRICS_ARCHIVE).is_file() {
             return Err(bad_input(format!(
-                "{} is not a run directory (it has no {METRICS_FILE})",
+                "{} is not a run directory (it has no {METRICS_FILE} nor an archived \
+                 {METRICS_ARCHIVE})",
                 dir.display()
             )));
         }
-        let metrics = Metrics::read(&path)?;
+        let metrics = Metrics::read_run(dir)?;
         let samples = metrics.column("samples")?;
         let mut panels = Vec::with_capacity(PANELS.len() + 1);
         for (column, _) in PANELS {

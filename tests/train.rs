@@ -880,6 +880,23 @@ fn plot_draws_the_curves_of_one_or_several_runs() {
             .unwrap()
             .contains("<svg")
     );
+    // An archived run (metrics.csv.gz only, as docs/results keeps them) plots as the run did.
+    let archived = root.join("archived");
+    std::fs::create_dir_all(&archived).unwrap();
+    let csv = std::fs::read(runs[0].join("metrics.csv")).unwrap();
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    std::io::Write::write_all(&mut gz, &csv).unwrap();
+    std::fs::write(archived.join("metrics.csv.gz"), gz.finish().unwrap()).unwrap();
+    let from_archive = root.join("archived.png");
+    let out = command(&[
+        "plot",
+        archived.to_str().unwrap(),
+        "--out",
+        from_archive.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let (archived_blue, _) = pixels(&from_archive);
+    assert!(archived_blue > 500, "{archived_blue}");
     // Bad arguments: a folder that is no run, and an output that is no PNG.
     let missing = root.join("nothing-here");
     let out = command(&["plot", missing.to_str().unwrap()]);
