@@ -342,10 +342,7 @@ impl SteerProbe {
 /// |commanded − travelled| in degrees (0 to 180), the travelled direction being that of the
 /// displacement from `first` to `now`.
 fn heading_error_deg(first: [f64; 2], now: [f64; 2], commanded: f64) -> f64 {
-    let travelled = (now[1] - first[1]).atan2(now[0] - first[0]);
-    sim::math::wrap_angle(commanded - travelled)
-        .abs()
-        .to_degrees()
+    sim::math::angle_off_deg([now[0] - first[0], now[1] - first[1]], commanded)
 }
 
 /// The root's and the reference root's horizontal positions.

@@ -220,6 +220,12 @@ pub fn wrap_angle(a: f64) -> f64 {
     if wrapped == -PI { PI } else { wrapped }
 }
 
+/// The angle (degrees, 0 to 180) between the horizontal vector `v` and the direction
+/// `direction` (yaw, rad): how far off a heading a velocity or a displacement points.
+pub fn angle_off_deg(v: [f64; 2], direction: f64) -> f64 {
+    wrap_angle(direction - v[1].atan2(v[0])).abs().to_degrees()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

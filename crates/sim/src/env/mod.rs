@@ -883,7 +883,7 @@ impl Env {
                 reward: 0.0,
                 done: Done::Failure,
                 pose_error: POSE_ERROR_OF_A_BROKEN_STATE as f32,
-                heading_error_deg: self.steering.as_ref().map_or(0.0, |_| 180.0),
+                heading_error_deg: if self.steering.is_some() { 180.0 } else { 0.0 },
                 terms: RewardTerms::default(),
             };
         }

@@ -25,7 +25,7 @@ use std::f64::consts::PI;
 use rand::RngExt;
 
 use crate::clip::Clip;
-use crate::math::{Quat, Vec3, wrap_angle};
+use crate::math::{Quat, Vec3, angle_off_deg, wrap_angle};
 
 use super::{EnvError, EnvRng, features::Data};
 
@@ -411,10 +411,7 @@ impl Steering {
     /// stride and counts the seconds of each turn, so it reads above `stride eval --steer`'s
     /// figure (travel over half a second, from 1 s after each command change).
     pub fn heading_error_deg(&self, velocity: [f64; 2]) -> f64 {
-        let travelled = velocity[1].atan2(velocity[0]);
-        wrap_angle(self.commanded_direction() - travelled)
-            .abs()
-            .to_degrees()
+        angle_off_deg(velocity, self.commanded_direction())
     }
 
     /// The target-heading reward: `d` the commanded direction of travel, `v` the root's
