@@ -231,12 +231,7 @@ impl HostNet {
             let layer = &mut rest[0];
             let (d_in, d_out, stride) =
                 (layer.params.d_in, layer.params.d_out, layer.params.stride);
-            // ∂L/∂b = the column sums of δ.
-            for (j, g) in layer.grad_bias.iter_mut().enumerate() {
-                *g = (0..rows)
-                    .map(|r| layer.delta[r * delta_at.row + j * delta_at.col])
-                    .sum();
-            }
+            column_sums(&layer.delta, delta_at, rows, &mut layer.grad_bias);
             // ∂L/∂x = δ·Wᵀ, through the ReLU of the layer before; nothing for the input.
             let Some(prev) = before.last_mut() else {
                 break;
@@ -481,6 +476,27 @@ impl HostNet {
                 .collect();
             [weight, l.params.bias.clone()]
         })
+    }
+}
+
+/// `∂L/∂b`: the column sums of `delta` (`rows × sums.len()` at `at`) into `sums`, each column
+/// added from its first row to its last. Row-major rows are added one after another (a column
+/// read down 1,024 rows of 256 floats took 20× as long), column-major columns are read whole;
+/// both add a column's values in the same order, so the sums are the same to the bit.
+fn column_sums(delta: &[f32], at: Strides, rows: usize, sums: &mut [f32]) {
+    // -0.0, as `Iterator::sum` starts, so that a column of zeros sums alike too.
+    sums.fill(-0.0);
+    if at.col == 1 {
+        for r in 0..rows {
+            let row = &delta[r * at.row..][..sums.len()];
+            for (s, d) in sums.iter_mut().zip(row) {
+                *s += d;
+            }
+        }
+    } else {
+        for (j, s) in sums.iter_mut().enumerate() {
+            *s = (0..rows).map(|r| delta[r * at.row + j * at.col]).sum();
+        }
     }
 }
 
@@ -775,5 +791,33 @@ mod tests {
         assert!(net.layers[0].weight.val().is_require_grad());
         let back: Vec<Vec<f32>> = HostNet::new(&net).values().collect();
         assert_eq!(back, expected);
+    }
+
+    #[test]
+    fn column_sums_add_each_column_in_row_order_in_either_layout() {
+        let (rows, cols, stride) = (37, 5, 8);
+        let mut rng = seeded(3);
+        let values = random(rows * cols, &mut rng);
+        // Each column added from its first row on, one value at a time.
+        let want: Vec<f32> = (0..cols)
+            .map(|j| (0..rows).fold(-0.0f32, |s, r| s + values[r * cols + j]))
+            .collect();
+        let mut row_major = vec![0.0f32; rows * stride];
+        let mut col_major = vec![0.0f32; rows * cols];
+        for r in 0..rows {
+            for j in 0..cols {
+                row_major[r * stride + j] = values[r * cols + j];
+                col_major[j * rows + r] = values[r * cols + j];
+            }
+        }
+        for (delta, at) in [
+            (&row_major, Strides::row_major(stride)),
+            (&col_major, Strides::col_major(rows)),
+        ] {
+            let mut sums = vec![7.0f32; cols];
+            column_sums(delta, at, rows, &mut sums);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&sums), bits(&want), "{at:?}");
+        }
     }
 }
