@@ -257,10 +257,10 @@ impl HostNet {
                 );
             }
             for (d, &y) in prev.delta.iter_mut().zip(&prev.output) {
-                // burn's ReLU passes a gradient only where its output is above zero.
-                if y <= 0.0 {
-                    *d = 0.0;
-                }
+                // burn's ReLU passes a gradient only where its output is above zero. A store
+                // of either value, not a store only where the output is zero: the compiler
+                // vectorises the one and branches on every value for the other (2–3× slower).
+                *d = if y <= 0.0 { 0.0 } else { *d };
             }
         }
     }
