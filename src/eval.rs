@@ -302,9 +302,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if let Some(steer) = &result.steer {
         let _ = writeln!(
             summary,
-            "heading error   {} after 1 s (target ≤ {}°; commands: {})",
+            "heading error   {} after 1 s (target ≤ {}°; the turned reference's own: {}; \
+             commands: {})",
             show(steer.heading_error_deg, |d| format!("{d:.1}°")),
             crate::steer_eval::HEADING_TARGET_DEG,
+            show(steer.reference_heading_error_deg, |d| format!("{d:.1}°")),
             steer.commands
         );
         let _ = writeln!(

@@ -4,7 +4,10 @@
 //! over the steps from 1 s after each command change, the travelled direction being the root's
 //! horizontal displacement over the last half second; the speed compares that displacement's
 //! length with the reference root's over the same steps (the clip's speed along its turned
-//! path). Each command of each episode is a row of `eval-steer.json`.
+//! path). The turned reference is scored by the same measure over the same steps: it turns at a
+//! bounded rate and its root sways with the stride, so its own error is the floor of what a
+//! character that follows it exactly would score. Each command of each episode is a row of
+//! `eval-steer.json`.
 
 use std::collections::VecDeque;
 use std::path::Path;
@@ -131,6 +134,8 @@ pub struct CommandRow {
     /// The mean heading error from 1 s after the command to the next (degrees); `null` when
     /// the command held for less than that.
     pub heading_error_deg: Option<f64>,
+    /// The turned reference's own heading error over the same steps (degrees).
+    pub reference_heading_error_deg: Option<f64>,
     /// The character's speed against the reference's over the same steps.
     pub speed_ratio: Option<f64>,
 }
@@ -142,6 +147,9 @@ pub struct SteerFigures {
     pub commands: String,
     /// Mean heading error over every counted step (degrees).
     pub heading_error_deg: Option<f64>,
+    /// The turned reference's own mean heading error over the same steps (degrees): the
+    /// floor of the measure (its turns' lag and its stride's sway).
+    pub reference_heading_error_deg: Option<f64>,
     /// The character's speed against the reference's, over the counted steps.
     pub speed_ratio: Option<f64>,
     /// Each command of each counted episode.
@@ -151,6 +159,7 @@ pub struct SteerFigures {
 #[derive(Default)]
 struct Sums {
     error: f64,
+    reference_error: f64,
     steps: u64,
     travelled: f64,
     reference: f64,
@@ -159,6 +168,7 @@ struct Sums {
 impl Sums {
     fn add(&mut self, other: &Sums) {
         self.error += other.error;
+        self.reference_error += other.reference_error;
         self.steps += other.steps;
         self.travelled += other.travelled;
         self.reference += other.reference;
@@ -166,6 +176,10 @@ impl Sums {
 
     fn heading_error(&self) -> Option<f64> {
         (self.steps > 0).then(|| self.error / self.steps as f64)
+    }
+
+    fn reference_heading_error(&self) -> Option<f64> {
+        (self.steps > 0).then(|| self.reference_error / self.steps as f64)
     }
 
     fn speed_ratio(&self) -> Option<f64> {
@@ -289,6 +303,7 @@ impl SteerProbe {
                 let (first, first_ref) = track.roots[0];
                 let (now, now_ref) = track.roots[window];
                 track.current.error += heading_error_deg(first, now, commanded);
+                track.current.reference_error += heading_error_deg(first_ref, now_ref, commanded);
                 track.current.steps += 1;
                 track.current.travelled += (now[0] - first[0]).hypot(now[1] - first[1]);
                 track.current.reference +=
@@ -307,6 +322,7 @@ impl SteerProbe {
             start_s: track.since as f64 * self.dt,
             command_deg: track.command.to_degrees(),
             heading_error_deg: sums.heading_error(),
+            reference_heading_error_deg: sums.reference_heading_error(),
             speed_ratio: sums.speed_ratio(),
         });
         self.total.add(&sums);
@@ -333,6 +349,7 @@ impl SteerProbe {
         SteerFigures {
             commands: self.source,
             heading_error_deg: self.total.heading_error(),
+            reference_heading_error_deg: self.total.reference_heading_error(),
             speed_ratio: self.total.speed_ratio(),
             rows: self.rows,
         }

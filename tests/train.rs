@@ -463,6 +463,57 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     }
 }
 
+/// `eval --steer` scores the turned reference by the heading measure too: the shipped jog,
+/// steered for one iteration (its command inputs start at zero weight), keeps going straight
+/// after a 90° swing of the command while the reference turns to it.
+#[test]
+fn a_steered_evaluation_scores_the_turned_reference_as_its_floor() {
+    let root = scratch("steer-floor");
+    let run = root.join("jog");
+    let run_s = run.to_str().unwrap();
+    let Some(out) = stride(&[
+        "train",
+        "--motion",
+        "jog",
+        "--steer",
+        "--init",
+        "pretrained",
+        "--iterations",
+        "1",
+        "--out",
+        run_s,
+    ]) else {
+        return;
+    };
+    ok(&out);
+    let out = stride(&[
+        "eval",
+        run_s,
+        "--steer",
+        "--episodes",
+        "1",
+        "--max-steps",
+        "90",
+        "--headings",
+        "0:30,1:-60",
+    ])
+    .unwrap();
+    ok(&out);
+    assert!(text(&out.stdout).contains("the turned reference's own"));
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("eval-steer.json")).unwrap())
+            .unwrap();
+    let rows = eval["steer"]["rows"].as_array().unwrap();
+    let turned = rows
+        .iter()
+        .find(|r| r["start_s"].as_f64() == Some(1.0))
+        .unwrap_or_else(|| panic!("no row for the command at 1 s: {rows:?}"));
+    let character = turned["heading_error_deg"].as_f64().unwrap();
+    let reference = turned["reference_heading_error_deg"].as_f64().unwrap();
+    assert!(character > 40.0, "{turned}");
+    assert!(reference < 25.0, "{turned}");
+}
+
 #[test]
 fn a_resumed_run_repeats_the_unbroken_one() {
     let root = scratch("resume");
