@@ -495,6 +495,16 @@ impl Default for RunConfig {
     }
 }
 
+/// `text`, said of `source` (a file's path); alone where `source` is empty, as for a `--set`
+/// whose caller names the key and value itself.
+fn of_source(source: &str, text: impl std::fmt::Display) -> String {
+    if source.is_empty() {
+        text.to_string()
+    } else {
+        format!("{source}: {text}")
+    }
+}
+
 impl RunConfig {
     /// The defaults with `path`'s values on top.
     ///
@@ -540,7 +550,7 @@ impl RunConfig {
     /// that version ([`RunConfig::from_run_file`]); `source` names it in errors.
     pub fn from_run_toml(text: &str, source: &str) -> anyhow::Result<RunConfig> {
         let mut table: toml::Table =
-            toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+            toml::from_str(text).map_err(|e| bad_input(of_source(source, e)))?;
         if let Some(toml::Value::Table(env)) = table.get_mut("env") {
             env.entry("action_offset")
                 .or_insert_with(|| toml::Value::String("none".into()));
@@ -560,17 +570,19 @@ impl RunConfig {
         RunConfig::from_toml(&toml::to_string(&table)?, source)
     }
 
-    /// The defaults with the TOML `text` on top; `source` names it in errors.
+    /// The defaults with the TOML `text` on top; `source` names it in errors (empty: a caller
+    /// that names the text itself).
     pub fn from_toml(text: &str, source: &str) -> anyhow::Result<RunConfig> {
         // Parsed alone first: toml's errors then point at the line and key in the file.
-        toml::from_str::<RunConfig>(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+        toml::from_str::<RunConfig>(text).map_err(|e| bad_input(of_source(source, e)))?;
         let table: toml::Table =
-            toml::from_str(text).map_err(|e| bad_input(format!("{source}: {e}")))?;
+            toml::from_str(text).map_err(|e| bad_input(of_source(source, e)))?;
         if let Some(train) = table.get("train").and_then(|t| t.as_table()) {
             for key in ["motion", "scheme"] {
                 if train.contains_key(key) {
-                    return Err(bad_input(format!(
-                        "{source}: set `{key}` in [run], not in [train]"
+                    return Err(bad_input(of_source(
+                        source,
+                        format!("set `{key}` in [run], not in [train]"),
                     )));
                 }
             }
@@ -588,15 +600,16 @@ impl RunConfig {
         }
         let config: RunConfig = merged
             .try_into()
-            .map_err(|e| bad_input(format!("{source}: {e}")))?;
+            .map_err(|e| bad_input(of_source(source, e)))?;
         config.validate(source)?;
         Ok(config)
     }
 
     /// Checks the ranges the types cannot: the error names the key and `source`.
     pub fn validate(&self, source: &str) -> anyhow::Result<()> {
-        let fail =
-            |key: &str, message: String| Err(bad_input(format!("{source}: {key}: {message}")));
+        let fail = |key: &str, message: String| {
+            Err(bad_input(of_source(source, format!("{key}: {message}"))))
+        };
         if self.run.num_envs == 0 {
             return fail("run.num_envs", "is 0, expected at least 1".into());
         }

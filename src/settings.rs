@@ -135,7 +135,8 @@ fn apply_one(config: &RunConfig, assignment: &Assignment) -> anyhow::Result<RunC
         toml::Value::Table(table.clone())
             .try_into::<RunConfig>()
             .map_err(|e| bad_input(e.to_string().trim().replace('\n', " ")))?;
-        RunConfig::from_toml(&toml::to_string(&table)?, &assignment.key)
+        // The caller names the key and value: no source to repeat them.
+        RunConfig::from_toml(&toml::to_string(&table)?, "")
     };
     match with(assignment.value.clone()) {
         Ok(config) => Ok(config),
@@ -331,6 +332,10 @@ mod tests {
             ("=0.9", "not a configuration key"),
             ("balancer..beta=1", "not a configuration key"),
             ("balancer.beta=", "no value"),
+            (
+                "train.actor_lr=0",
+                "--set train.actor_lr=0: train.actor_lr: actor_lr is 0",
+            ),
         ] {
             let err = Assignment::parse(text)
                 .and_then(|a| apply(&RunConfig::default(), &[a]))
