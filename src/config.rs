@@ -373,11 +373,18 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// Samples a run trains for when no budget is given: where run met its imitation targets, at
-/// most 17 minutes on two cores at the default configuration's 6,000 samples per second (the
-/// rate early in training, when episodes are shortest). Clips without a budget of their own
-/// get it too.
+/// Samples a run of a clip without a budget of its own trains for when no budget is given: run's
+/// budget before it was measured again (the jump, kick, punch and dance_b were measured at it),
+/// at most 17 minutes on two cores at the default configuration's 6,000 samples per second
+/// (the rate early in training, when episodes are shortest).
 pub const DEFAULT_SAMPLES: u64 = 6_000_000;
+
+/// Samples a run of run trains for when no budget is given. At 6M it stood on every seed but
+/// missed the 0.15 rad pose target on all six of two builds on one machine (0.154–0.186); at
+/// 9M it met every target on seeds 1 and 2 and missed the pose on seed 0 by 0.009 rad; 12M did
+/// no better (0.152 and 0.159 on seeds 0 and 1; docs/learning.md, "Default budgets"); about 25
+/// minutes on two cores.
+pub const RUN_SAMPLES: u64 = 9_000_000;
 
 /// Samples a walk run trains for when no budget is given: the fewest at which walk met its
 /// targets on seeds 0 and 1 (1M missed the falls on both), about 4½ minutes on two cores
@@ -455,13 +462,14 @@ impl RootExcursion {
 }
 
 /// The budget `stride train` gives a run of `motion` (a name or a clip path) when neither its
-/// configuration file nor a flag sets one: walk and jog learn in a third of run's samples, and
-/// an acrobatic clip (one of a dataset's clips leaning past [`TURNING_OVER_TILT`] or turning
-/// past [`TURNING_ROUND_TURN`]) needs four times run's.
+/// configuration file nor a flag sets one: walk and jog learn in under a quarter of run's
+/// samples, and an acrobatic clip (one of a dataset's clips leaning past [`TURNING_OVER_TILT`]
+/// or turning past [`TURNING_ROUND_TURN`]) needs [`ACROBATICS_SAMPLES`].
 pub fn default_budget(motion: &str, root: RootExcursion) -> amp::Budget {
     let samples = match motion {
         "walk" => WALK_SAMPLES,
         "jog" => JOG_SAMPLES,
+        "run" => RUN_SAMPLES,
         _ if root.is_acrobatic() => ACROBATICS_SAMPLES,
         _ => DEFAULT_SAMPLES,
     };
@@ -685,7 +693,7 @@ mod tests {
         };
         assert_eq!(samples("walk", 7.0, 8.0), 1_600_000);
         assert_eq!(samples("jog", 23.0, 16.0), 2_000_000);
-        assert_eq!(samples("run", 32.0, 18.0), 6_000_000);
+        assert_eq!(samples("run", 32.0, 18.0), 9_000_000);
         // A kick leans its pelvis past a right angle, turns it through 153°, and stays on its feet.
         assert_eq!(samples("kick", 94.0, 153.0), 6_000_000);
         // A cartwheel turns over, and so does a user's clip that does, whatever its name.
