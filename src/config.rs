@@ -382,8 +382,8 @@ pub const DEFAULT_SAMPLES: u64 = 6_000_000;
 /// Samples a run of run trains for when no budget is given. At 6M it stood on every seed but
 /// missed the 0.15 rad pose target on all six of two builds on one machine (0.154–0.186); at
 /// 9M it met every target on seeds 1 and 2 and missed the pose on seed 0 by 0.009 rad; 12M did
-/// no better (0.152 and 0.159 on seeds 0 and 1; docs/learning.md, "Default budgets"); about 25
-/// minutes on two cores.
+/// no better (0.152, 0.159 and 0.157 on seeds 0–2; docs/learning.md, "Default budgets"); about
+/// 25 minutes on two cores.
 pub const RUN_SAMPLES: u64 = 9_000_000;
 
 /// Samples a walk run trains for when no budget is given: the fewest at which walk met its
