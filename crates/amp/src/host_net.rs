@@ -484,9 +484,9 @@ impl HostNet {
 /// read down 1,024 rows of 256 floats took 20× as long), column-major columns are read whole;
 /// both add a column's values in the same order, so the sums are the same to the bit.
 fn column_sums(delta: &[f32], at: Strides, rows: usize, sums: &mut [f32]) {
-    // -0.0, as `Iterator::sum` starts, so that a column of zeros sums alike too.
-    sums.fill(-0.0);
     if at.col == 1 {
+        // -0.0, as `Iterator::sum` starts, so that a column of zeros sums alike too.
+        sums.fill(-0.0);
         for r in 0..rows {
             let row = &delta[r * at.row..][..sums.len()];
             for (s, d) in sums.iter_mut().zip(row) {
