@@ -9,7 +9,8 @@
 //! simulation, inference, the updates (PPO's and the discriminator's, which run side by side)
 //! and the balancer, and how many cores the updates and the whole iteration kept busy (CPU
 //! seconds of all threads over wall seconds); then the time of one policy forward pass at the
-//! rollout's batch, one Adam step (burn's and stride's), the default configuration and
+//! rollout's batch, one Adam step (burn's and stride's), one discriminator step (through
+//! burn's autodiff and on host buffers), the default configuration and
 //! stepping alone on one thread against all of them, as ratios, the time line of one default
 //! iteration (which thread does what, [`amp::timeline`]) with the environments stepped whole
 //! and on the rollout's two workers, and the time a checkpoint takes to take and to write. Needs the
@@ -194,6 +195,56 @@ fn inference_ms(hidden: &[usize], rows: usize, rollout: bool) -> f64 {
         .collect();
     times.sort_by(f64::total_cmp);
     1e3 * times[times.len() / 2]
+}
+
+/// Milliseconds per discriminator step of a 2×1024 network on 256 reference and 256 policy
+/// samples, on this process's threads, as the training takes them (4 steps an iteration):
+/// through burn's autodiff (`disc_loss` differentiated, the input gradient's graph
+/// differentiated again, then Adam, unclipped) and on host buffers with the penalty's double
+/// backward pass written out (`amp::disc::disc_steps`, one host copy for the 4 steps);
+/// median of 6 iterations each.
+fn disc_step_ms() -> (f64, f64) {
+    use burn::optim::GradientsParams;
+    use burn::tensor::{Device, Tensor, TensorData};
+    const STEPS: usize = 4;
+    let device = Device::flex().autodiff();
+    let config = TrainConfig::default();
+    let (dim, rows) = (sim::env::AMP_OBS_DIM, 256);
+    let mut disc = amp::nets::Mlp::new(
+        dim,
+        &[1024, 1024],
+        1,
+        1.0,
+        &mut amp::rng::seeded(1),
+        &device,
+    );
+    let mut samples = vec![0.0f32; 2 * rows * dim];
+    amp::rng::fill_standard_normal(&mut amp::rng::seeded(2), &mut samples);
+    let (reference, policy) = samples.split_at(rows * dim);
+    let tensor =
+        |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [rows, dim]), &device);
+    let (mut burn_adam, mut host_adam) = (amp::Adam::new(1e-5), amp::Adam::new(1e-5));
+    let mut host = disc.clone();
+    let (mut t_burn, mut t_host) = (Vec::new(), Vec::new());
+    for _ in 0..8 {
+        let start = Instant::now();
+        for _ in 0..STEPS {
+            let parts = amp::disc::disc_loss(&disc, tensor(reference), tensor(policy), &config);
+            let grads = GradientsParams::from_grads(parts.loss.backward(), &disc);
+            disc = burn_adam.step(config.disc_lr as f32, disc, grads, 1.0);
+        }
+        t_burn.push(start.elapsed().as_secs_f64() / STEPS as f64);
+        let start = Instant::now();
+        let minibatches = (0..STEPS).map(|_| (reference, policy));
+        amp::disc::disc_steps(&mut host, &mut host_adam, minibatches, &config);
+        t_host.push(start.elapsed().as_secs_f64() / STEPS as f64);
+    }
+    let median = |mut t: Vec<f64>| {
+        t.drain(..2); // the first steps allocate the moments
+        t.sort_by(f64::total_cmp);
+        1e3 * t[t.len() / 2]
+    };
+    (median(t_burn), median(t_host))
 }
 
 /// Milliseconds per optimiser step of a 2×1024 policy on one thread: burn's Adam and stride's
@@ -403,6 +454,11 @@ fn main() {
     println!(
         "Adam step of the 2×1024 policy on one thread: burn's {burn_ms:.2} ms, one pass {ours_ms:.2} ms: {:.1}× as fast",
         burn_ms / ours_ms
+    );
+    let (burn_ms, host_ms) = disc_step_ms();
+    println!(
+        "discriminator step, 2×1024, 256 + 256 samples: through burn's autodiff {burn_ms:.1} ms, on host buffers {host_ms:.1} ms: {:.2}× as fast",
+        burn_ms / host_ms
     );
     if threads > 1 {
         thread_scaling(&humanoid, &clip, iterations, threads, ceiling);

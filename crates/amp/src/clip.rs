@@ -68,6 +68,7 @@ fn clip_factor(norm: f32, max_norm: f32) -> f32 {
 
 /// The global norm of `module`'s gradients (as the trainers log it) and the factor that clips
 /// them to `max_norm` (1 without a limit), for [`crate::adam::Adam::step`] to apply.
+#[cfg(test)]
 pub(crate) fn grad_norm_and_clip_factor<M: Module>(
     module: &M,
     grads: &GradientsParams,

@@ -1,16 +1,17 @@
 //! The AMP discriminator: its loss (LSGAN or BCE, gradient penalty on reference samples, logit
-//! regularisation, weight decay), the style reward it gives the policy, and the replay buffer
-//! of policy samples it trains against.
+//! regularisation, weight decay), its training step (taken on host buffers by
+//! [`crate::host_disc`]), the style reward it gives the policy, and the replay buffer of policy
+//! samples it trains against.
 
-use burn::optim::GradientsParams;
+use burn::tensor::Tensor;
 use burn::tensor::activation::softplus;
-use burn::tensor::{Device, Tensor};
 use rand::Rng;
 
 use crate::adam::Adam;
-use crate::clip::grad_norm_and_clip_factor;
 use crate::config::{StyleReward, TrainConfig};
-use crate::nets::{Mlp, tensor2};
+use crate::host_disc::HostDisc;
+use crate::host_net::assign_parameters;
+use crate::nets::Mlp;
 use crate::normalizer::Normalizer;
 use crate::rng::{TrainRng, index};
 
@@ -54,7 +55,8 @@ pub struct DiscLoss {
     pub policy_logits: Tensor<2>,
 }
 
-/// The loss for normalised `reference` and `policy` AMP observations.
+/// The loss for normalised `reference` and `policy` AMP observations, through burn: the
+/// definition [`disc_steps`]' written-out gradients are tested against.
 ///
 /// LSGAN: `½·E_ref[(D − 1)²] + ½·E_π[(D + 1)²]`; log form: `½·(E_ref[softplus(−D)] +
 /// E_π[softplus(D)])` (binary cross-entropy on logits). Both add `w_gp/2·E_ref‖∇ₓD‖²`,
@@ -122,7 +124,7 @@ pub struct DiscStats {
 }
 
 impl DiscStats {
-    /// Turns the sums [`disc_step`] accumulates into means.
+    /// Turns the sums the steps accumulate into means.
     pub fn finish(mut self) -> Self {
         let k = self.steps.max(1) as f64;
         self.loss /= k;
@@ -135,45 +137,32 @@ impl DiscStats {
     }
 }
 
-/// One optimiser step of the discriminator on normalised samples (`[m, amp_obs_dim]` each);
-/// adds to `stats` (call [`DiscStats::finish`] to average).
-pub fn disc_step(
+/// Optimiser steps of the discriminator, one per minibatch of normalised `(reference,
+/// policy)` samples (row-major, `amp_obs_dim` wide each), with the loss of [`disc_loss`], on
+/// one host copy of the network written back at the end; returns the steps' averages.
+pub fn disc_steps<R, P>(
     disc: &mut Mlp,
     optim: &mut Adam,
-    reference: Tensor<2>,
-    policy: Tensor<2>,
+    minibatches: impl IntoIterator<Item = (R, P)>,
     config: &TrainConfig,
-    stats: &mut DiscStats,
-) {
-    let parts = disc_loss(disc, reference, policy, config);
-    let ref_logits = parts.reference_logits.inner();
-    let pol_logits = parts.policy_logits.inner();
-    let accuracy = 0.5
-        * (ref_logits
-            .clone()
-            .greater_elem(0.0)
-            .float()
-            .mean()
-            .into_scalar::<f32>()
-            + pol_logits
-                .clone()
-                .lower_elem(0.0)
-                .float()
-                .mean()
-                .into_scalar::<f32>());
-    stats.logit_reference += f64::from(ref_logits.mean().into_scalar::<f32>());
-    stats.logit_policy += f64::from(pol_logits.mean().into_scalar::<f32>());
-    stats.accuracy += f64::from(accuracy);
-    stats.grad_penalty += f64::from(parts.grad_penalty.inner().into_scalar::<f32>());
-    stats.loss += f64::from(parts.loss.clone().inner().into_scalar::<f32>());
-
-    let mut grads = parts.loss.backward();
-    let disc_grads = GradientsParams::from_module(&mut grads, &*disc);
-    let (norm, clip) = grad_norm_and_clip_factor(&*disc, &disc_grads, config.max_grad_norm);
-    stats.grad_norm += f64::from(norm);
-    let module = std::mem::take(disc);
-    *disc = optim.step(config.disc_lr as f32, module, disc_grads, clip);
-    stats.steps += 1;
+) -> DiscStats
+where
+    R: AsRef<[f32]>,
+    P: AsRef<[f32]>,
+{
+    let mut host = HostDisc::new(disc);
+    let mut stats = DiscStats::default();
+    for (reference, policy) in minibatches {
+        host.step(
+            reference.as_ref(),
+            policy.as_ref(),
+            optim,
+            config,
+            &mut stats,
+        );
+    }
+    *disc = assign_parameters(std::mem::take(disc), host.values());
+    stats.finish()
 }
 
 /// The discriminator with what its update touches, borrowed apart from the policy's so the
@@ -186,47 +175,38 @@ pub(crate) struct DiscLearner<'a> {
 }
 
 impl DiscLearner<'_> {
-    /// `disc_updates_per_iteration` steps on `reference` samples (raw, one minibatch after
-    /// another) against policy samples from this rollout (`amp_obs`, raw) and the replay
-    /// buffer; then the rollout joins the replay.
+    /// `disc_updates_per_iteration` steps ([`disc_steps`]) on `reference` samples (raw, one
+    /// minibatch after another) against policy samples from this rollout (`amp_obs`, raw) and
+    /// the replay buffer; then the rollout joins the replay.
     pub fn update(
         &mut self,
         amp_obs: &[f32],
         reference: &[f32],
         config: &TrainConfig,
         rng: &mut TrainRng,
-        device: &Device,
     ) -> DiscStats {
         let dim = self.replay.dim();
         let m = config.disc_minibatch_size;
         let rows = amp_obs.len() / dim;
-        let mut stats = DiscStats::default();
         let from_replay = if self.replay.is_empty() {
             0
         } else {
             ((m as f32) * config.replay_fraction).round() as usize
         };
-        for reference_k in reference.chunks_exact(m * dim) {
+        let (normalizer, replay) = (self.normalizer, &*self.replay);
+        let minibatches = reference.chunks_exact(m * dim).map(|reference_k| {
             let mut policy = Vec::with_capacity(m * dim);
             for _ in 0..m - from_replay {
                 let i = index(rng, rows);
                 policy.extend_from_slice(&amp_obs[i * dim..(i + 1) * dim]);
             }
-            self.replay.sample_into(rng, from_replay, &mut policy);
-            self.normalizer.normalize_in_place(&mut policy);
-            let reference_t = tensor2(self.normalizer.normalize(reference_k), m, dim, device);
-            let policy_t = tensor2(policy, m, dim, device);
-            disc_step(
-                self.disc,
-                self.optim,
-                reference_t,
-                policy_t,
-                config,
-                &mut stats,
-            );
-        }
+            replay.sample_into(rng, from_replay, &mut policy);
+            normalizer.normalize_in_place(&mut policy);
+            (normalizer.normalize(reference_k), policy)
+        });
+        let stats = disc_steps(self.disc, self.optim, minibatches, config);
         self.replay.push(amp_obs);
-        stats.finish()
+        stats
     }
 }
 

@@ -71,7 +71,7 @@ pub(crate) struct HostNet {
 ///
 /// Every operand's slice holds its shape at its strides ([`Strides::span`]).
 #[allow(clippy::too_many_arguments)]
-unsafe fn product(
+pub(crate) unsafe fn product(
     m: usize,
     n: usize,
     k: usize,
@@ -483,7 +483,7 @@ impl HostNet {
 /// added from its first row to its last. Row-major rows are added one after another (a column
 /// read down 1,024 rows of 256 floats took 20× as long), column-major columns are read whole;
 /// both add a column's values in the same order, so the sums are the same to the bit.
-fn column_sums(delta: &[f32], at: Strides, rows: usize, sums: &mut [f32]) {
+pub(crate) fn column_sums(delta: &[f32], at: Strides, rows: usize, sums: &mut [f32]) {
     if at.col == 1 {
         // -0.0, as `Iterator::sum` starts, so that a column of zeros sums alike too.
         sums.fill(-0.0);

@@ -34,8 +34,10 @@
 //!    (`host_net`) rather than through burn's autodiff; at small minibatches each wide layer's
 //!    weight gradient is stepped a block of rows at a time, never written out whole.
 //! 5. Discriminator steps: reference samples against policy samples from this rollout and the
-//!    replay buffer; gradient penalty on reference samples (computed as an explicit forward
-//!    expression, since burn has no second-order autodiff), logit regularisation, weight decay.
+//!    replay buffer; gradient penalty on reference samples, logit regularisation, weight decay,
+//!    on a host copy of the network with the penalty's double backward pass written out
+//!    (`host_disc`; [`disc::disc_loss`] is the same loss through burn, which the tests hold it
+//!    to).
 //!
 //! Observations are normalised with running statistics ([`normalizer::Normalizer`]; the
 //! discriminator's over reference and policy samples alike) saved in
@@ -86,6 +88,7 @@ pub mod denormals;
 pub mod disc;
 pub mod env;
 pub mod eval;
+mod host_disc;
 mod host_net;
 pub mod humanoid;
 pub mod metrics;

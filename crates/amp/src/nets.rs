@@ -256,6 +256,7 @@ pub(crate) fn to_vec(t: Tensor<2>) -> Vec<f32> {
 }
 
 /// A `[rows, cols]` tensor from host data.
+#[cfg(test)]
 pub(crate) fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(data, [rows, cols]), device)
 }

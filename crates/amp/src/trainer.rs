@@ -730,7 +730,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             replay,
             ..
         } = &mut self.learners;
-        let (config, device, rng, env) = (&self.config, &self.device, &mut self.rng, &mut self.env);
+        let (config, rng, env) = (&self.config, &mut self.rng, &mut self.env);
         let ((ppo_stats, explained_variance, time_ppo), disc_side) = rayon::join(
             || {
                 let _phase = timeline::enter(Phase::Ppo);
@@ -784,7 +784,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                     normalizer: amp_norm,
                     replay,
                 };
-                let stats = learner.update(&amp_buf, &reference, config, &mut disc_rng, device);
+                let stats = learner.update(&amp_buf, &reference, config, &mut disc_rng);
                 Ok((stats, t.elapsed().as_secs_f64()))
             },
         );

@@ -4,7 +4,7 @@
 mod common;
 
 use amp::adam::Adam;
-use amp::disc::{DiscStats, disc_loss, disc_step, gradient_penalty};
+use amp::disc::{disc_loss, disc_steps, gradient_penalty};
 use amp::nets::Mlp;
 use amp::rng::{fill_standard_normal, seeded};
 use amp::{StyleReward, TrainConfig};
@@ -218,18 +218,9 @@ fn discriminator_separates_reference_from_mismatched_transitions() {
             }
             (reference, mismatched)
         };
-        let mut stats = DiscStats::default();
-        for _ in 0..300 {
-            let (reference, mismatched) = batch(&mut rng);
-            disc_step(
-                &mut disc,
-                &mut optim,
-                tensor(reference, m, 8, &device),
-                tensor(mismatched, m, 8, &device),
-                &config,
-                &mut stats,
-            );
-        }
+        let batches = (0..300).map(|_| batch(&mut rng)).collect::<Vec<_>>();
+        let stats = disc_steps(&mut disc, &mut optim, batches, &config);
+        assert_eq!(stats.steps, 300);
         // Held-out accuracy.
         let (reference, mismatched) = batch(&mut seeded(99));
         let plain = Device::flex();
