@@ -314,12 +314,14 @@ impl HostNet {
     }
 
     /// Whether [`HostNet::step`] fuses layer `i`'s weight gradient with its Adam step: where
-    /// the Gram matrices that give its norm take fewer multiply-adds than the gradient,
-    /// `rows·(d_in + d_out) < d_in·d_out` (32-row minibatches of 1024-wide layers, not the
-    /// default's 1,024 rows of 256).
+    /// the Gram matrices that give its norm take under a quarter of the gradient's
+    /// multiply-adds, `4·rows·(d_in + d_out) < d_in·d_out` (minibatches of up to 64 rows of
+    /// 1024-wide layers). The Gram matrices are work on top of the gradient, which is still
+    /// computed, a block at a time; at 256 rows of 1024 they added half of it, and the 2×1024
+    /// update ran 1.11× as fast unfused (docs/speed.md).
     fn fuses(&self, i: usize) -> bool {
         let p = &self.layers[i].params;
-        self.rows * (p.d_in + p.d_out) < p.d_in * p.d_out
+        4 * self.rows * (p.d_in + p.d_out) < p.d_in * p.d_out
     }
 
     /// The sum of the squared entries of layer `i`'s weight gradient after the last backward
@@ -375,8 +377,9 @@ impl HostNet {
     /// time and stepped while the block is in cache, never written out whole: its norm is
     /// taken first from Gram matrices, and the step reads the weight and its moments and
     /// nothing else of a weight's size. The parameters are [`HostNet::backward`]'s and
-    /// [`Adam::step_host`]'s, to the bit unless the gradients are clipped (then the norm's
-    /// rounding).
+    /// [`Adam::step_host`]'s, to the bit in the tests' shapes unless the gradients are clipped
+    /// (then the norm's rounding); gemm may round a block's last bit otherwise than the whole
+    /// product's (seen at 20 rows of `[96, 1024]` and `[1024, 96]` weights).
     pub fn step(
         &mut self,
         input: &[f32],
@@ -725,12 +728,12 @@ mod tests {
 
     /// The fused step (deltas, the norm from Gram matrices, the weights' gradients a block
     /// at a time with Adam) against the backward pass, the squared sum and `step_host`, over
-    /// three steps, unclipped and clipped: at 37 rows (column-major hidden layers) the two
+    /// three steps, unclipped and clipped: at 11 rows (column-major hidden layers) the two
     /// wide layers fuse, their rows not dividing into whole blocks, and the narrow ones do
     /// not; at 100 rows (row-major hidden layers) none does.
     #[test]
     fn fused_steps_match_backward_then_adam() {
-        for (rows, max_norm) in [(37, None), (37, Some(0.1)), (100, None), (100, Some(0.1))] {
+        for (rows, max_norm) in [(11, None), (11, Some(0.1)), (100, None), (100, Some(0.1))] {
             let device = Device::flex().autodiff();
             let mut rng = seeded(5);
             let (input, output) = (13, 4);
@@ -738,7 +741,7 @@ mod tests {
             let (mut fused, mut plain) = (HostNet::new(&net), HostNet::new(&net));
             fused.rows = rows;
             let fusing: Vec<bool> = (0..4).map(|i| fused.fuses(i)).collect();
-            let expected = if rows == 37 {
+            let expected = if rows == 11 {
                 [false, true, true, false]
             } else {
                 [false; 4]
