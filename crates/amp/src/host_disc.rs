@@ -73,15 +73,7 @@ impl HostDisc {
     /// The current parameters, unpadded, in the order burn visits the network's (per layer
     /// the weight, then the bias), for [`crate::host_net::assign_parameters`].
     pub fn values(&self) -> impl Iterator<Item = Vec<f32>> + '_ {
-        self.layers.iter().flat_map(|l| {
-            let weight = l
-                .weight
-                .chunks_exact(l.stride)
-                .flat_map(|row| &row[..l.d_out])
-                .copied()
-                .collect();
-            [weight, l.bias.clone()]
-        })
+        self.layers.iter().flat_map(HostLayer::values)
     }
 
     /// One optimiser step on normalised `reference` and `policy` samples (row-major,
@@ -187,13 +179,7 @@ impl HostDisc {
         self.layers
             .iter()
             .zip(self.grad_weights.iter().zip(&self.grad_biases))
-            .map(|(l, (weight, bias))| {
-                let weight: f64 = weight
-                    .chunks_exact(l.stride)
-                    .map(|row| squared_sum(&row[..l.d_out]))
-                    .sum();
-                weight + squared_sum(bias)
-            })
+            .map(|(l, (weight, bias))| l.padded_squared_sum(weight) + squared_sum(bias))
             .sum()
     }
 
@@ -404,12 +390,7 @@ impl HostDisc {
 
     /// `Σ w²` of the output layer's weight and of every layer's weight (before the step).
     fn weight_squares(&self) -> (f64, f64) {
-        let squares = |l: &HostLayer| -> f64 {
-            l.weight
-                .chunks_exact(l.stride)
-                .map(|row| squared_sum(&row[..l.d_out]))
-                .sum()
-        };
+        let squares = |l: &HostLayer| l.padded_squared_sum(&l.weight);
         let output = squares(self.layers.last().expect("a layer"));
         (output, self.layers.iter().map(squares).sum())
     }

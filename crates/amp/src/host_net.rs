@@ -44,10 +44,7 @@ struct Layer {
 impl Layer {
     /// The sum of the squares of the whole weight gradient in `grad_weight`.
     fn weight_grad_squares(&self) -> f64 {
-        self.grad_weight
-            .chunks_exact(self.params.stride)
-            .map(|row| squared_sum(&row[..self.params.d_out]))
-            .sum()
+        self.params.padded_squared_sum(&self.grad_weight)
     }
 }
 
@@ -469,16 +466,7 @@ impl HostNet {
 
     /// The current values of the parameters, unpadded, in [`HostNet::params`]'s order.
     pub fn values(&self) -> impl Iterator<Item = Vec<f32>> + '_ {
-        self.layers.iter().flat_map(|l| {
-            let weight = l
-                .params
-                .weight
-                .chunks_exact(l.params.stride)
-                .flat_map(|row| &row[..l.params.d_out])
-                .copied()
-                .collect();
-            [weight, l.params.bias.clone()]
-        })
+        self.layers.iter().flat_map(|l| l.params.values())
     }
 }
 

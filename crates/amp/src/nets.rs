@@ -345,6 +345,27 @@ impl HostLayer {
         }
     }
 
+    /// `Σ v²` over a `[d_in, d_out]` matrix laid out as the weight (`values`: the weight or
+    /// its gradient), its padding left out.
+    pub fn padded_squared_sum(&self, values: &[f32]) -> f64 {
+        values
+            .chunks_exact(self.stride)
+            .map(|row| crate::host_net::squared_sum(&row[..self.d_out]))
+            .sum()
+    }
+
+    /// The weight, unpadded, and the bias: the layer's parameters in the order burn visits
+    /// them.
+    pub fn values(&self) -> [Vec<f32>; 2] {
+        let weight = self
+            .weight
+            .chunks_exact(self.stride)
+            .flat_map(|row| &row[..self.d_out])
+            .copied()
+            .collect();
+        [weight, self.bias.clone()]
+    }
+
     /// `out = x·W + b` for `rows` rows of `x`, then the ReLU if `relu`; `x` holds `rows × d_in`
     /// values laid out as `x_at` says, `out` `rows × d_out` as `out_at` says.
     #[allow(clippy::too_many_arguments)]
