@@ -183,11 +183,6 @@ fn download_and_extract(download_dir: &Path, lib_dir: &Path) -> Result<(), Strin
              absolute path of the directory that holds libmujoco.so."
         )
     })?;
-    println!(
-        "cargo::warning=fetching libmujoco {MUJOCO_VERSION} from PyPI (wheel mujoco=={MUJOCO_VERSION}, \
-         about 26 MB) into {}",
-        lib_dir.display()
-    );
     fs::create_dir_all(download_dir)
         .map_err(|e| format!("cannot create {}: {e}", download_dir.display()))?;
     let requirement = format!("mujoco=={MUJOCO_VERSION}");
@@ -204,7 +199,15 @@ fn download_and_extract(download_dir: &Path, lib_dir: &Path) -> Result<(), Strin
     let lib = written
         .first()
         .ok_or_else(|| format!("{} has no {WHEEL_MEMBER}", wheel.display()))?;
-    mark_library(lib).map_err(|e| format!("cannot set up {}: {e}", lib.display()))
+    mark_library(lib).map_err(|e| format!("cannot set up {}: {e}", lib.display()))?;
+    // Said once it is done, in the past tense: cargo shows a build script's warnings again
+    // on later builds that do not rerun it, when nothing is fetched.
+    println!(
+        "cargo::warning=fetched libmujoco {MUJOCO_VERSION} from PyPI (wheel mujoco=={MUJOCO_VERSION}, \
+         about 26 MB) into {} on this target directory's first build",
+        lib_dir.display()
+    );
+    Ok(())
 }
 
 /// Makes the extracted library executable and gives it an old, fixed modification time: the
