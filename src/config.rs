@@ -387,9 +387,11 @@ pub const DEFAULT_SAMPLES: u64 = 6_000_000;
 pub const RUN_SAMPLES: u64 = 9_000_000;
 
 /// Samples a walk run trains for when no budget is given: the fewest at which walk met its
-/// targets on seeds 0 and 1 (1M missed the falls on both), about 4½ minutes on two cores
-/// (docs/learning.md, "Default budgets").
-pub const WALK_SAMPLES: u64 = 1_600_000;
+/// targets on seeds 0 and 1 with the discriminator and the PPO update on host buffers (at 1.6M
+/// seed 0 strayed 1.17 m per 10 m and seed 1 fell once; an earlier build met them at 1.6M and
+/// missed the falls at 1M), about 5½ minutes on two cores (docs/learning.md, "Default
+/// budgets").
+pub const WALK_SAMPLES: u64 = 2_000_000;
 
 /// Samples a jog run trains for when no budget is given: the fewest at which jog met its
 /// targets on seeds 0, 1 and 2 (1.5M fell on seed 1), about 5½ minutes on two cores
@@ -691,7 +693,7 @@ mod tests {
                 other => panic!("{other:?}"),
             }
         };
-        assert_eq!(samples("walk", 7.0, 8.0), 1_600_000);
+        assert_eq!(samples("walk", 7.0, 8.0), 2_000_000);
         assert_eq!(samples("jog", 23.0, 16.0), 2_000_000);
         assert_eq!(samples("run", 32.0, 18.0), 9_000_000);
         // A kick leans its pelvis past a right angle, turns it through 153°, and stays on its feet.
