@@ -17,7 +17,7 @@ use crate::adam::Adam;
 use crate::clip::norm_and_clip_factor;
 use crate::config::{StyleReward, TrainConfig};
 use crate::disc::DiscStats;
-use crate::host_net::{column_sums, product, squared_sum};
+use crate::host_net::{column_sums, product, relu_backward, squared_sum};
 use crate::nets::{HostLayer, Mlp, Strides};
 
 /// A discriminator's parameters, gradients and working buffers on the host.
@@ -246,7 +246,7 @@ impl HostDisc {
                 let (lower, upper) = self.deltas.split_at_mut(i);
                 // SAFETY: δᵢ is `n_ref × d_out` at stride `s_i` below the `rows` rows, Wᵢᵀ
                 // `d_out × d_in` read from the weight's rows, the result `n_ref × d_in` at
-                // stride `s_prev` below the layer before's `rows`; all sized in `step`.
+                // stride `s_prev` below the layer before's `rows`; all sized in `gradients`.
                 unsafe {
                     product(
                         n_ref,
@@ -302,7 +302,7 @@ impl HostDisc {
             let (c_prev, next) = (&lower[i][rows * s_in..], &mut upper[0]);
             let (forward_rows, c) = next.split_at_mut(rows * s_out);
             // SAFETY: Cᵢ₋₁ is `n_ref × d_in` at stride `s_in`, Wᵢ `d_in × d_out` at its
-            // stride, Cᵢ `n_ref × d_out` at `s_out`; sized in `step`.
+            // stride, Cᵢ `n_ref × d_out` at `s_out`; sized in `gradients`.
             unsafe {
                 product(
                     n_ref,
@@ -364,7 +364,7 @@ impl HostDisc {
             let (s_i, s_up) = (self.layers[i].stride, upper_layer.stride);
             let (lower, upper) = self.deltas.split_at_mut(i + 1);
             // SAFETY: δcᵢ₊₁ is `rows × d_out` at stride `s_up`, Wᵢ₊₁ᵀ `d_out × d_in` read
-            // from the weight's rows, δcᵢ `rows × d_in` at `s_i`; sized in `step`.
+            // from the weight's rows, δcᵢ `rows × d_in` at `s_i`; sized in `gradients`.
             unsafe {
                 product(
                     rows,
@@ -407,7 +407,7 @@ impl HostDisc {
             let grad = &mut self.grad_weights[i];
             // SAFETY: the input buffer's transpose is `d_in × all` read at its strides
             // swapped, the deltas `all × d_out` at the layer's stride, the gradient `d_in`
-            // rows of `stride ≥ d_out`; sized in `step` and `new`.
+            // rows of `stride ≥ d_out`; sized in `gradients` and `new`.
             unsafe {
                 product(
                     layer.d_in,
@@ -445,19 +445,15 @@ impl HostDisc {
     }
 }
 
-/// Zeroes the first `cols` values of each of `rows` rows of `values` (row stride `stride`)
-/// where the forward pass's output at the same place (`outputs`, same layout) is not above
-/// zero: the ReLU's gradient, as burn passes it.
+/// [`relu_backward`] on the first `cols` values of each of `rows` rows of `values` (row
+/// stride `stride`), against the forward pass's outputs laid out alike.
 fn mask_rows(values: &mut [f32], outputs: &[f32], stride: usize, rows: usize, cols: usize) {
     for (v_row, y_row) in values
         .chunks_mut(stride)
         .zip(outputs.chunks(stride))
         .take(rows)
     {
-        for (v, &y) in v_row[..cols].iter_mut().zip(&y_row[..cols]) {
-            // A select, which the compiler vectorises (see host_net's ReLU mask).
-            *v = if y > 0.0 { *v } else { 0.0 };
-        }
+        relu_backward(&mut v_row[..cols], &y_row[..cols]);
     }
 }
 

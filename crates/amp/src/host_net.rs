@@ -253,12 +253,7 @@ impl HostNet {
                     },
                 );
             }
-            for (d, &y) in prev.delta.iter_mut().zip(&prev.output) {
-                // burn's ReLU passes a gradient only where its output is above zero. A store
-                // of either value, not a store only where the output is zero: the compiler
-                // vectorises the one and branches on every value for the other (2–3× slower).
-                *d = if y <= 0.0 { 0.0 } else { *d };
-            }
+            relu_backward(&mut prev.delta, &prev.output);
         }
     }
 
@@ -467,6 +462,17 @@ impl HostNet {
     /// The current values of the parameters, unpadded, in [`HostNet::params`]'s order.
     pub fn values(&self) -> impl Iterator<Item = Vec<f32>> + '_ {
         self.layers.iter().flat_map(|l| l.params.values())
+    }
+}
+
+/// The ReLU's backward pass in place: each gradient in `grads` kept where the layer's output
+/// at the same place (`outputs`, laid out alike) is above zero, zeroed where it is not.
+pub(crate) fn relu_backward(grads: &mut [f32], outputs: &[f32]) {
+    for (d, &y) in grads.iter_mut().zip(outputs) {
+        // burn's ReLU passes a gradient only where its output is above zero. A store of
+        // either value, not a store only where the output is zero: the compiler vectorises
+        // the one and branches on every value for the other (2–3× slower).
+        *d = if y <= 0.0 { 0.0 } else { *d };
     }
 }
 
