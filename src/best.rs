@@ -7,10 +7,12 @@
 //! evaluation so that two checkpoints are compared on the same episodes. Each evaluation goes
 //! into `summary.json`; the checkpoint is copied to `best.ckpt` whenever one scores better than
 //! every earlier one of the run: not falling from the start first, then fewer falls from the
-//! random starts, then a lower pose error. `stride eval RUN/best.ckpt` then judges the kept
-//! policy on `eval`'s own seeds, which the choice never saw. The evaluation reads the trainer
-//! and steps environments of its own, so training's numbers are the same bits with it or
-//! without.
+//! random starts, then a lower pose error. A steered run's evaluation adds
+//! [`STEERED_EPISODES`] episodes as `stride eval --steer` runs them (20 s under commands drawn
+//! from [`SEED`]), and for it steering comes first: fewer of those fall, then a lower heading
+//! error, then the rest as above. `stride eval RUN/best.ckpt` then judges the kept policy on
+//! `eval`'s own seeds, which the choice never saw. The evaluation reads the trainer and steps
+//! environments of its own, so training's numbers are the same bits with it or without.
 
 use std::cmp::Ordering;
 use std::path::{Path, PathBuf};
@@ -25,7 +27,9 @@ use crate::train::Setup;
 pub const BEST_FILE: &str = "best.ckpt";
 /// Episodes from random clip times in each evaluation.
 pub const RANDOM_EPISODES: usize = 20;
-/// The seed of those episodes' start times (`stride eval --phase random` uses 0 by default).
+/// Steered episodes in each evaluation of a steered run (`stride eval --steer`'s default).
+pub const STEERED_EPISODES: usize = 10;
+/// The seed of those episodes' start times and commands (`stride eval` uses 0 by default).
 pub const SEED: u64 = 1_000_003;
 
 /// One evaluation during training, as `summary.json` records it.
@@ -41,14 +45,41 @@ pub struct Evaluation {
     /// Mean pose error of the episodes from random clip times (radians); `null` where the
     /// environment reports none.
     pub pose_error: Option<f64>,
+    /// A steered run's steered episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steered: Option<SteeredEvaluation>,
+}
+
+/// The steered episodes of an evaluation (a run trained with `--steer`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SteeredEvaluation {
+    pub falls: usize,
+    pub episodes: usize,
+    /// Mean heading error from 1 s after each command change (degrees), as `eval --steer`
+    /// measures it; `null` where every episode fell before a command settled.
+    pub heading_error_deg: Option<f64>,
+    /// Mean pose error against the turned reference (radians).
+    pub pose_error: Option<f64>,
 }
 
 impl Evaluation {
     /// How `self` ranks against `other`: `Less` is better.
     fn rank(&self, other: &Evaluation) -> Ordering {
         let pose = |e: &Evaluation| e.pose_error.unwrap_or(f64::INFINITY);
-        self.start_fell
-            .cmp(&other.start_fell)
+        // Unmeasured ranks after measured; evaluations without steered episodes tie here.
+        let steered = |e: &Evaluation| {
+            e.steered
+                .as_ref()
+                .map(|s| (s.falls, s.heading_error_deg.unwrap_or(f64::INFINITY)))
+        };
+        let steering = match (steered(self), steered(other)) {
+            (Some((falls, heading)), Some((other_falls, other_heading))) => falls
+                .cmp(&other_falls)
+                .then(heading.total_cmp(&other_heading)),
+            _ => Ordering::Equal,
+        };
+        steering
+            .then(self.start_fell.cmp(&other.start_fell))
             .then(self.random_falls.cmp(&other.random_falls))
             .then(pose(self).total_cmp(&pose(other)))
     }
@@ -58,16 +89,37 @@ impl Evaluation {
         format!("iteration {} ({} samples)", self.iteration, self.samples)
     }
 
-    /// `from the start stood, 1 of 20 from random times fell, pose error 0.146 rad`.
+    /// `from the start stood, 1 of 20 from random times fell, pose error 0.146 rad`, after
+    /// `steered 0 of 10 fell, heading error 12.1°, pose error 0.101 rad; ` for a steered run.
     pub fn figures(&self) -> String {
+        let rad = |p: Option<f64>| p.map_or("–".to_owned(), |p| format!("{p:.3} rad"));
+        let steered = self.steered.as_ref().map_or(String::new(), |s| {
+            format!(
+                "steered {} of {} fell, heading error {}, pose error {}; ",
+                s.falls,
+                s.episodes,
+                s.heading_error_deg
+                    .map_or("–".to_owned(), |d| format!("{d:.1}°")),
+                rad(s.pose_error)
+            )
+        });
         format!(
-            "from the start {}, {} of {} from random times fell, pose error {}",
+            "{steered}from the start {}, {} of {} from random times fell, pose error {}",
             if self.start_fell { "fell" } else { "stood" },
             self.random_falls,
             self.random_episodes,
-            self.pose_error
-                .map_or("–".to_owned(), |p| format!("{p:.3} rad"))
+            rad(self.pose_error)
         )
+    }
+
+    /// How `stride eval` repeats this evaluation's first episodes on `checkpoint`.
+    pub fn eval_command(&self, checkpoint: &Path) -> String {
+        let steer = if self.steered.is_some() {
+            " --steer"
+        } else {
+            ""
+        };
+        format!("stride eval {}{steer}", checkpoint.display())
     }
 }
 
@@ -161,12 +213,12 @@ impl Keeper {
         (best.iteration != final_iteration).then(|| {
             format!(
                 "best: of {} evaluations during training, {} scored best ({}; the last: {}); \
-                 its policy is kept in {BEST_FILE} (`stride eval {}`)",
+                 its policy is kept in {BEST_FILE} (`{}`)",
                 self.evaluations.len(),
                 best.when(),
                 best.figures(),
                 last.figures(),
-                self.path.display()
+                best.eval_command(&self.path)
             )
         })
     }
@@ -181,6 +233,18 @@ pub fn evaluate(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Resul
     let (start, _) = crate::eval::episodes_of(setup, trainer, 1, Phase::Start, 0)?;
     let (random, _) =
         crate::eval::episodes_of(setup, trainer, RANDOM_EPISODES, Phase::Random, SEED)?;
+    let steered = if setup.config.steer.enabled {
+        let (report, figures) =
+            crate::eval::steered_episodes_of(setup, trainer, STEERED_EPISODES, SEED)?;
+        Some(SteeredEvaluation {
+            falls: report.falls,
+            episodes: report.episodes,
+            heading_error_deg: figures.heading_error_deg,
+            pose_error: report.extra_metric("pose_error").filter(|v| v.is_finite()),
+        })
+    } else {
+        None
+    };
     Ok(Evaluation {
         iteration: trainer.iterations_done(),
         samples: trainer.samples_done(),
@@ -188,6 +252,7 @@ pub fn evaluate(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Resul
         random_falls: random.falls,
         random_episodes: random.episodes,
         pose_error: random.extra_metric("pose_error").filter(|v| v.is_finite()),
+        steered,
     })
 }
 
@@ -203,6 +268,7 @@ mod tests {
             random_falls,
             random_episodes: 20,
             pose_error: Some(pose),
+            steered: None,
         }
     }
 
@@ -254,6 +320,41 @@ mod tests {
         assert_eq!(
             unmeasured.rank(&evaluation(90, false, 0, 0.5)),
             Ordering::Greater
+        );
+    }
+
+    #[test]
+    fn a_steered_run_ranks_its_steering_first() {
+        let steered = |falls: usize, heading: Option<f64>, straight: Evaluation| Evaluation {
+            steered: Some(SteeredEvaluation {
+                falls,
+                episodes: 10,
+                heading_error_deg: heading,
+                pose_error: Some(0.1),
+            }),
+            ..straight
+        };
+        let falls_less = steered(1, Some(30.0), evaluation(10, true, 9, 0.3));
+        let closer = steered(1, Some(12.0), evaluation(20, true, 9, 0.3));
+        let stands_straight = steered(3, Some(5.0), evaluation(30, false, 0, 0.1));
+        assert_eq!(falls_less.rank(&stands_straight), Ordering::Less);
+        assert_eq!(closer.rank(&falls_less), Ordering::Less);
+        // A heading error not measured (every episode fell first) ranks after a measured one.
+        let unmeasured = steered(1, None, evaluation(40, false, 0, 0.1));
+        assert_eq!(unmeasured.rank(&falls_less), Ordering::Greater);
+        // Equal steering falls back on the straight episodes.
+        let straighter = steered(1, Some(12.0), evaluation(50, false, 9, 0.3));
+        assert_eq!(straighter.rank(&closer), Ordering::Less);
+        assert!(
+            closer.figures().starts_with(
+                "steered 1 of 10 fell, heading error 12.0°, pose error 0.100 rad; from the start fell"
+            ),
+            "{}",
+            closer.figures()
+        );
+        assert_eq!(
+            closer.eval_command(Path::new("run/best.ckpt")),
+            "stride eval run/best.ckpt --steer"
         );
     }
 

@@ -370,10 +370,10 @@ fn point_to_the_best(subject: &Subject) {
         && best.iteration != subject.iterations
     {
         eprintln!(
-            "stride: the evaluations during training scored {} better ({}): `stride eval {}`",
+            "stride: the evaluations during training scored {} better ({}): `{}`",
             best.when(),
             best.figures(),
-            subject.out_dir.join(crate::best::BEST_FILE).display()
+            best.eval_command(&subject.out_dir.join(crate::best::BEST_FILE))
         );
     }
 }
@@ -408,11 +408,49 @@ pub fn episodes_of(
 ) -> anyhow::Result<(amp::EvalReport, f64)> {
     let mut env = eval_task(setup, episodes, phase, seed, 0)?;
     let policy_dt = env.envs().envs()[0].policy_dt();
-    let max_steps = (setup.config.env.episode_seconds / policy_dt).ceil() as usize + 1;
-    let report =
-        on_global_pool(|| trainer.evaluate_observed(&mut env, episodes, max_steps, |_, _| Ok(())))
-            .map_err(|e| anyhow::anyhow!("evaluation: {e}"))?;
+    let seconds = setup.config.env.episode_seconds;
+    let report = episodes_in(trainer, &mut env, episodes, seconds, |_, _| Ok(()))?;
     Ok((report, policy_dt))
+}
+
+/// `episodes` steered episodes of a steered run's policy as `stride eval --steer --episodes
+/// EPISODES --seed SEED` runs them: from the clip's start, 20 s under commands drawn from
+/// `seed`, mean action; with their steering figures.
+pub fn steered_episodes_of(
+    setup: &Setup,
+    trainer: &Trainer<HumanoidTask>,
+    episodes: usize,
+    seed: u64,
+) -> anyhow::Result<(amp::EvalReport, crate::steer_eval::SteerFigures)> {
+    let mut env = eval_task(setup, episodes, Phase::Start, seed, 0)?;
+    let commands = SteerArgs {
+        steer: true,
+        headings: None,
+    };
+    let mut probe =
+        crate::steer_eval::steered(&mut env, setup, &commands, seed, Path::new("the run"))?;
+    let report = episodes_in(
+        trainer,
+        &mut env,
+        episodes,
+        STEER_EPISODE_SECONDS,
+        |task, b| probe.after_step(task, b),
+    )?;
+    Ok((report, probe.finish()))
+}
+
+/// `episodes` episodes in `env` (one environment each), each at most `seconds` long.
+fn episodes_in(
+    trainer: &Trainer<HumanoidTask>,
+    env: &mut HumanoidTask,
+    episodes: usize,
+    seconds: f64,
+    after_step: impl FnMut(&mut HumanoidTask, &mut amp::StepBuffers) -> Result<(), amp::TrainError>
+    + Send,
+) -> anyhow::Result<amp::EvalReport> {
+    let max_steps = (seconds / env.envs().envs()[0].policy_dt()).ceil() as usize + 1;
+    on_global_pool(|| trainer.evaluate_observed(env, episodes, max_steps, after_step))
+        .map_err(|e| anyhow::anyhow!("evaluation: {e}"))
 }
 
 /// The line a complete run ends with: how its check went and, where it fell, what to try.

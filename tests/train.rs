@@ -461,6 +461,7 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
             assert!((0.0..=180.0).contains(&heading), "{line}");
         }
     }
+    std::fs::remove_dir_all(root).unwrap();
 }
 
 /// `eval --steer` scores the turned reference by the heading measure too: the shipped jog,
@@ -512,6 +513,7 @@ fn a_steered_evaluation_scores_the_turned_reference_as_its_floor() {
     let reference = turned["reference_heading_error_deg"].as_f64().unwrap();
     assert!(character > 40.0, "{turned}");
     assert!(reference < 25.0, "{turned}");
+    std::fs::remove_dir_all(root).unwrap();
 }
 
 #[test]
@@ -835,6 +837,73 @@ fn the_best_policy_is_kept_without_changing_training() {
     assert_eq!(again["iterations"], best["iteration"]);
     assert_eq!(again["falls"], best["random_falls"]);
     assert_eq!(again["pose_error"], best["pose_error"]);
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+/// A steered run's evaluations during training steer too, and its best is chosen on them:
+/// `eval --steer` of best.ckpt on the keeper's seed repeats the figures it was chosen on.
+/// From the shipped jog, so that its steered episodes last past their first commands.
+#[test]
+fn a_steered_runs_best_policy_is_chosen_by_its_steering() {
+    let root = scratch("best-steered");
+    let run = root.join("jog");
+    let args = [
+        "train",
+        "--motion",
+        "jog",
+        "--steer",
+        "--init",
+        "pretrained",
+        "--threads",
+        "1",
+        "--seed",
+        "0",
+        "--iterations",
+        "2",
+        "--set",
+        "run.evaluate_every=1",
+        "--out",
+        run.to_str().unwrap(),
+    ];
+    ok(&shipped_clips_only(&root, &args).output().unwrap());
+    let kept = summary(&run);
+    let evaluations = kept["evaluations"].as_array().unwrap();
+    assert_eq!(evaluations.len(), 2, "{kept}");
+    let key = |e: &serde_json::Value| {
+        let steered = &e["steered"];
+        assert_eq!(steered["episodes"].as_u64(), Some(10), "{e}");
+        let heading = steered["heading_error_deg"].as_f64();
+        assert!(heading.is_some_and(|h| (0.0..=180.0).contains(&h)), "{e}");
+        (steered["falls"].as_u64().unwrap(), heading.unwrap())
+    };
+    let best = &kept["best"];
+    let fewest = evaluations
+        .iter()
+        .map(key)
+        .reduce(|a, b| if b < a { b } else { a })
+        .unwrap();
+    assert_eq!(key(best), fewest, "{kept}");
+
+    let best_ckpt = run.join("best.ckpt");
+    let args = [
+        "eval",
+        best_ckpt.to_str().unwrap(),
+        "--steer",
+        "--seed",
+        "1000003",
+    ];
+    ok(&shipped_clips_only(&root, &args).output().unwrap());
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("best-eval-steer.json")).unwrap())
+            .unwrap();
+    let steered = &best["steered"];
+    assert_eq!(again["iterations"], best["iteration"]);
+    assert_eq!(again["falls"], steered["falls"]);
+    assert_eq!(again["pose_error"], steered["pose_error"]);
+    assert_eq!(
+        again["steer"]["heading_error_deg"],
+        steered["heading_error_deg"]
+    );
     std::fs::remove_dir_all(root).unwrap();
 }
 
