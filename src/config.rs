@@ -78,6 +78,9 @@ pub struct EnvSection {
     pub torque_limit: sim::TorqueLimit,
     /// The imitation (task) reward's weights, scales and centre-of-mass term.
     pub reward: sim::RewardConfig,
+    /// What the reference does in the air: `clip` (what the clip does) or `physical` (each
+    /// flight re-integrated to keep one angular momentum, `sim::flight`).
+    pub flight: sim::flight::ReferenceFlight,
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
@@ -96,6 +99,7 @@ impl Default for EnvSection {
             action_offset: sim::ActionOffset::Reference,
             torque_limit: env.torque_limit,
             reward: env.reward,
+            flight: sim::flight::ReferenceFlight::Clip,
         }
     }
 }

@@ -446,6 +446,36 @@ pub fn on_global_pool<R: Send>(work: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| work())
 }
 
+/// `motions` with each clip's flights made physical (`env.flight = "physical"`), saying what
+/// changed unless `quiet`.
+fn physical_flights(
+    humanoid: &sim::Humanoid,
+    motions: &sim::MotionSet,
+    quiet: bool,
+) -> sim::MotionSet {
+    let mut index = 0;
+    motions.map_clips(|clip| {
+        let (kept, flights) =
+            sim::flight::physical_flight(humanoid, clip, sim::flight::FLIGHT_HEIGHT);
+        for f in flights.iter().filter(|_| !quiet) {
+            eprintln!(
+                "stride: `{}` flies over {:.2}–{:.2} s; the reference keeps {:.1} kg·m²/s of \
+                 angular momentum there (the clip's {:.1} at take-off, up to {:.2}× that in the \
+                 air), its root up to {:.0}° from the clip's",
+                motions.name(index),
+                f.start,
+                f.end,
+                f.momentum,
+                f.momentum_at_take_off,
+                f.largest_momentum_ratio,
+                f.largest_difference.to_degrees()
+            );
+        }
+        index += 1;
+        kept
+    })
+}
+
 /// The bits every run needs, resolved once.
 pub struct Setup {
     pub config: RunConfig,
@@ -489,6 +519,10 @@ impl Setup {
             .num_threads(threads)
             .build_global();
         let humanoid = Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
+        let motions = match config.env.flight {
+            sim::flight::ReferenceFlight::Clip => motions,
+            sim::flight::ReferenceFlight::Physical => physical_flights(&humanoid, &motions, quiet),
+        };
         Ok(Setup {
             config,
             motion,

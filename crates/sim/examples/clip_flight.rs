@@ -1,5 +1,5 @@
 //! A clip's flight phases against the physics of a body in the air:
-//! `cargo run -p sim --release --example clip_flight -- backflip [HEIGHT]`.
+//! `cargo run -p sim --release --example clip_flight -- backflip [HEIGHT] [--physical]`.
 //!
 //! The clip's state (its pose and the velocities `env` starts episodes with) is set every
 //! 1/240 s, and MuJoCo gives the humanoid's centre of mass and its angular momentum about it.
@@ -9,7 +9,9 @@
 //! angular momentum moves from its value at take-off, how far its root turns in the air, and
 //! how far it would turn at the clip's own rates scaled to the take-off angular momentum
 //! (ω·L₀/L: the same body shapes, the momentum kept) and how far apart the two turns come,
-//! and the mean vertical acceleration of its centre of mass.
+//! and the mean vertical acceleration of its centre of mass. With `--physical` it measures the
+//! clip with its flights made physical (`sim::flight::physical_flight`) instead, after what
+//! that changed.
 
 use sim::env::{CLIP_VELOCITY_WINDOW, ClipScratch, write_clip_state};
 use sim::{Humanoid, Resolver};
@@ -28,16 +30,37 @@ struct Flight {
 }
 
 fn main() {
-    let mut args = std::env::args().skip(1);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let physical = args.iter().any(|a| a == "--physical");
+    let mut args = args.into_iter().filter(|a| a != "--physical");
     let name = args.next().unwrap_or_else(|| "backflip".to_owned());
     let height: f64 = args
         .next()
         .map_or(0.1, |h| h.parse().expect("HEIGHT in metres"));
     let humanoid = Humanoid::new().expect("the humanoid");
-    let clip = Resolver::from_env()
+    let mut clip = Resolver::from_env()
         .resolve(&name, &mut |notice| eprintln!("{notice}"))
         .expect("the clip")
         .clip;
+    if physical {
+        let (kept, flights) = sim::flight::physical_flight(&humanoid, &clip, height);
+        for f in flights {
+            println!(
+                "made physical: {:.3}–{:.3} s, {:.1} kg·m²/s kept in the air against the \
+                 clip's {:.1} at take-off (a difference of {:.1}; the clip's up to {:.2}× its \
+                 take-off's), landing left {:.2}° off, the root up to {:.1}° from the clip's",
+                f.start,
+                f.end,
+                f.momentum,
+                f.momentum_at_take_off,
+                f.momentum_change,
+                f.largest_momentum_ratio,
+                f.landing_correction.to_degrees(),
+                f.largest_difference.to_degrees()
+            );
+        }
+        clip = kept;
+    }
     let mut data = humanoid.new_data();
     let mut scratch = ClipScratch::new(&humanoid);
     let (mut qpos, mut qvel) = (vec![0.0; humanoid.nq()], vec![0.0; humanoid.nv()]);

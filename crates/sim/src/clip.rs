@@ -348,6 +348,20 @@ impl Clip {
         })
     }
 
+    /// This clip with other frames at `times` (increasing from 0, the last its duration), its
+    /// source followed by `(what)`.
+    pub(crate) fn with_frames(&self, times: Vec<f64>, frames: Vec<Pose>, what: &str) -> Clip {
+        debug_assert_eq!(times.len(), frames.len());
+        debug_assert!(times.windows(2).all(|w| w[0] < w[1]));
+        Clip {
+            source: format!("{} ({what})", self.source),
+            loop_mode: self.loop_mode,
+            frames,
+            times,
+            quaternions: self.quaternions,
+        }
+    }
+
     /// How far the file's quaternions were from unit length (all zero for a clip built from
     /// poses).
     pub fn quaternion_repair(&self) -> QuaternionRepair {

@@ -75,6 +75,7 @@
 pub mod clip;
 pub mod env;
 mod error;
+pub mod flight;
 mod humanoid;
 mod joint;
 pub mod math;

@@ -125,6 +125,14 @@ impl MotionSet {
         })
     }
 
+    /// The same set (names, weights) with each clip replaced by `f` of it.
+    pub fn map_clips(&self, mut f: impl FnMut(&Clip) -> Clip) -> MotionSet {
+        MotionSet {
+            clips: self.clips.iter().map(|c| Arc::new(f(c))).collect(),
+            ..self.clone()
+        }
+    }
+
     /// How many clips.
     pub fn len(&self) -> usize {
         self.clips.len()

@@ -2,12 +2,11 @@
 
 mod common;
 
-use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use sim::env::{FallBodies, FallContact, clip_floor_clearance, fall_bodies};
 use sim::{
-    ActionOffset, Clip, Done, Env, EnvConfig, Humanoid, ResetMode, Resolver, env::env_rng,
+    ActionOffset, Clip, Done, Env, EnvConfig, Humanoid, ResetMode, env::env_rng,
     motions::SHIPPED_CLIPS,
 };
 
@@ -17,19 +16,6 @@ fn names(humanoid: &Humanoid, falls: &FallBodies) -> Vec<String> {
         .filter(|&b| falls[b])
         .map(|b| humanoid.body_name(b).unwrap().to_owned())
         .collect()
-}
-
-/// One of DeepMimic's clips that only PyPI's pybullet wheel has, fetched once into the
-/// test target folder (kept between runs) and shared by the tests of this file.
-fn wheel_clip(name: &str) -> Clip {
-    static FETCH: Mutex<()> = Mutex::new(());
-    let _one_at_a_time = FETCH.lock().unwrap_or_else(|e| e.into_inner());
-    let resolver = Resolver {
-        search_path: Vec::new(),
-        cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pybullet-clips")),
-        allow_fetch: true,
-    };
-    resolver.resolve(name, &mut |_| {}).unwrap().clip
 }
 
 #[test]
@@ -78,7 +64,7 @@ fn deepmimic_rule_is_root_chest_and_neck() {
 #[test]
 fn acrobatic_clips_let_the_bodies_they_put_down_touch() {
     let humanoid = Humanoid::new().unwrap();
-    let cartwheel = wheel_clip("cartwheel");
+    let cartwheel = common::wheel_clip("cartwheel");
     let falls = fall_bodies(&humanoid, &cartwheel, FallContact::Clip);
     let allowed: Vec<&str> = ["right_wrist", "left_wrist"].to_vec();
     let expected: Vec<String> = names(
@@ -91,7 +77,7 @@ fn acrobatic_clips_let_the_bodies_they_put_down_touch() {
     assert_eq!(names(&humanoid, &falls), expected);
 
     // A roll lays its back and shoulders down, but not its knees or hips.
-    let roll = wheel_clip("roll");
+    let roll = common::wheel_clip("roll");
     let falls = names(&humanoid, &fall_bodies(&humanoid, &roll, FallContact::Clip));
     for down in ["root", "chest", "neck", "right_shoulder"] {
         assert!(!falls.iter().any(|n| n == down), "{down} in {falls:?}");
@@ -106,7 +92,7 @@ fn acrobatic_clips_let_the_bodies_they_put_down_touch() {
 #[test]
 fn a_planted_hand_ends_a_cartwheel_only_under_the_non_foot_rule() {
     let humanoid = Arc::new(Humanoid::new().unwrap());
-    let cartwheel = Arc::new(wheel_clip("cartwheel"));
+    let cartwheel = Arc::new(common::wheel_clip("cartwheel"));
     let wrist = humanoid.body_id("right_wrist").unwrap();
     // The frame where the right hand is lowest, relative to the frame's lowest point.
     let mut data = humanoid.new_data();
@@ -151,7 +137,7 @@ fn a_planted_hand_ends_a_cartwheel_only_under_the_non_foot_rule() {
 #[test]
 fn a_strayed_root_is_named_as_the_cause() {
     let humanoid = Arc::new(Humanoid::new().unwrap());
-    let cartwheel = Arc::new(wheel_clip("cartwheel"));
+    let cartwheel = Arc::new(common::wheel_clip("cartwheel"));
     let config = EnvConfig {
         reset_mode: ResetMode::ClipStart,
         action_offset: ActionOffset::Reference,

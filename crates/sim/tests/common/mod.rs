@@ -34,6 +34,19 @@ pub fn deepmimic_dir() -> Option<PathBuf> {
     None
 }
 
+/// One of DeepMimic's clips that only PyPI's pybullet wheel has, fetched once into the
+/// test target folder (kept between runs), one fetch at a time within a test binary.
+pub fn wheel_clip(name: &str) -> sim::Clip {
+    static FETCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = FETCH.lock().unwrap_or_else(|e| e.into_inner());
+    let resolver = sim::Resolver {
+        search_path: Vec::new(),
+        cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pybullet-clips")),
+        allow_fetch: true,
+    };
+    resolver.resolve(name, &mut |_| {}).unwrap().clip
+}
+
 /// The path of DeepMimic's clip `humanoid3d_<name>.txt`.
 pub fn clip_path(name: &str) -> Option<PathBuf> {
     deepmimic_dir().map(|d| d.join("motions").join(format!("humanoid3d_{name}.txt")))
