@@ -382,6 +382,12 @@ pub struct EvalArgs {
     #[arg(long)]
     pub render: bool,
 
+    /// The reference's flights in these episodes (default: the run's `env.flight`): `clip`
+    /// judges a run trained on physical flights against the clip's own; the files' names
+    /// then end in `-flight-clip` (`-flight-physical` the other way round).
+    #[arg(long, value_name = "clip|physical", value_parser = ["clip", "physical"])]
+    pub flight: Option<String>,
+
     #[command(flatten)]
     pub steering: SteerArgs,
 }

@@ -136,7 +136,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         return Err(bad_input("--episodes must be at least 1"));
     }
     let clip_asked = args.episodes_from.clip.as_deref();
-    let subject = match (&args.run, &args.policy) {
+    let mut subject = match (&args.run, &args.policy) {
         (_, Some(policy)) if policy.as_os_str() == crate::pretrained::PRETRAINED => {
             let motion = args
                 .motion
@@ -151,6 +151,19 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         )?,
         (Some(run), None) => Subject::run(load(run, clip_asked)?),
         (None, None) => return Err(bad_input("give a run directory or --policy FILE.onnx")),
+    };
+    let flight_suffix = match args.flight.as_deref() {
+        Some(asked) => {
+            let flight = match asked {
+                "physical" => sim::flight::ReferenceFlight::Physical,
+                _ => sim::flight::ReferenceFlight::Clip,
+            };
+            if flight != subject.setup.config.env.flight {
+                subject.setup = subject.setup.with_flight(flight)?;
+            }
+            format!("-flight-{asked}")
+        }
+        None => String::new(),
     };
     let setup = &subject.setup;
     let clip = &subject.clip;
@@ -315,7 +328,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(&result)?;
     let steer_suffix = if args.steering.steer { "-steer" } else { "" };
     let suffix = format!(
-        "{}{steer_suffix}{}",
+        "{}{steer_suffix}{flight_suffix}{}",
         args.episodes_from.phase.suffix(),
         clip.suffix
     );

@@ -207,8 +207,39 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         "turn      the root turns through up to {:.0}° from its first frame",
         clip.largest_root_turn().to_degrees()
     )?;
+    for line in flights(clip)? {
+        writeln!(out, "flight    {line}")?;
+    }
     writeln!(out, "source    {}", motion.origin)?;
     Ok(())
+}
+
+/// The clip's flights (every body 10 cm or more off the floor) and how far each is from
+/// keeping its angular momentum, as `env.flight = "physical"` would make it.
+fn flights(clip: &sim::Clip) -> anyhow::Result<Vec<String>> {
+    use sim::flight::{FLIGHT_HEIGHT, physical_flight};
+    let humanoid = Humanoid::new()?;
+    let (_, flights) = physical_flight(&humanoid, clip, FLIGHT_HEIGHT);
+    if flights.is_empty() {
+        return Ok(vec![format!(
+            "none (every body at least {} cm off the floor, never)",
+            FLIGHT_HEIGHT * 100.0
+        )]);
+    }
+    Ok(flights
+        .iter()
+        .map(|f| {
+            format!(
+                "{:.2}–{:.2} s in the air: its angular momentum reaches {:.2}× its take-off's, \
+                 where a body in the air keeps its own (env.flight = \"physical\" keeps one, \
+                 turning the root up to {:.0}° from the clip's)",
+                f.start,
+                f.end,
+                f.largest_momentum_ratio,
+                f.largest_difference.to_degrees()
+            )
+        })
+        .collect())
 }
 
 /// Which bodies besides the feet the clip puts on the floor, which the default fall rule

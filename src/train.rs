@@ -532,6 +532,14 @@ impl Setup {
         })
     }
 
+    /// This setup with the reference's flights as `flight` says (`eval --flight`).
+    pub fn with_flight(&self, flight: sim::flight::ReferenceFlight) -> anyhow::Result<Setup> {
+        let mut config = self.config.clone();
+        config.env.flight = flight;
+        let motion = resolve_motions(&config.run.motion)?;
+        Setup::new(config, self.motion.clone(), motion.set, self.quiet)
+    }
+
     /// The environments of this run (evaluation: episodes from the clip's start).
     pub fn task(&self, evaluation: bool) -> anyhow::Result<HumanoidTask> {
         self.task_of(evaluation, self.config.run.num_envs)

@@ -179,6 +179,20 @@ fn every_cached_clip_plays_and_trains() {
         .contains(&name.as_str());
         assert_eq!(turn > 270.0, turns_round, "{name}: {turn}°");
         assert!(turns_round || turn < 160.0, "{name}: {turn}°");
+        // Which clips fly: the backflip far from keeping its angular momentum in the air,
+        // locomotion never every body 10 cm up.
+        if ["walk", "jog", "run"].contains(&name.as_str()) {
+            assert!(stdout.contains("flight    none"), "{name}: {stdout}");
+        }
+        if name == "backflip" {
+            let ratio = stdout
+                .split("its angular momentum reaches ")
+                .nth(1)
+                .and_then(|rest| rest.split('×').next())
+                .and_then(|r| r.parse::<f64>().ok())
+                .unwrap_or_else(|| panic!("{stdout}"));
+            assert!(ratio > 1.5, "{stdout}");
+        }
         let csv = format!("{name}.csv");
         let play = run(&["motion", "play", name, "--out", &csv]);
         assert!(play.status.success(), "play {name}: {}", text(&play.stderr));
@@ -199,6 +213,59 @@ fn every_cached_clip_plays_and_trains() {
             assert!(stderr.contains("with scheme auto"), "{name}: {stderr}");
         }
     }
+    // The backflip on a reference whose flight keeps its momentum, judged against that and
+    // against the clip's own flight: the two references' roots part in the air (0.70–1.17 s),
+    // which the time-warped error (joint positions in the root's heading frame) sees.
+    let physical = scratch.join("backflip-physical");
+    let physical_s = physical.to_str().unwrap();
+    let train = run(&[
+        "train",
+        "--motion",
+        "backflip",
+        "--config",
+        quick.to_str().unwrap(),
+        "--set",
+        "env.flight=\"physical\"",
+        "--out",
+        physical_s,
+    ]);
+    let stderr = text(&train.stderr);
+    assert!(train.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("`backflip` flies over 0.70–1.17 s"),
+        "{stderr}"
+    );
+    let time_warped = |flight: &[&str], file: &str| {
+        let args = [
+            &[
+                "eval",
+                physical_s,
+                "--phase",
+                "random",
+                "--episodes",
+                "8",
+                "--max-steps",
+                "40",
+            ],
+            flight,
+        ]
+        .concat();
+        let out = run(&args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let eval: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(physical.join(file)).unwrap()).unwrap();
+        eval["time_warped_error_m"].as_f64().unwrap()
+    };
+    let own = time_warped(&[], "eval-random.json");
+    assert_eq!(
+        time_warped(
+            &["--flight", "physical"],
+            "eval-random-flight-physical.json"
+        ),
+        own
+    );
+    let against_clip = time_warped(&["--flight", "clip"], "eval-random-flight-clip.json");
+    assert!((against_clip - own).abs() > 0.005, "{own} {against_clip}");
     // One run directory per clip, each with its summary.
     let runs: Vec<_> = std::fs::read_dir(scratch.join("runs")).unwrap().collect();
     assert_eq!(runs.len(), names.len());
