@@ -717,10 +717,9 @@ impl Setup {
         };
         let (when, figures) = (evaluation.when(), evaluation.figures());
         let better = keeper.record(evaluation, trainer)?;
-        if !self.quiet {
-            let kept = if better { "; kept in best.ckpt" } else { "" };
-            eprintln!("stride: evaluated {when}: {figures}{kept}");
-        }
+        // Said with --quiet too, which only trades the progress bar for lines.
+        let kept = if better { "; kept in best.ckpt" } else { "" };
+        eprintln!("stride: evaluated {when}: {figures}{kept}");
         write_summary(self, trainer, keeper, dir, last_logged, false)
     }
 

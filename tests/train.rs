@@ -862,10 +862,18 @@ fn a_steered_runs_best_policy_is_chosen_by_its_steering() {
         "2",
         "--set",
         "run.evaluate_every=1",
+        "--quiet",
         "--out",
         run.to_str().unwrap(),
     ];
-    ok(&shipped_clips_only(&root, &args).output().unwrap());
+    let out = shipped_clips_only(&root, &args).output().unwrap();
+    ok(&out);
+    // Each evaluation is a line, --quiet or not (it only trades the progress bar for lines).
+    let said = text(&out.stderr);
+    assert!(
+        said.contains("stride: evaluated iteration 2 (2048 samples): steered "),
+        "{said}"
+    );
     let kept = summary(&run);
     let evaluations = kept["evaluations"].as_array().unwrap();
     assert_eq!(evaluations.len(), 2, "{kept}");
