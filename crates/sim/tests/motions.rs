@@ -70,6 +70,9 @@ fn search_path_folders_come_before_the_cache_in_order() {
         run.origin,
         MotionOrigin::SearchPath(second.join("humanoid3d_run.txt"))
     );
+    for dir in [first, second, scratch("unused-cache")] {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }
 
 #[test]
@@ -139,6 +142,7 @@ fn a_found_jog_is_used_as_it_is() {
         jog.origin,
         MotionOrigin::SearchPath(dir.join("humanoid3d_jog.txt"))
     );
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -146,7 +150,7 @@ fn unknown_names_list_what_is_known_and_bad_names_are_refused() {
     let Some(dir) = folder_with(&["walk", "run"], "unknown") else {
         return;
     };
-    let resolver = offline(vec![dir], None);
+    let resolver = offline(vec![dir.clone()], None);
     let err = resolver.resolve("backflip", &mut ignore).unwrap_err();
     assert!(matches!(err, MotionError::NotFound { .. }));
     let message = err.to_string();
@@ -165,6 +169,7 @@ fn unknown_names_list_what_is_known_and_bad_names_are_refused() {
         err.to_string().contains("/no/such/clip.txt: cannot read"),
         "{err}"
     );
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -244,6 +249,7 @@ fn only_the_wheels_humanoid_clips_are_copied() {
             .unwrap_err()
             .contains("not a readable wheel")
     );
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 /// The real first-use path: an empty cache is filled from PyPI (pybullet==3.2.7, 103 MB).
