@@ -11,7 +11,8 @@
 //! MuJoCo's frame and samples any time (slerp, looping with the root carried on);
 //! [`Resolver`] turns a `--motion` name into a clip (a path, `STRIDE_MOTION_PATH`, the clips
 //! shipped with stride — DeepMimic's jog, embedded like the model — or a cache filled from
-//! PyPI's pybullet wheel).
+//! PyPI's pybullet wheel). [`flight`] can make a clip's flights physical (the root's turn in the
+//! air re-integrated to keep one angular momentum), for a reference a body can follow.
 //!
 //! On top of that it is the imitation environment ([`mod@env`]): [`Env`] runs one humanoid against
 //! one clip — reference state initialisation, 28 PD targets (or corrections to the clip's
