@@ -151,7 +151,7 @@ impl<'a> Probe<'a> {
     }
 }
 
-/// The clip's flights: where every body is above `height` for at least [`SHORTEST_FLIGHT`],
+/// The clip's flights: where every body is above `height` for at least 0.05 s,
 /// within one cycle.
 pub fn flights(humanoid: &Humanoid, clip: &Clip, height: f64) -> Vec<(f64, f64)> {
     let mut probe = Probe::new(humanoid, clip);
