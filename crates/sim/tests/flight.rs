@@ -55,7 +55,7 @@ fn the_backflips_reference_keeps_its_momentum_in_the_air_and_lands_as_the_clip_d
     assert_eq!(kept.duration(), clip.duration());
     assert_eq!(kept.loop_mode(), clip.loop_mode());
 
-    // In the air, the angular momentum stays within 2 % of what the flight keeps (velocities
+    // In the air, the angular momentum stays within 1 % of what the flight keeps (velocities
     // over 1/240 s, away from the take-off and landing kinks); the clip's moves by 76 %.
     let window = 1.0 / 240.0;
     let (mut low, mut high) = (f64::INFINITY, 0.0f64);
@@ -74,7 +74,7 @@ fn the_backflips_reference_keeps_its_momentum_in_the_air_and_lands_as_the_clip_d
         t += 0.01;
     }
     assert!(
-        low > 0.98 * flight.momentum && high < 1.02 * flight.momentum,
+        low > 0.99 * flight.momentum && high < 1.01 * flight.momentum,
         "{low:.2}–{high:.2} against {:.2}",
         flight.momentum
     );
