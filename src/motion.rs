@@ -196,7 +196,8 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
             repair.normalized, repair.total, repair.largest_deviation
         )?;
     }
-    writeln!(out, "floor     {}", floor_contacts(clip)?)?;
+    let humanoid = Humanoid::new()?;
+    writeln!(out, "floor     {}", floor_contacts(&humanoid, clip))?;
     writeln!(
         out,
         "tilt      the root leans up to {:.0}° from upright",
@@ -207,7 +208,7 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         "turn      the root turns through up to {:.0}° from its first frame",
         clip.largest_root_turn().to_degrees()
     )?;
-    for line in flights(clip)? {
+    for line in flights(&humanoid, clip) {
         writeln!(out, "flight    {line}")?;
     }
     writeln!(out, "source    {}", motion.origin)?;
@@ -216,17 +217,16 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
 
 /// The clip's flights (every body 10 cm or more off the floor) and how far each is from
 /// keeping its angular momentum, as `env.flight = "physical"` would make it.
-fn flights(clip: &sim::Clip) -> anyhow::Result<Vec<String>> {
+fn flights(humanoid: &Humanoid, clip: &sim::Clip) -> Vec<String> {
     use sim::flight::{FLIGHT_HEIGHT, physical_flight};
-    let humanoid = Humanoid::new()?;
-    let (_, flights) = physical_flight(&humanoid, clip, FLIGHT_HEIGHT);
+    let (_, flights) = physical_flight(humanoid, clip, FLIGHT_HEIGHT);
     if flights.is_empty() {
-        return Ok(vec![format!(
+        return vec![format!(
             "none (every body at least {} cm off the floor, never)",
             FLIGHT_HEIGHT * 100.0
-        )]);
+        )];
     }
-    Ok(flights
+    flights
         .iter()
         .map(|f| {
             format!(
@@ -239,20 +239,19 @@ fn flights(clip: &sim::Clip) -> anyhow::Result<Vec<String>> {
                 f.largest_difference.to_degrees()
             )
         })
-        .collect())
+        .collect()
 }
 
 /// Which bodies besides the feet the clip puts on the floor, which the default fall rule
 /// (`env.fall_contact = "clip"`) therefore lets touch it.
-fn floor_contacts(clip: &sim::Clip) -> anyhow::Result<String> {
-    let humanoid = Humanoid::new()?;
-    let falls = sim::env::fall_bodies(&humanoid, clip, sim::FallContact::Clip);
+fn floor_contacts(humanoid: &Humanoid, clip: &sim::Clip) -> String {
+    let falls = sim::env::fall_bodies(humanoid, clip, sim::FallContact::Clip);
     let feet = humanoid.foot_bodies();
     let touching: Vec<&str> = (humanoid.root_body()..falls.len())
         .filter(|&body| !falls[body] && !feet.contains(&body))
         .filter_map(|body| humanoid.body_name(body))
         .collect();
-    Ok(if touching.is_empty() {
+    if touching.is_empty() {
         "the feet only: any other body on the floor is a fall".to_owned()
     } else {
         format!(
@@ -260,7 +259,7 @@ fn floor_contacts(clip: &sim::Clip) -> anyhow::Result<String> {
             touching.join(", "),
             sim::env::CLIP_CONTACT_MARGIN * 100.0
         )
-    })
+    }
 }
 
 fn play(args: &PlayArgs) -> anyhow::Result<()> {

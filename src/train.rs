@@ -447,22 +447,16 @@ pub fn on_global_pool<R: Send>(work: impl FnOnce() -> R + Send) -> R {
 }
 
 /// `motions` with each clip's flights made physical (`env.flight = "physical"`), saying what
-/// changed unless `quiet`.
-fn physical_flights(
-    humanoid: &sim::Humanoid,
-    motions: &sim::MotionSet,
-    quiet: bool,
-) -> sim::MotionSet {
-    let mut index = 0;
-    motions.map_clips(|clip| {
+/// changed.
+fn physical_flights(humanoid: &sim::Humanoid, motions: &sim::MotionSet) -> sim::MotionSet {
+    motions.map_clips(|name, clip| {
         let (kept, flights) =
             sim::flight::physical_flight(humanoid, clip, sim::flight::FLIGHT_HEIGHT);
-        for f in flights.iter().filter(|_| !quiet) {
+        for f in &flights {
             eprintln!(
-                "stride: `{}` flies over {:.2}–{:.2} s; the reference keeps {:.1} kg·m²/s of \
+                "stride: `{name}` flies over {:.2}–{:.2} s; the reference keeps {:.1} kg·m²/s of \
                  angular momentum there (the clip's {:.1} at take-off, up to {:.2}× that in the \
                  air), its root up to {:.0}° from the clip's",
-                motions.name(index),
                 f.start,
                 f.end,
                 f.momentum,
@@ -471,7 +465,6 @@ fn physical_flights(
                 f.largest_difference.to_degrees()
             );
         }
-        index += 1;
         kept
     })
 }
@@ -521,7 +514,7 @@ impl Setup {
         let humanoid = Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
         let motions = match config.env.flight {
             sim::flight::ReferenceFlight::Clip => motions,
-            sim::flight::ReferenceFlight::Physical => physical_flights(&humanoid, &motions, quiet),
+            sim::flight::ReferenceFlight::Physical => physical_flights(&humanoid, &motions),
         };
         Ok(Setup {
             config,

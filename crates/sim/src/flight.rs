@@ -1,6 +1,6 @@
 //! Clip flights made physical. In the air nothing but gravity acts on a body, so its angular
 //! momentum about its centre of mass stays what it was at take-off; a motion-capture clip
-//! retargeted to the humanoid need not keep it (the backflip's grows to 1.76 times its
+//! retargeted to the humanoid need not keep it (the backflip's grows to 1.65 times its
 //! take-off value through the tuck), and then no policy can follow its reference through the
 //! air. [`physical_flight`] finds a clip's flights (every body above a height, the clip's
 //! state sampled every [`STEP`] seconds) and re-integrates the root's orientation through each
@@ -186,27 +186,24 @@ pub fn physical_flight(humanoid: &Humanoid, clip: &Clip, height: f64) -> (Clip, 
     let mut probe = Probe::new(humanoid, clip);
     let mut frames: Vec<(f64, Pose)> = Vec::new();
     let mut report = Vec::new();
-    let mut next_span = 0;
     let (times, poses) = (clip.frame_times(), clip.frames());
+    let mut spans = spans.into_iter().peekable();
     let mut k = 0;
     while k < times.len() {
-        let Some(&(start, end)) = spans.get(next_span) else {
-            frames.push((times[k], poses[k]));
-            k += 1;
-            continue;
-        };
-        if times[k] < start {
-            frames.push((times[k], poses[k]));
-            k += 1;
-            continue;
-        }
-        let (flown, flight) = fly(&mut probe, start, end);
-        frames.extend(flown);
-        report.push(flight);
-        next_span += 1;
-        // The clip's own frames resume after the landing.
-        while k < times.len() && times[k] <= end + 1e-12 {
-            k += 1;
+        match spans.next_if(|&(start, _)| times[k] >= start) {
+            Some((start, end)) => {
+                let (flown, flight) = fly(&mut probe, start, end);
+                frames.extend(flown);
+                report.push(flight);
+                // The clip's own frames resume after the landing.
+                while k < times.len() && times[k] <= end + 1e-12 {
+                    k += 1;
+                }
+            }
+            None => {
+                frames.push((times[k], poses[k]));
+                k += 1;
+            }
         }
     }
     let (times, poses) = frames.into_iter().unzip();

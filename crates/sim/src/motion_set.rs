@@ -125,10 +125,12 @@ impl MotionSet {
         })
     }
 
-    /// The same set (names, weights) with each clip replaced by `f` of it.
-    pub fn map_clips(&self, mut f: impl FnMut(&Clip) -> Clip) -> MotionSet {
+    /// The same set (names, weights) with each clip replaced by `f` of its name and it.
+    pub fn map_clips(&self, mut f: impl FnMut(&str, &Clip) -> Clip) -> MotionSet {
         MotionSet {
-            clips: self.clips.iter().map(|c| Arc::new(f(c))).collect(),
+            clips: (self.names.iter().zip(&self.clips))
+                .map(|(name, clip)| Arc::new(f(name, clip)))
+                .collect(),
             ..self.clone()
         }
     }
