@@ -153,6 +153,8 @@ pub struct SteerSection {
     /// command) or `velocity` (the velocity's distance from the clip's speed along the
     /// command: sideways travel costs too).
     pub heading_reward: sim::HeadingReward,
+    /// `k` of that reward's `exp(−k·miss²)`, the miss in m/s (AMP's 0.25 by default).
+    pub heading_reward_scale: f64,
     /// Each new command restarts the reference's path at the character's root, so that the
     /// stray limit (`env.max_root_distance`) counts from the last command.
     pub recenter: bool,
@@ -172,6 +174,7 @@ impl Default for SteerSection {
             style_turning: steer.style_turning,
             heading_reward_weight: steer.heading_reward_weight,
             heading_reward: steer.heading_reward,
+            heading_reward_scale: steer.heading_reward_scale,
             recenter: steer.recenter,
             bank: steer.bank,
         }
@@ -194,6 +197,7 @@ impl SteerSection {
             style_turning: self.style_turning,
             heading_reward_weight: self.heading_reward_weight,
             heading_reward: self.heading_reward,
+            heading_reward_scale: self.heading_reward_scale,
             recenter: self.recenter,
             bank: self.bank,
         })
@@ -224,6 +228,15 @@ impl SteerSection {
             return Some((
                 "steer.heading_reward_weight",
                 format!("is {}, expected 0 to 1", self.heading_reward_weight),
+            ));
+        }
+        if !(self.heading_reward_scale.is_finite() && self.heading_reward_scale > 0.0) {
+            return Some((
+                "steer.heading_reward_scale",
+                format!(
+                    "is {}, expected a finite scale > 0",
+                    self.heading_reward_scale
+                ),
             ));
         }
         None
@@ -890,6 +903,10 @@ mod tests {
                 "steer.heading_reward_weight",
             ),
             ("[steer]\nturn_rate = 0.0\n", "steer.turn_rate"),
+            (
+                "[steer]\nheading_reward_scale = 0.0\n",
+                "steer.heading_reward_scale",
+            ),
             ("[steer]\nheading_reward = \"lateral\"\n", "`lateral`"),
             ("[env.reward]\npose_scal = 1.0\n", "pose_scal"),
             ("not toml at all", "x.toml"),

@@ -68,6 +68,10 @@ pub struct SteerConfig {
     /// What [`Steering::heading_reward`] prices: the speed along the command (AMP's) or the
     /// whole velocity's distance from the clip's speed along it.
     pub heading_reward: HeadingReward,
+    /// `k` of [`Steering::heading_reward`], per (m/s)² ([`HEADING_REWARD_SCALE`], AMP's, by
+    /// default). The miss is in m/s, so one scale prices an angle off by the clip's speed
+    /// squared: the same angle off is a miss eight times smaller at a walk's 0.98 m/s than at a jog's 2.8.
+    pub heading_reward_scale: f64,
     /// Whether each new command restarts the reference's path at the character's root
     /// (horizontally): how far the root has strayed ([`super::EnvConfig::max_root_distance`])
     /// then counts from the last command, and a character that turned late is not held to
@@ -136,7 +140,7 @@ pub fn lean_into_turn(data: &mut Data, direction: f64, speed: f64, yaw_rate: f64
     qvel[..3].copy_from_slice(&v);
 }
 
-/// The scale of [`Steering::heading_reward`]'s speed shortfall (AMP's, per (m/s)²).
+/// The default scale of [`Steering::heading_reward`]'s miss (AMP's, per (m/s)²).
 pub const HEADING_REWARD_SCALE: f64 = 0.25;
 
 impl Default for SteerConfig {
@@ -149,6 +153,7 @@ impl Default for SteerConfig {
             style_turning: true,
             heading_reward_weight: 0.0,
             heading_reward: HeadingReward::Speed,
+            heading_reward_scale: HEADING_REWARD_SCALE,
             recenter: false,
             bank: true,
         }
@@ -182,6 +187,15 @@ impl SteerConfig {
             return bad(
                 "steer.heading_reward_weight",
                 format!("is {}, expected 0 to 1", self.heading_reward_weight),
+            );
+        }
+        if !(self.heading_reward_scale.is_finite() && self.heading_reward_scale > 0.0) {
+            return bad(
+                "steer.heading_reward_scale",
+                format!(
+                    "is {}, expected a finite scale > 0",
+                    self.heading_reward_scale
+                ),
             );
         }
         Ok(())
@@ -415,7 +429,7 @@ impl Steering {
     }
 
     /// The target-heading reward: `d` the commanded direction of travel, `v` the root's
-    /// horizontal velocity (world, m/s), `v*` the clip's speed, `k` [`HEADING_REWARD_SCALE`].
+    /// horizontal velocity (world, m/s), `v*` the clip's speed, `k` [`SteerConfig::heading_reward_scale`].
     /// AMP's ([`HeadingReward::Speed`]), `exp(−k·max(0, v* − d·v)²)`, is 1 at the clip's speed
     /// or faster the commanded way and falls with the shortfall, whether from going slower or
     /// another way; [`HeadingReward::Velocity`], `exp(−k·|v − v*·d|²)`, is 1 only at the
@@ -430,7 +444,7 @@ impl Steering {
                 (clip_speed - along).powi(2) + sideways.powi(2)
             }
         };
-        (-HEADING_REWARD_SCALE * miss).exp()
+        (-self.config.heading_reward_scale * miss).exp()
     }
 
     /// The task reward with [`SteerConfig::heading_reward_weight`] of it given to
@@ -609,6 +623,40 @@ mod tests {
         // Sideways to the left or to the right costs alike.
         let mirrored = steering.heading_reward([-v[0], v[1]], 3.0);
         assert!(close(mirrored, priced));
+    }
+
+    #[test]
+    fn the_heading_reward_scale_sharpens_the_same_miss() {
+        let mut rng = EnvRng::seed_from_u64(0);
+        let at_scale = |scale: f64, rng: &mut EnvRng| {
+            let mut steering = Steering::new(SteerConfig {
+                commands: Commands::External,
+                heading_reward_weight: 0.3,
+                heading_reward: HeadingReward::Velocity,
+                heading_reward_scale: scale,
+                ..SteerConfig::default()
+            });
+            steering.begin(0.0, [0.0, 0.0], rng, 1.0 / 30.0);
+            steering.set_command(90f64.to_radians());
+            // A walk's 0.98 m/s, 25° off the command.
+            let off = 65f64.to_radians();
+            steering.heading_reward([0.98 * off.cos(), 0.98 * off.sin()], 0.98)
+        };
+        let miss = (2.0 * 0.98 * (12.5f64).to_radians().sin()).powi(2);
+        let default = at_scale(HEADING_REWARD_SCALE, &mut rng);
+        assert!((default - (-0.25 * miss).exp()).abs() < 1e-12, "{default}");
+        assert!(
+            default > 0.95,
+            "AMP's scale barely prices a walk's 25°: {default}"
+        );
+        let sharper = at_scale(2.0, &mut rng);
+        assert!((sharper - (-2.0 * miss).exp()).abs() < 1e-12, "{sharper}");
+        assert!(sharper < 0.7, "{sharper}");
+        let bad = SteerConfig {
+            heading_reward_scale: 0.0,
+            ..SteerConfig::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]
