@@ -27,8 +27,10 @@ use crate::train::Setup;
 pub const BEST_FILE: &str = "best.ckpt";
 /// Episodes from random clip times in each evaluation.
 pub const RANDOM_EPISODES: usize = 20;
-/// Steered episodes in each evaluation of a steered run (`stride eval --steer`'s default).
-pub const STEERED_EPISODES: usize = 10;
+/// Steered episodes in each evaluation of a steered run: twice `stride eval --steer`'s 10,
+/// since the heading error of 10 episodes under one seed's commands reads 0.6–0.8° apart from
+/// another seed's, about the margin between two policies it chooses from.
+pub const STEERED_EPISODES: usize = 20;
 /// The seed of those episodes' start times and commands (`stride eval` uses 0 by default).
 pub const SEED: u64 = 1_000_003;
 

@@ -879,7 +879,7 @@ fn a_steered_runs_best_policy_is_chosen_by_its_steering() {
     assert_eq!(evaluations.len(), 2, "{kept}");
     let key = |e: &serde_json::Value| {
         let steered = &e["steered"];
-        assert_eq!(steered["episodes"].as_u64(), Some(10), "{e}");
+        assert_eq!(steered["episodes"].as_u64(), Some(20), "{e}");
         let heading = steered["heading_error_deg"].as_f64();
         assert!(heading.is_some_and(|h| (0.0..=180.0).contains(&h)), "{e}");
         (steered["falls"].as_u64().unwrap(), heading.unwrap())
@@ -899,6 +899,8 @@ fn a_steered_runs_best_policy_is_chosen_by_its_steering() {
         "--steer",
         "--seed",
         "1000003",
+        "--episodes",
+        "20",
     ];
     ok(&shipped_clips_only(&root, &args).output().unwrap());
     let again: serde_json::Value =
