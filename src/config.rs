@@ -81,6 +81,10 @@ pub struct EnvSection {
     /// What the reference does in the air: `clip` (what the clip does) or `physical` (each
     /// flight re-integrated to keep one angular momentum, `sim::flight`).
     pub flight: sim::flight::ReferenceFlight,
+    /// Which axis of the root the heading frame of the observation and the discriminator's
+    /// frames is read off: `forward` (DeepMimic's and AMP's) or `lateral` (the root's left,
+    /// level through a flip about it, where the forward heading turns half round).
+    pub heading: sim::HeadingAxis,
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
@@ -100,6 +104,7 @@ impl Default for EnvSection {
             torque_limit: env.torque_limit,
             reward: env.reward,
             flight: sim::flight::ReferenceFlight::Clip,
+            heading: env.heading_axis,
         }
     }
 }
@@ -124,6 +129,7 @@ impl EnvSection {
             action_offset: self.action_offset,
             torque_limit: self.torque_limit,
             reward: self.reward,
+            heading_axis: self.heading,
             ..base
         }
     }
@@ -908,6 +914,7 @@ mod tests {
                 "steer.heading_reward_scale",
             ),
             ("[steer]\nheading_reward = \"lateral\"\n", "`lateral`"),
+            ("[env]\nheading = \"sideways\"\n", "`sideways`"),
             ("[env.reward]\npose_scal = 1.0\n", "pose_scal"),
             ("not toml at all", "x.toml"),
         ] {

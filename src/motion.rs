@@ -208,6 +208,14 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         "turn      the root turns through up to {:.0}° from its first frame",
         clip.largest_root_turn().to_degrees()
     )?;
+    let step = sim::EnvConfig::default().substeps as f64 * humanoid.timestep();
+    let [forward, lateral] = [sim::HeadingAxis::Forward, sim::HeadingAxis::Lateral]
+        .map(|axis| sim::env::largest_heading_step(clip, axis, step).to_degrees());
+    writeln!(
+        out,
+        "heading   the root's forward heading turns up to {forward:.0}° in one policy step, its \
+         lateral one {lateral:.0}° (env.heading = \"lateral\" reads the observation off it)"
+    )?;
     for line in flights(&humanoid, clip) {
         writeln!(out, "flight    {line}")?;
     }

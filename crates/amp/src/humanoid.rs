@@ -59,6 +59,7 @@ impl HumanoidTask {
             turning.map(|s| s.turn_rate),
             turning.is_some_and(|s| s.bank),
         );
+        reference.set_heading_axis(config.env.heading_axis);
         Ok(Self { envs, reference })
     }
 

@@ -150,6 +150,15 @@ impl Quat {
         let forward = self.rotate([1.0, 0.0, 0.0]);
         forward[1].atan2(forward[0])
     }
+
+    /// The heading read off the rotated y axis (the root's left) instead: the yaw that turns
+    /// world y onto its projection on the floor, in (−π, π]. The same as [`Quat::heading`] for
+    /// a yaw alone; unlike it, unchanged by a pitch about y, which points x up or down.
+    pub fn lateral_heading(self) -> f64 {
+        let left = self.rotate([0.0, 1.0, 0.0]);
+        // Left is +90° from forward: (−sin ψ, cos ψ) for a yaw ψ.
+        (-left[0]).atan2(left[1])
+    }
 }
 
 /// The Hamilton product `a · b`: the rotation `b` first, then `a`.
@@ -266,6 +275,30 @@ mod tests {
         let q = Quat::from_axis_angle([0.0, 0.0, 1.0], std::f64::consts::FRAC_PI_2);
         assert!(close(q.rotate([1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], 1e-12));
         assert!((q.heading() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_lateral_heading_ignores_a_pitch_that_turns_the_forward_heading_round() {
+        use std::f64::consts::PI;
+        let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], 0.4);
+        for pitch in [0.0, 0.5, 1.4, 1.7, 2.5, PI - 0.01] {
+            let q = yaw * Quat::from_axis_angle([0.0, 1.0, 0.0], -pitch);
+            assert!((q.lateral_heading() - 0.4).abs() < 1e-12, "pitch {pitch}");
+        }
+        // Forward, the heading turns half round once x points past straight up.
+        let up = yaw * Quat::from_axis_angle([0.0, 1.0, 0.0], -1.4);
+        let over = yaw * Quat::from_axis_angle([0.0, 1.0, 0.0], -1.7);
+        assert!((up.heading() - 0.4).abs() < 1e-9);
+        assert!(
+            (over.heading() - (0.4 - PI)).abs() < 1e-9,
+            "{}",
+            over.heading()
+        );
+        // A yaw alone reads the same either way, round the whole circle.
+        for psi in [-3.0, -1.2, 0.0, 2.0, 3.1] {
+            let q = Quat::from_axis_angle([0.0, 0.0, 1.0], psi);
+            assert!((q.lateral_heading() - q.heading()).abs() < 1e-12, "{psi}");
+        }
     }
 
     #[test]

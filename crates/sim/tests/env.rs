@@ -916,3 +916,71 @@ fn two_parts_step_as_the_whole_vector_does() {
     let (mut a, _) = split.split_at_mut(2);
     assert!(a.step(&actions).is_err());
 }
+
+/// The largest difference between two observations' and two AMP frames' entries.
+fn largest_change(a: (&[f32], &[f32]), b: (&[f32], &[f32])) -> (f32, f32) {
+    let most = |x: &[f32], y: &[f32]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f32::max)
+    };
+    (most(a.0, b.0), most(a.1, b.1))
+}
+
+#[test]
+fn a_lateral_heading_keeps_the_observation_whole_through_a_backward_flip() {
+    let h = humanoid();
+    let clip = common::standing_clip(1.0, true);
+    let (qpos, qvel) = clip_state(&h, &clip, 0.0);
+    // The root pitched back about its left (y) axis, 1° either side of its x axis pointing
+    // straight up, 1.5 m up in the air, after a yaw of 30°.
+    let pitched = |degrees: f64| {
+        let yaw = Quat::from_axis_angle([0.0, 0.0, 1.0], 30f64.to_radians());
+        let q = yaw * Quat::from_axis_angle([0.0, 1.0, 0.0], -degrees.to_radians());
+        let mut state = qpos.clone();
+        state[2] = 1.5;
+        state[3..7].copy_from_slice(&q.to_array());
+        state
+    };
+    let features = |axis: sim::HeadingAxis, state: &[f64]| {
+        let config = EnvConfig {
+            heading_axis: axis,
+            ..EnvConfig::eval()
+        };
+        let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+        let obs = env.set_state(state, &qvel, 0.0).unwrap().to_vec();
+        (obs, env.amp_frame().to_vec())
+    };
+    let change = |axis| {
+        let (before, after) = (
+            features(axis, &pitched(89.0)),
+            features(axis, &pitched(91.0)),
+        );
+        largest_change((&before.0, &before.1), (&after.0, &after.1))
+    };
+    // Forward, the heading turns half round between the two: bodies a few tenths of a metre
+    // from the root change sides in the observation.
+    let (obs, amp) = change(sim::HeadingAxis::Forward);
+    assert!(
+        obs > 0.3 && amp > 0.3,
+        "forward: observation {obs}, AMP frame {amp}"
+    );
+    // By the left axis, 2° of pitch move them by a few centimetres at most.
+    let (obs, amp) = change(sim::HeadingAxis::Lateral);
+    assert!(
+        obs < 0.1 && amp < 0.1,
+        "lateral: observation {obs}, AMP frame {amp}"
+    );
+    // Upright, the two axes give the same frame.
+    let upright = pitched(0.0);
+    let (forward, lateral) = (
+        features(sim::HeadingAxis::Forward, &upright),
+        features(sim::HeadingAxis::Lateral, &upright),
+    );
+    let (obs, amp) = largest_change((&forward.0, &forward.1), (&lateral.0, &lateral.1));
+    assert!(
+        obs < 1e-6 && amp < 1e-6,
+        "upright: observation {obs}, AMP frame {amp}"
+    );
+}

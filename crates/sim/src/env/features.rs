@@ -39,6 +39,48 @@ pub fn update_kinematics(data: &mut Data) {
     data.subtree_vel();
 }
 
+/// Which axis of the root's rotation its heading (the yaw that observations, AMP frames and
+/// the end-effector reward are taken in) is read off. A root whose forward axis points
+/// straight up or down has no forward heading: passing through there, as a backflip's does
+/// twice a cycle, the forward heading turns half round within a frame, and with it every
+/// body's place in the observation. A flip about the root's own left axis leaves that axis
+/// level, and its heading with it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum HeadingAxis {
+    /// The rotated x axis, the way the root faces (DeepMimic's and AMP's).
+    #[default]
+    Forward,
+    /// The rotated y axis, the root's left, turned back by 90°.
+    Lateral,
+}
+
+impl HeadingAxis {
+    /// The heading (yaw about world z, rad) of `rot` by this axis.
+    pub fn heading(self, rot: Quat) -> f64 {
+        match self {
+            HeadingAxis::Forward => rot.heading(),
+            HeadingAxis::Lateral => rot.lateral_heading(),
+        }
+    }
+}
+
+/// The largest change of the root's heading by `axis` over `step` seconds of `clip` (read
+/// every `step` from its start), radians in [0, π]: a few degrees for locomotion, most of a
+/// half turn where the axis passes straight up or down (a backflip's forward axis twice a
+/// cycle). `stride motion info` prints it for both axes at the policy's step.
+pub fn largest_heading_step(clip: &Clip, axis: HeadingAxis, step: f64) -> f64 {
+    let steps = (clip.duration() / step).floor() as usize;
+    let headings: Vec<f64> = (0..=steps)
+        .map(|i| axis.heading(clip.pose_at(i as f64 * step).root_rot))
+        .collect();
+    headings
+        .windows(2)
+        .map(|pair| math::wrap_angle(pair[1] - pair[0]).abs())
+        .fold(0.0, f64::max)
+}
+
 /// The quantities of one state that observations, AMP frames and rewards are built from.
 /// Valid after [`update_kinematics`] (or `forward` followed by `subtree_vel`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,7 +89,8 @@ pub struct Snapshot {
     pub root_pos: Vec3,
     /// Root rotation in the world.
     pub root_rot: Quat,
-    /// The inverse of the root's heading (yaw about world z): world → heading frame.
+    /// The inverse of the root's heading (yaw about world z, by the [`HeadingAxis`] it was
+    /// read with): world → heading frame.
     pub heading_inv: Quat,
     /// Root linear velocity in the world (`qvel[0..3]`).
     pub root_linvel: Vec3,
@@ -80,12 +123,12 @@ impl Default for Snapshot {
 }
 
 impl Snapshot {
-    /// Reads the snapshot of `data` (after [`update_kinematics`]).
-    pub fn read(humanoid: &Humanoid, data: &Data) -> Snapshot {
+    /// Reads the snapshot of `data` (after [`update_kinematics`]), its heading frame by `axis`.
+    pub fn read(humanoid: &Humanoid, data: &Data, axis: HeadingAxis) -> Snapshot {
         let qpos = data.qpos();
         let qvel = data.qvel();
         let root_rot = Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]).normalized();
-        let heading_inv = heading_inverse(root_rot);
+        let heading_inv = heading_inverse(root_rot, axis);
         let mut joints = [Quat::IDENTITY; 12];
         for index in humanoid.joints() {
             let hinges = &qpos[index.qpos.clone()];
@@ -124,10 +167,15 @@ impl Snapshot {
 /// Where each body other than the root is (its origin, the joint it hangs from), relative to
 /// the root and in the root's heading frame, in metres, in [`NUM_BODIES`]' order: the joint
 /// positions that the time-warped position error compares. Appends `NUM_BODIES − 1` points.
+/// The heading is always the forward one, so that the metric does not change with the
+/// observation's [`HeadingAxis`].
 pub fn write_local_body_positions(humanoid: &Humanoid, data: &Data, out: &mut Vec<Vec3>) {
     let qpos = data.qpos();
     let root_pos = [qpos[0], qpos[1], qpos[2]];
-    let heading_inv = heading_inverse(Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]).normalized());
+    let heading_inv = heading_inverse(
+        Quat::new(qpos[3], qpos[4], qpos[5], qpos[6]).normalized(),
+        HeadingAxis::Forward,
+    );
     let root = humanoid.root_body();
     let xpos = data.xpos();
     out.extend(
@@ -137,9 +185,10 @@ pub fn write_local_body_positions(humanoid: &Humanoid, data: &Data, out: &mut Ve
 }
 
 /// The rotation that takes world vectors into the heading frame of `rot`: the inverse of the
-/// yaw about world z that points the x axis where `rot` points it (projected on the floor).
-pub fn heading_inverse(rot: Quat) -> Quat {
-    Quat::from_axis_angle([0.0, 0.0, 1.0], -rot.heading())
+/// yaw about world z that points the x axis where `rot` points it (projected on the floor),
+/// or the y axis, by `axis`.
+pub fn heading_inverse(rot: Quat, axis: HeadingAxis) -> Quat {
+    Quat::from_axis_angle([0.0, 0.0, 1.0], -axis.heading(rot))
 }
 
 fn push3(out: &mut [f32], at: &mut usize, v: Vec3) {

@@ -64,8 +64,8 @@ use crate::motion_set::MotionSet;
 
 pub use fall::{CLIP_CONTACT_MARGIN, FallBodies, FallContact, clip_floor_clearance, fall_bodies};
 pub use features::{
-    CLIP_VELOCITY_WINDOW, ClipScratch, Data, clip_phase, clip_state, write_clip_qvel,
-    write_clip_state, write_local_body_positions,
+    CLIP_VELOCITY_WINDOW, ClipScratch, Data, HeadingAxis, clip_phase, clip_state,
+    largest_heading_step, write_clip_qvel, write_clip_state, write_local_body_positions,
 };
 pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
@@ -255,6 +255,9 @@ pub struct EnvConfig {
     /// Steering (see [`steer`](self::SteerConfig)): the reference's path turns to commanded
     /// headings and the observation carries the command. `None`: the clip's own path.
     pub steer: Option<SteerConfig>,
+    /// Which axis of the root the heading frame of the observation and the AMP frames is
+    /// read off ([`HeadingAxis`]; forward by default).
+    pub heading_axis: HeadingAxis,
 }
 
 /// Which part of a joint's PD torque `kp·(target − q) − kd·q̇` its torque limit bounds.
@@ -299,6 +302,7 @@ impl Default for EnvConfig {
             torque_limit: TorqueLimit::Total,
             reward: RewardConfig::default(),
             steer: None,
+            heading_axis: HeadingAxis::Forward,
         }
     }
 }
@@ -946,7 +950,7 @@ impl Env {
     /// Reads the snapshot, observation and AMP frame of the simulated state (after the
     /// kinematics are up to date).
     fn read_sim_features(&mut self) {
-        self.sim_snapshot = Snapshot::read(&self.humanoid, &self.sim);
+        self.sim_snapshot = Snapshot::read(&self.humanoid, &self.sim, self.config.heading_axis);
         let phase = self.phase();
         features::write_policy_obs(
             &self.humanoid,
@@ -986,7 +990,8 @@ impl Env {
             steering.apply(&mut self.reference, [q[0], q[1]], clip_speed);
         }
         features::update_kinematics(&mut self.reference);
-        self.ref_snapshot = Snapshot::read(&self.humanoid, &self.reference);
+        self.ref_snapshot =
+            Snapshot::read(&self.humanoid, &self.reference, self.config.heading_axis);
     }
 
     fn reward_terms(&self) -> RewardTerms {

@@ -9,7 +9,7 @@ use crate::clip::Clip;
 use crate::humanoid::Humanoid;
 use crate::motion_set::MotionSet;
 
-use super::features::{self, ClipScratch, Data, Snapshot};
+use super::features::{self, ClipScratch, Data, HeadingAxis, Snapshot};
 use super::{AMP_FRAME_DIM, AMP_OBS_DIM, EnvError, check_layout};
 
 /// Draws reference AMP observations from a clip through the environment's own feature code:
@@ -34,6 +34,8 @@ pub struct ReferenceSampler {
     turning: Option<f64>,
     /// Turning samples lean into their turns ([`super::SteerConfig::bank`]).
     bank: bool,
+    /// The axis the samples' heading frames are read off, as the environment's are.
+    heading_axis: HeadingAxis,
 }
 
 impl std::fmt::Debug for ReferenceSampler {
@@ -78,7 +80,14 @@ impl ReferenceSampler {
             frame_dt,
             turning: None,
             bank: false,
+            heading_axis: HeadingAxis::Forward,
         })
+    }
+
+    /// Reads the samples' heading frames off `axis` ([`super::EnvConfig::heading_axis`]):
+    /// the discriminator's samples of the clip must be written as the policy's are.
+    pub fn set_heading_axis(&mut self, axis: HeadingAxis) {
+        self.heading_axis = axis;
     }
 
     /// The clip single samples are read from (clip 0 of the set until
@@ -146,7 +155,7 @@ impl ReferenceSampler {
             super::steer::add_yaw_rate(&mut self.data, yaw_rate);
         }
         features::update_kinematics(&mut self.data);
-        let snap = Snapshot::read(&self.humanoid, &self.data);
+        let snap = Snapshot::read(&self.humanoid, &self.data, self.heading_axis);
         features::write_amp_frame(&self.humanoid, &self.data, &snap, out);
     }
 
