@@ -193,6 +193,26 @@ fn every_cached_clip_plays_and_trains() {
                 .unwrap_or_else(|| panic!("{stdout}"));
             assert!(ratio > 1.5, "{stdout}");
         }
+        // The forward heading turns most of a half turn in a step only where the root's forward
+        // axis passes straight up or down; the lateral heading never does in these clips.
+        let forward = degrees_after(&stdout, "heading   the root's forward heading turns up to ");
+        let lateral: f64 = stdout
+            .split("in one policy step, its lateral one ")
+            .nth(1)
+            .and_then(|rest| rest.split('°').next())
+            .and_then(|d| d.parse().ok())
+            .unwrap_or_else(|| panic!("{name}: {stdout}"));
+        let flips_forward = [
+            "backflip",
+            "crawl",
+            "getup_facedown",
+            "getup_faceup",
+            "roll",
+            "spin",
+        ]
+        .contains(&name.as_str());
+        assert_eq!(forward > 45.0, flips_forward, "{name}: {forward}°");
+        assert!(lateral < 45.0, "{name}: {lateral}°");
         let csv = format!("{name}.csv");
         let play = run(&["motion", "play", name, "--out", &csv]);
         assert!(play.status.success(), "play {name}: {}", text(&play.stderr));
