@@ -148,6 +148,21 @@ fn color(k: usize) -> RGBColor {
     PALETTE[k % PALETTE.len()]
 }
 
+/// The y axis of a panel whose points span `lo..hi`: 5 % more either side, or for a flat curve
+/// (a fixed α) a band of 10 % of its value (at least ±0.05) around it, whose ticks read as
+/// distinct numbers rather than the one value repeated; `0..1` for a panel without points.
+fn y_range(lo: f64, hi: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        (0.0, 1.0)
+    } else if hi - lo <= 1e-6 * hi.abs().max(1.0) {
+        let pad = (0.1 * hi.abs()).max(0.05);
+        (lo - pad, hi + pad)
+    } else {
+        let span = hi - lo;
+        (lo - 0.05 * span, hi + 0.05 * span)
+    }
+}
+
 fn draw_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[Curves]) -> DrawResult<()>
 where
     DB::ErrorType: 'static,
@@ -162,12 +177,7 @@ where
             (1e-3f64, f64::INFINITY, f64::NEG_INFINITY),
             |(x, lo, hi), &(px, py)| (x.max(px), lo.min(py), hi.max(py)),
         );
-        let (lo, hi) = if lo.is_finite() {
-            let span = (hi - lo).abs().max(1e-6);
-            (lo - 0.05 * span, hi + 0.05 * span)
-        } else {
-            (0.0, 1.0)
-        };
+        let (lo, hi) = y_range(lo, hi);
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", 20))
             .margin(10)
@@ -198,6 +208,18 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_flat_curve_gets_a_band_around_it_and_others_five_percent_more() {
+        assert_eq!(y_range(1.0, 1.0), (0.9, 1.1));
+        assert_eq!(y_range(0.0, 0.0), (-0.05, 0.05));
+        let (lo, hi) = y_range(0.2, 0.6);
+        assert!(
+            (lo - 0.18).abs() < 1e-12 && (hi - 0.62).abs() < 1e-12,
+            "{lo} {hi}"
+        );
+        assert_eq!(y_range(f64::INFINITY, f64::NEG_INFINITY), (0.0, 1.0));
+    }
 
     #[test]
     fn smoothing_averages_consecutive_logs_and_skips_non_finite_ones() {
