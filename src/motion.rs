@@ -208,7 +208,7 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         "turn      the root turns through up to {:.0}° from its first frame",
         clip.largest_root_turn().to_degrees()
     )?;
-    let step = sim::EnvConfig::default().substeps as f64 * humanoid.timestep();
+    let step = sim::EnvConfig::default().policy_dt(&humanoid);
     let [forward, lateral] = [sim::HeadingAxis::Forward, sim::HeadingAxis::Lateral]
         .map(|axis| sim::env::largest_heading_step(clip, axis, step).to_degrees());
     writeln!(

@@ -196,12 +196,7 @@ fn every_cached_clip_plays_and_trains() {
         // The forward heading turns most of a half turn in a step only where the root's forward
         // axis passes straight up or down; the lateral heading never does in these clips.
         let forward = degrees_after(&stdout, "heading   the root's forward heading turns up to ");
-        let lateral: f64 = stdout
-            .split("in one policy step, its lateral one ")
-            .nth(1)
-            .and_then(|rest| rest.split('°').next())
-            .and_then(|d| d.parse().ok())
-            .unwrap_or_else(|| panic!("{name}: {stdout}"));
+        let lateral = degrees_after(&stdout, "in one policy step, its lateral one ");
         let flips_forward = [
             "backflip",
             "crawl",
@@ -302,10 +297,10 @@ const QUICK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
 fn degrees_after(stdout: &str, prefix: &str) -> f64 {
     stdout
         .lines()
-        .find_map(|l| l.strip_prefix(prefix))
+        .find_map(|l| l.split_once(prefix).map(|(_, rest)| rest))
         .and_then(|l| l.split('°').next())
         .and_then(|d| d.parse().ok())
-        .unwrap_or_else(|| panic!("no line `{prefix}…°` in {stdout}"))
+        .unwrap_or_else(|| panic!("no `{prefix}…°` in {stdout}"))
 }
 
 #[test]

@@ -308,6 +308,12 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
+    /// Seconds of simulated time per policy step (action): `substeps` physics steps of
+    /// `humanoid`'s (1/30 s by default).
+    pub fn policy_dt(&self, humanoid: &Humanoid) -> f64 {
+        self.substeps as f64 * humanoid.timestep()
+    }
+
     /// The configuration for evaluation: episodes start at the clip's start.
     pub fn eval() -> Self {
         EnvConfig {
@@ -485,7 +491,7 @@ impl Env {
     ) -> Result<Env, EnvError> {
         config.validate()?;
         check_layout(&humanoid)?;
-        let policy_dt = config.substeps as f64 * humanoid.timestep();
+        let policy_dt = config.policy_dt(&humanoid);
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
         let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
         let steering = config.steer.map(Steering::new);
@@ -819,7 +825,7 @@ impl Env {
 
     /// Physics step duration × substeps: the time one action holds (1/30 s by default).
     pub fn policy_dt(&self) -> f64 {
-        self.config.substeps as f64 * self.humanoid.timestep()
+        self.config.policy_dt(&self.humanoid)
     }
 
     /// Applies `action` (PD targets, see the module docs) for [`EnvConfig::substeps`] physics

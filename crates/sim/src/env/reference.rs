@@ -211,7 +211,7 @@ pub fn reference_amp_obs<R: Rng + ?Sized>(
     rng: &mut R,
     batch: usize,
 ) -> Result<Vec<f32>, EnvError> {
-    let frame_dt = super::EnvConfig::default().substeps as f64 * humanoid.timestep();
+    let frame_dt = super::EnvConfig::default().policy_dt(&humanoid);
     let mut sampler = ReferenceSampler::new(humanoid, clip, frame_dt)?;
     Ok(sampler.sample(rng, batch))
 }

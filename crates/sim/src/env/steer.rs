@@ -70,7 +70,8 @@ pub struct SteerConfig {
     pub heading_reward: HeadingReward,
     /// `k` of [`Steering::heading_reward`], per (m/s)² ([`HEADING_REWARD_SCALE`], AMP's, by
     /// default). The miss is in m/s, so one scale prices an angle off by the clip's speed
-    /// squared: the same angle off is a miss eight times smaller at a walk's 0.98 m/s than at a jog's 2.8.
+    /// squared: the same angle off is a miss eight times smaller at a walk's 0.98 m/s than
+    /// at a jog's 2.8.
     pub heading_reward_scale: f64,
     /// Whether each new command restarts the reference's path at the character's root
     /// (horizontally): how far the root has strayed ([`super::EnvConfig::max_root_distance`])
@@ -429,7 +430,8 @@ impl Steering {
     }
 
     /// The target-heading reward: `d` the commanded direction of travel, `v` the root's
-    /// horizontal velocity (world, m/s), `v*` the clip's speed, `k` [`SteerConfig::heading_reward_scale`].
+    /// horizontal velocity (world, m/s), `v*` the clip's speed, `k`
+    /// [`SteerConfig::heading_reward_scale`].
     /// AMP's ([`HeadingReward::Speed`]), `exp(−k·max(0, v* − d·v)²)`, is 1 at the clip's speed
     /// or faster the commanded way and falls with the shortfall, whether from going slower or
     /// another way; [`HeadingReward::Velocity`], `exp(−k·|v − v*·d|²)`, is 1 only at the
