@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use crate::humanoid::Humanoid;
+use crate::humanoid::{Humanoid, JointIndex};
 use crate::joint::{Joint, JointKind};
 use crate::math::{self, Quat, Vec3};
 
@@ -126,17 +126,67 @@ impl Pose {
     /// Writes this pose as MuJoCo `qpos` of `humanoid` (root position, root quaternion, then
     /// each joint's hinge angles: intrinsic x-y-z Euler angles for spherical joints).
     ///
+    /// A rotation has two Euler triples ([`Quat::euler_xyz_branches`]); each spherical joint
+    /// gets the one that leaves its hinges' ranges least (the principal one on a tie). A hip
+    /// flexed past 90° (a backflip's tuck) has its principal x and z angles near ±π, far
+    /// outside their limits: set as a state, MuJoCo's limits would throw the leg back, and as
+    /// a PD target it would pull against them.
+    ///
     /// # Panics
     ///
     /// If `qpos` is not `humanoid.nq()` long.
     pub fn write_qpos(&self, humanoid: &Humanoid, qpos: &mut [f64]) {
+        self.write_qpos_choosing(humanoid, qpos, |index, branches| {
+            let excess = |hinges: &Vec3| range_excess(humanoid, index, hinges);
+            if excess(&branches[1]) < excess(&branches[0]) {
+                branches[1]
+            } else {
+                branches[0]
+            }
+        });
+    }
+
+    /// Like [`Pose::write_qpos`], but each spherical joint takes the Euler triple nearest to
+    /// its angles in `near` (another `qpos` of `humanoid`), so that the difference of two
+    /// nearby poses written against the same `near` is a rate of those hinges.
+    ///
+    /// # Panics
+    ///
+    /// If `qpos` or `near` is not `humanoid.nq()` long.
+    pub fn write_qpos_near(&self, humanoid: &Humanoid, near: &[f64], qpos: &mut [f64]) {
+        assert_eq!(near.len(), humanoid.nq(), "near qpos length");
+        self.write_qpos_choosing(humanoid, qpos, |index, branches| {
+            let near = &near[index.qpos.clone()];
+            let distance = |hinges: &Vec3| -> f64 {
+                hinges
+                    .iter()
+                    .zip(near)
+                    .map(|(h, n)| math::wrap_angle(h - n).powi(2))
+                    .sum()
+            };
+            if distance(&branches[1]) < distance(&branches[0]) {
+                branches[1]
+            } else {
+                branches[0]
+            }
+        });
+    }
+
+    fn write_qpos_choosing(
+        &self,
+        humanoid: &Humanoid,
+        qpos: &mut [f64],
+        choose: impl Fn(&JointIndex, [Vec3; 2]) -> Vec3,
+    ) {
         assert_eq!(qpos.len(), humanoid.nq(), "qpos length");
         qpos[0..3].copy_from_slice(&self.root_pos);
         qpos[3..7].copy_from_slice(&self.root_rot.to_array());
         for index in humanoid.joints() {
             let slot = &mut qpos[index.qpos.clone()];
             match self.joint(index.joint) {
-                JointRotation::Spherical(q) => slot.copy_from_slice(&q.to_euler_xyz()),
+                JointRotation::Spherical(q) => {
+                    slot.copy_from_slice(&choose(index, q.euler_xyz_branches()))
+                }
                 JointRotation::Revolute(angle) => slot[0] = angle,
             }
         }
@@ -500,7 +550,12 @@ impl Clip {
             return qvel;
         }
         let (p0, p1) = (self.pose_at(t0), self.pose_at(t1));
-        let (q0, q1) = (p0.to_qpos(humanoid), p1.to_qpos(humanoid));
+        // Both ends on the Euler triples of the pose at `time`, so that a hinge's rate is that
+        // of the angles `qpos` holds there.
+        let centre = self.pose_at(time).to_qpos(humanoid);
+        let (mut q0, mut q1) = (vec![0.0; humanoid.nq()], vec![0.0; humanoid.nq()]);
+        p0.write_qpos_near(humanoid, &centre, &mut q0);
+        p1.write_qpos_near(humanoid, &centre, &mut q1);
         for k in 0..3 {
             qvel[k] = (q1[k] - q0[k]) / dt;
         }
@@ -513,6 +568,18 @@ impl Clip {
         }
         qvel
     }
+}
+
+/// How far (radians, summed over the hinges) the angles `hinges` of spherical joint `index`
+/// lie outside their hinges' ranges.
+pub fn range_excess(humanoid: &Humanoid, index: &JointIndex, hinges: &[f64]) -> f64 {
+    humanoid.actuators()[index.actuators.clone()]
+        .iter()
+        .map(|hinge| {
+            let angle = hinges[hinge.qpos - index.qpos.start];
+            (hinge.range[0] - angle).max(0.0) + (angle - hinge.range[1]).max(0.0)
+        })
+        .sum()
 }
 
 /// DeepMimic (Y-up) quaternion → MuJoCo (Z-up): `(w, x, y, z)` → `(w, x, −z, y)`.

@@ -131,6 +131,20 @@ impl Quat {
         [a, b, c]
     }
 
+    /// Both intrinsic x-y-z Euler triples of this rotation: [`Quat::to_euler_xyz`]'s, with `b`
+    /// in [−π/2, π/2], and `(a + π, π − b, c + π)` (each wrapped into (−π, π]), the same
+    /// rotation with `b` past ±π/2. A hinge chain whose middle hinge bends past 90° (a hip
+    /// flexed into a tuck) can only follow the second one within its limits.
+    pub fn euler_xyz_branches(self) -> [Vec3; 2] {
+        let [a, b, c] = self.to_euler_xyz();
+        let other = [
+            wrap_angle(a + std::f64::consts::PI),
+            wrap_angle(std::f64::consts::PI - b),
+            wrap_angle(c + std::f64::consts::PI),
+        ];
+        [[a, b, c], other]
+    }
+
     /// `qx(a)·qy(b)·qz(c)`, the inverse of [`Quat::to_euler_xyz`].
     pub fn from_euler_xyz(angles: Vec3) -> Self {
         let qx = Self::from_axis_angle([1.0, 0.0, 0.0], angles[0]);
@@ -311,6 +325,36 @@ mod tests {
             * Quat::from_axis_angle([0.0, 1.0, 0.0], -0.7)
             * Quat::from_axis_angle([1.0, 0.0, 0.0], 0.3);
         assert!((q.dot(other_order).abs() - 1.0).abs() > 1e-3);
+    }
+
+    #[test]
+    fn both_euler_branches_are_the_same_rotation() {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        // A hip flexed 110° with a little abduction and twist: the principal triple puts the
+        // x and z hinges near ±π, the other keeps them small with b past −π/2.
+        let tuck = Quat::from_euler_xyz([0.1, -1.92, 0.05]);
+        let [principal, other] = tuck.euler_xyz_branches();
+        assert!(
+            principal[1] >= -FRAC_PI_2 && principal[0].abs() > 2.5,
+            "{principal:?}"
+        );
+        assert!(close(other, [0.1, -1.92, 0.05], 1e-9), "{other:?}");
+        for angles in [
+            [0.3, -0.7, 1.1],
+            [-2.9, 0.2, 3.0],
+            [1.0, 1.5, -0.4],
+            [0.0, 0.0, 0.0],
+        ] {
+            let q = Quat::from_euler_xyz(angles);
+            for branch in q.euler_xyz_branches() {
+                let back = Quat::from_euler_xyz(branch);
+                assert!(
+                    (back.dot(q).abs() - 1.0).abs() < 1e-12,
+                    "{angles:?} → {branch:?}"
+                );
+                assert!(branch.iter().all(|x| x.abs() <= PI));
+            }
+        }
     }
 
     #[test]

@@ -390,3 +390,79 @@ fn bad_files_are_refused_naming_the_file_frame_and_column() {
     );
     assert_eq!(column_name(5), "root rotation x");
 }
+
+/// A hip flexing steadily from 70° to 120° (a tuck), with a little abduction and twist.
+fn tuck_clip() -> Clip {
+    let frames = (0..=10)
+        .map(|i| {
+            let flexion = -1.2 - 0.08 * i as f64;
+            let mut joints = [JointRotation::Revolute(0.0); 12];
+            for joint in sim::Joint::ALL {
+                if joint.kind() == sim::JointKind::Spherical {
+                    joints[joint as usize] = JointRotation::Spherical(Quat::IDENTITY);
+                }
+            }
+            joints[sim::Joint::RightHip as usize] =
+                JointRotation::Spherical(Quat::from_euler_xyz([0.1, flexion, 0.05]));
+            Pose {
+                root_pos: [0.0, 0.0, 0.9],
+                root_rot: Quat::IDENTITY,
+                joints,
+            }
+        })
+        .collect();
+    Clip::from_frames("tuck", LoopMode::None, frames, 0.1).unwrap()
+}
+
+#[test]
+fn a_hip_flexed_past_ninety_degrees_keeps_its_hinges_in_range_and_its_rates_smooth() {
+    let humanoid = Humanoid::new().unwrap();
+    let clip = tuck_clip();
+    let hip = humanoid.joint(sim::Joint::RightHip);
+    for i in 0..=100 {
+        let t = i as f64 / 100.0;
+        let qpos = clip.pose_at(t).to_qpos(&humanoid);
+        let hinges = &qpos[hip.qpos.clone()];
+        // Past 90° the principal Euler triple has x and z near ±π, outside ±1.2 and ±1.
+        assert_eq!(
+            sim::clip::range_excess(&humanoid, hip, hinges),
+            0.0,
+            "t {t}: {hinges:?}"
+        );
+        let expected = [0.1, -1.2 - 0.8 * t, 0.05];
+        for (h, e) in hinges.iter().zip(expected) {
+            assert!((h - e).abs() < 1e-6, "t {t}: {hinges:?}");
+        }
+        // Rates: flexion at −0.8 rad/s, the other two still, through the 90° crossing.
+        let qvel = clip.qvel_at(&humanoid, t.clamp(0.01, 0.99), 0.01);
+        let rates = &qvel[hip.qvel.clone()];
+        assert!((rates[1] + 0.8).abs() < 1e-3, "t {t}: {rates:?}");
+        assert!(
+            rates[0].abs() < 1e-3 && rates[2].abs() < 1e-3,
+            "t {t}: {rates:?}"
+        );
+    }
+}
+
+#[test]
+fn walk_jog_and_run_keep_the_principal_euler_angles_everywhere() {
+    // Their hips never flex past 90°, so choosing the triple by the hinges' ranges leaves
+    // their qpos (and every walk, jog and run figure) as the principal triple had it.
+    let humanoid = Humanoid::new().unwrap();
+    for name in ["walk", "jog", "run"] {
+        let Some(clip) = load(name) else { return };
+        for (i, pose) in clip.frames().iter().enumerate() {
+            let qpos = pose.to_qpos(&humanoid);
+            for joint in humanoid.joints() {
+                if let JointRotation::Spherical(q) = pose.joint(joint.joint) {
+                    let principal = q.euler_xyz_branches()[0];
+                    assert_eq!(
+                        &qpos[joint.qpos.clone()],
+                        &principal[..],
+                        "{name} frame {i}"
+                    );
+                }
+            }
+        }
+    }
+}

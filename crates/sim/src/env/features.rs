@@ -306,6 +306,7 @@ pub fn write_policy_obs(
 pub struct ClipScratch {
     qpos0: Vec<f64>,
     qpos1: Vec<f64>,
+    centre: Vec<f64>,
 }
 
 impl ClipScratch {
@@ -314,6 +315,7 @@ impl ClipScratch {
         ClipScratch {
             qpos0: vec![0.0; humanoid.nq()],
             qpos1: vec![0.0; humanoid.nq()],
+            centre: vec![0.0; humanoid.nq()],
         }
     }
 }
@@ -381,8 +383,12 @@ pub fn write_clip_qvel(
         return;
     }
     let (p0, p1) = (clip.pose_at(t0), clip.pose_at(t1));
-    p0.write_qpos(humanoid, &mut scratch.qpos0);
-    p1.write_qpos(humanoid, &mut scratch.qpos1);
+    // Both ends on the Euler triples of the pose at `time` ([`Pose::write_qpos_near`]), so
+    // that a hinge's rate is that of the angles `qpos` holds there, also where a hip passes
+    // 90° of flexion and its triple changes.
+    clip.pose_at(time).write_qpos(humanoid, &mut scratch.centre);
+    p0.write_qpos_near(humanoid, &scratch.centre, &mut scratch.qpos0);
+    p1.write_qpos_near(humanoid, &scratch.centre, &mut scratch.qpos1);
     let (q0, q1) = (&scratch.qpos0, &scratch.qpos1);
     for k in 0..3 {
         qvel[k] = (q1[k] - q0[k]) / dt;
