@@ -216,11 +216,46 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
         "heading   the root's forward heading turns up to {forward:.0}° in one policy step, its \
          lateral one {lateral:.0}° (env.heading = \"lateral\" reads the observation off it)"
     )?;
+    writeln!(out, "ranges    {}", range_excesses(&humanoid, clip))?;
     for line in flights(&humanoid, clip) {
         writeln!(out, "flight    {line}")?;
     }
     writeln!(out, "source    {}", motion.origin)?;
     Ok(())
+}
+
+/// Which joints the clip turns beyond the model's hinge ranges (on the Euler triple that fits
+/// them best, as the environment sets and aims at them), in how many frames and how far.
+fn range_excesses(humanoid: &Humanoid, clip: &sim::Clip) -> String {
+    let frames = clip.frames().len();
+    let beyond: Vec<String> = humanoid
+        .joints()
+        .iter()
+        .filter_map(|joint| {
+            let excesses: Vec<f64> = clip
+                .frames()
+                .iter()
+                .map(|pose| {
+                    let qpos = pose.to_qpos(humanoid);
+                    sim::clip::range_excess(humanoid, joint, &qpos[joint.qpos.clone()])
+                })
+                .filter(|&excess| excess > 0.0)
+                .collect();
+            let worst = excesses.iter().copied().fold(0.0, f64::max);
+            (!excesses.is_empty()).then(|| {
+                format!(
+                    "{} in {} of {frames} frames (by up to {worst:.2} rad)",
+                    joint.joint.name(),
+                    excesses.len()
+                )
+            })
+        })
+        .collect();
+    if beyond.is_empty() {
+        "every joint stays within the model's hinge ranges".to_owned()
+    } else {
+        format!("beyond the model's hinge ranges: {}", beyond.join(", "))
+    }
 }
 
 /// The clip's flights (every body 10 cm or more off the floor) and how far each is from

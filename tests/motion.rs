@@ -20,6 +20,8 @@ fn info_prints_the_clip_facts_and_where_it_was_found() {
         "floor     the feet only: any other body on the floor is a fall",
         "tilt      the root leans up to 23° from upright",
         "turn      the root turns through up to 16° from its first frame",
+        "ranges    beyond the model's hinge ranges: right_shoulder in 4 of 26 frames (by up to \
+         0.16 rad), left_shoulder in 1 of 26 frames (by up to 0.01 rad)",
     ] {
         assert!(stdout.contains(line), "`{line}` missing from\n{stdout}");
     }
@@ -183,6 +185,16 @@ fn every_cached_clip_plays_and_trains() {
         // locomotion never every body 10 cm up.
         if ["walk", "jog", "run"].contains(&name.as_str()) {
             assert!(stdout.contains("flight    none"), "{name}: {stdout}");
+        }
+        // A walk keeps within the hinges' ranges; a cartwheel's legs spread past the hips'.
+        if name == "walk" {
+            assert!(
+                stdout.contains("ranges    every joint stays within"),
+                "{stdout}"
+            );
+        }
+        if name == "cartwheel" {
+            assert!(stdout.contains("right_hip in 42 of 164 frames"), "{stdout}");
         }
         if name == "backflip" {
             let ratio = stdout

@@ -570,8 +570,8 @@ impl Clip {
     }
 }
 
-/// How far (radians, summed over the hinges) the angles `hinges` of spherical joint `index`
-/// lie outside their hinges' ranges.
+/// How far (radians, summed over its hinges) the angles `hinges` of joint `index` lie outside
+/// the hinges' ranges: 0 within them.
 pub fn range_excess(humanoid: &Humanoid, index: &JointIndex, hinges: &[f64]) -> f64 {
     humanoid.actuators()[index.actuators.clone()]
         .iter()
