@@ -402,7 +402,8 @@ pub struct SteerArgs {
     pub steer: bool,
 
     /// With --steer: the commands as `SECONDS:DEGREES,…` (e.g. `0:0,4:90,8:-45`; degrees
-    /// from the clip's own direction of travel, times increasing) instead of random ones.
+    /// from the clip's own direction of travel, times increasing) instead of random ones;
+    /// eval writes eval-steer-schedule.json.
     #[arg(long, value_name = "SCHEDULE", requires = "steer")]
     pub headings: Option<String>,
 }

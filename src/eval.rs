@@ -326,7 +326,12 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     let json = serde_json::to_string_pretty(&result)?;
-    let steer_suffix = if args.steering.steer { "-steer" } else { "" };
+    // A schedule's figures are not those of the seeded commands `report` reads: their own file.
+    let steer_suffix = match (args.steering.steer, &args.steering.headings) {
+        (false, _) => "",
+        (true, None) => "-steer",
+        (true, Some(_)) => "-steer-schedule",
+    };
     let suffix = format!(
         "{}{steer_suffix}{flight_suffix}{}",
         args.episodes_from.phase.suffix(),

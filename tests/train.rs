@@ -241,10 +241,11 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
         args.extend(more);
         stride(&args)
     };
-    let steer_eval = || -> serde_json::Value {
-        let text = std::fs::read_to_string(run.join("eval-steer.json")).unwrap();
+    let read_json = |name: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(run.join(name)).unwrap();
         serde_json::from_str(&text).unwrap()
     };
+    let steer_eval = || read_json("eval-steer.json");
     let Some(out) = train_jog(&["--steer", "--out", run_s]) else {
         return;
     };
@@ -287,7 +288,9 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     ];
     let out = stride(&[&["eval", run_s, "--steer"][..], &schedule[..]].concat()).unwrap();
     ok(&out);
-    let eval = steer_eval();
+    // In its own file: the seeded commands' figures stay as they were.
+    assert_eq!(steer_eval()["steer"]["commands"], "seed 0");
+    let eval = read_json("eval-steer-schedule.json");
     let rows = eval["steer"]["rows"].as_array().unwrap();
     let first = rows[0]["command_deg"].as_f64().unwrap();
     assert!((first - 30.0).abs() < 1e-9, "{rows:?}");
@@ -501,9 +504,10 @@ fn a_steered_evaluation_scores_the_turned_reference_as_its_floor() {
     .unwrap();
     ok(&out);
     assert!(text(&out.stdout).contains("the turned reference's own"));
-    let eval: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("eval-steer.json")).unwrap())
-            .unwrap();
+    let eval: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(run.join("eval-steer-schedule.json")).unwrap(),
+    )
+    .unwrap();
     let rows = eval["steer"]["rows"].as_array().unwrap();
     let turned = rows
         .iter()

@@ -126,7 +126,7 @@ impl ReferenceSampler {
     /// ±`max_yaw_rate` (rad/s), the same for both of its frames, as a steered reference's path
     /// turns ([`super::SteerConfig::style_turning`]); `None`: the clip as it is. With `bank`
     /// each sample also leans into its turn as a banked reference does
-    /// ([`super::steer::lean_into_turn`], along the clip's own direction of travel).
+    /// (`lean_into_turn`, along the clip's own direction of travel).
     pub fn set_turning(&mut self, max_yaw_rate: Option<f64>, bank: bool) {
         self.turning = max_yaw_rate.filter(|r| *r > 0.0);
         self.bank = bank;

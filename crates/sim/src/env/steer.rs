@@ -68,7 +68,7 @@ pub struct SteerConfig {
     /// What [`Steering::heading_reward`] prices: the speed along the command (AMP's) or the
     /// whole velocity's distance from the clip's speed along it.
     pub heading_reward: HeadingReward,
-    /// `k` of [`Steering::heading_reward`], per (m/s)² ([`HEADING_REWARD_SCALE`], AMP's, by
+    /// `k` of [`Steering::heading_reward`], per (m/s)² (`HEADING_REWARD_SCALE`, AMP's, by
     /// default). The miss is in m/s, so one scale prices an angle off by the clip's speed
     /// squared: the same angle off is a miss eight times smaller at a walk's 0.98 m/s than
     /// at a jog's 2.8.
