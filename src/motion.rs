@@ -228,33 +228,34 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
 /// them best, as the environment sets and aims at them), in how many frames and how far.
 fn range_excesses(humanoid: &Humanoid, clip: &sim::Clip) -> String {
     let frames = clip.frames().len();
-    let beyond: Vec<String> = humanoid
-        .joints()
+    let joints = humanoid.joints();
+    // Per joint: the frames beyond its ranges, and by how much at most.
+    let mut beyond = vec![(0usize, 0.0f64); joints.len()];
+    for pose in clip.frames() {
+        let qpos = pose.to_qpos(humanoid);
+        for (joint, (count, worst)) in joints.iter().zip(&mut beyond) {
+            let excess = sim::clip::range_excess(humanoid, joint, &qpos[joint.qpos.clone()]);
+            if excess > 0.0 {
+                *count += 1;
+                *worst = worst.max(excess);
+            }
+        }
+    }
+    let named: Vec<String> = joints
         .iter()
-        .filter_map(|joint| {
-            let excesses: Vec<f64> = clip
-                .frames()
-                .iter()
-                .map(|pose| {
-                    let qpos = pose.to_qpos(humanoid);
-                    sim::clip::range_excess(humanoid, joint, &qpos[joint.qpos.clone()])
-                })
-                .filter(|&excess| excess > 0.0)
-                .collect();
-            let worst = excesses.iter().copied().fold(0.0, f64::max);
-            (!excesses.is_empty()).then(|| {
-                format!(
-                    "{} in {} of {frames} frames (by up to {worst:.2} rad)",
-                    joint.joint.name(),
-                    excesses.len()
-                )
-            })
+        .zip(&beyond)
+        .filter(|(_, (count, _))| *count > 0)
+        .map(|(joint, (count, worst))| {
+            format!(
+                "{} in {count} of {frames} frames (by up to {worst:.2} rad)",
+                joint.joint.name()
+            )
         })
         .collect();
-    if beyond.is_empty() {
+    if named.is_empty() {
         "every joint stays within the model's hinge ranges".to_owned()
     } else {
-        format!("beyond the model's hinge ranges: {}", beyond.join(", "))
+        format!("beyond the model's hinge ranges: {}", named.join(", "))
     }
 }
 

@@ -136,13 +136,8 @@ impl Pose {
     ///
     /// If `qpos` is not `humanoid.nq()` long.
     pub fn write_qpos(&self, humanoid: &Humanoid, qpos: &mut [f64]) {
-        self.write_qpos_choosing(humanoid, qpos, |index, branches| {
-            let excess = |hinges: &Vec3| range_excess(humanoid, index, hinges);
-            if excess(&branches[1]) < excess(&branches[0]) {
-                branches[1]
-            } else {
-                branches[0]
-            }
+        self.write_qpos_choosing(humanoid, qpos, |index, hinges| {
+            range_excess(humanoid, index, hinges)
         });
     }
 
@@ -155,28 +150,22 @@ impl Pose {
     /// If `qpos` or `near` is not `humanoid.nq()` long.
     pub fn write_qpos_near(&self, humanoid: &Humanoid, near: &[f64], qpos: &mut [f64]) {
         assert_eq!(near.len(), humanoid.nq(), "near qpos length");
-        self.write_qpos_choosing(humanoid, qpos, |index, branches| {
-            let near = &near[index.qpos.clone()];
-            let distance = |hinges: &Vec3| -> f64 {
-                hinges
-                    .iter()
-                    .zip(near)
-                    .map(|(h, n)| math::wrap_angle(h - n).powi(2))
-                    .sum()
-            };
-            if distance(&branches[1]) < distance(&branches[0]) {
-                branches[1]
-            } else {
-                branches[0]
-            }
+        self.write_qpos_choosing(humanoid, qpos, |index, hinges| {
+            hinges
+                .iter()
+                .zip(&near[index.qpos.clone()])
+                .map(|(h, n)| math::wrap_angle(h - n).powi(2))
+                .sum()
         });
     }
 
+    /// Writes `qpos`, each spherical joint on the Euler triple of lower `cost` (the principal
+    /// one on a tie).
     fn write_qpos_choosing(
         &self,
         humanoid: &Humanoid,
         qpos: &mut [f64],
-        choose: impl Fn(&JointIndex, [Vec3; 2]) -> Vec3,
+        cost: impl Fn(&JointIndex, &Vec3) -> f64,
     ) {
         assert_eq!(qpos.len(), humanoid.nq(), "qpos length");
         qpos[0..3].copy_from_slice(&self.root_pos);
@@ -185,7 +174,13 @@ impl Pose {
             let slot = &mut qpos[index.qpos.clone()];
             match self.joint(index.joint) {
                 JointRotation::Spherical(q) => {
-                    slot.copy_from_slice(&choose(index, q.euler_xyz_branches()))
+                    let [principal, other] = q.euler_xyz_branches();
+                    let chosen = if cost(index, &other) < cost(index, &principal) {
+                        other
+                    } else {
+                        principal
+                    };
+                    slot.copy_from_slice(&chosen);
                 }
                 JointRotation::Revolute(angle) => slot[0] = angle,
             }

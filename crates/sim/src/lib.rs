@@ -24,8 +24,8 @@
 //! (a dataset: several clips with weights) can stand for the clip everywhere: each episode, and
 //! each reference sample, draws its clip by weight.
 //!
-//! With the `render` feature, its `render` module draws the character (and its reference as a ghost)
-//! with MuJoCo's renderer, offscreen through EGL.
+//! With the `render` feature, its `render` module draws the character (and its reference as a
+//! ghost) with MuJoCo's renderer, offscreen through EGL.
 //!
 //! It knows nothing of networks, the discriminator, PPO or the loss balancing; those live in
 //! other crates. The task reward is here; the style reward is the trainer's.

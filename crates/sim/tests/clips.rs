@@ -393,22 +393,14 @@ fn bad_files_are_refused_naming_the_file_frame_and_column() {
 
 /// A hip flexing steadily from 70° to 120° (a tuck), with a little abduction and twist.
 fn tuck_clip() -> Clip {
+    let standing = common::standing_clip(1.0, false).frames()[0];
     let frames = (0..=10)
         .map(|i| {
             let flexion = -1.2 - 0.08 * i as f64;
-            let mut joints = [JointRotation::Revolute(0.0); 12];
-            for joint in sim::Joint::ALL {
-                if joint.kind() == sim::JointKind::Spherical {
-                    joints[joint as usize] = JointRotation::Spherical(Quat::IDENTITY);
-                }
-            }
-            joints[sim::Joint::RightHip as usize] =
+            let mut pose = standing;
+            pose.joints[sim::Joint::RightHip as usize] =
                 JointRotation::Spherical(Quat::from_euler_xyz([0.1, flexion, 0.05]));
-            Pose {
-                root_pos: [0.0, 0.0, 0.9],
-                root_rot: Quat::IDENTITY,
-                joints,
-            }
+            pose
         })
         .collect();
     Clip::from_frames("tuck", LoopMode::None, frames, 0.1).unwrap()

@@ -345,8 +345,8 @@ pub fn write_clip_state(
     qpos: &mut [f64],
     qvel: &mut [f64],
 ) {
-    clip.pose_at(time).write_qpos(humanoid, qpos);
     write_clip_qvel(humanoid, clip, time, window, scratch, qvel);
+    qpos.copy_from_slice(&scratch.centre);
 }
 
 /// Writes the clip's MuJoCo `qvel` at `time`: a central difference over `window` seconds like
@@ -361,6 +361,9 @@ pub fn write_clip_qvel(
     scratch: &mut ClipScratch,
     qvel: &mut [f64],
 ) {
+    // The pose at `time`, whose Euler triples both ends below are written on; it stays in
+    // `scratch` for `write_clip_state` and `set_clip_state` to copy as the state's `qpos`.
+    clip.pose_at(time).write_qpos(humanoid, &mut scratch.centre);
     qvel.fill(0.0);
     let duration = clip.duration();
     if duration <= 0.0 {
@@ -383,10 +386,9 @@ pub fn write_clip_qvel(
         return;
     }
     let (p0, p1) = (clip.pose_at(t0), clip.pose_at(t1));
-    // Both ends on the Euler triples of the pose at `time` ([`Pose::write_qpos_near`]), so
+    // Both ends on the Euler triples of the pose at `time` (`Pose::write_qpos_near`), so
     // that a hinge's rate is that of the angles `qpos` holds there, also where a hip passes
     // 90° of flexion and its triple changes.
-    clip.pose_at(time).write_qpos(humanoid, &mut scratch.centre);
     p0.write_qpos_near(humanoid, &scratch.centre, &mut scratch.qpos0);
     p1.write_qpos_near(humanoid, &scratch.centre, &mut scratch.qpos1);
     let (q0, q1) = (&scratch.qpos0, &scratch.qpos1);
@@ -430,7 +432,6 @@ pub fn set_clip_state(
     scratch: &mut ClipScratch,
     data: &mut Data,
 ) {
-    clip.pose_at(time).write_qpos(humanoid, data.qpos_mut());
     write_clip_qvel(
         humanoid,
         clip,
@@ -439,6 +440,7 @@ pub fn set_clip_state(
         scratch,
         data.qvel_mut(),
     );
+    data.qpos_mut().copy_from_slice(&scratch.centre);
 }
 
 /// Whether every `qpos` and `qvel` entry is finite.
