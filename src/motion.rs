@@ -217,6 +217,7 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
          lateral one {lateral:.0}° (env.heading = \"lateral\" reads the observation off it)"
     )?;
     writeln!(out, "ranges    {}", range_excesses(&humanoid, clip))?;
+    writeln!(out, "euler     {}", other_triples(&humanoid, clip))?;
     for line in flights(&humanoid, clip) {
         writeln!(out, "flight    {line}")?;
     }
@@ -224,15 +225,41 @@ fn info(name_or_path: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Which joints the clip turns beyond the model's hinge ranges (on the Euler triple that fits
-/// them best, as the environment sets and aims at them), in how many frames and how far.
+/// Which spherical joints take the second x-y-z Euler triple (middle angle past ±90°) in some
+/// frames, on the clip's `EulerTrack`: where a hip flexes into a tuck.
+fn other_triples(humanoid: &Humanoid, clip: &sim::Clip) -> String {
+    let track = clip.euler_track(humanoid);
+    let frames = clip.frames().len();
+    let named: Vec<String> = humanoid
+        .joints()
+        .iter()
+        .filter_map(|joint| {
+            let count = (0..frames)
+                .filter(|&k| track.takes_other(k, joint.joint))
+                .count();
+            (count > 0).then(|| format!("{} in {count} of {frames} frames", joint.joint.name()))
+        })
+        .collect();
+    if named.is_empty() {
+        "every joint keeps the principal x-y-z Euler angles (middle angle within ±90°)".to_owned()
+    } else {
+        format!(
+            "the other x-y-z Euler angles (middle angle past ±90°): {}",
+            named.join(", ")
+        )
+    }
+}
+
+/// Which joints the clip turns beyond the model's hinge ranges (on the Euler triples the
+/// environment sets and aims at, `Clip::write_qpos_at`), in how many frames and how far.
 fn range_excesses(humanoid: &Humanoid, clip: &sim::Clip) -> String {
     let frames = clip.frames().len();
     let joints = humanoid.joints();
     // Per joint: the frames beyond its ranges, and by how much at most.
     let mut beyond = vec![(0usize, 0.0f64); joints.len()];
-    for pose in clip.frames() {
-        let qpos = pose.to_qpos(humanoid);
+    let mut qpos = vec![0.0; humanoid.nq()];
+    for &time in clip.frame_times() {
+        clip.write_qpos_at(humanoid, time, &mut qpos);
         for (joint, (count, worst)) in joints.iter().zip(&mut beyond) {
             let excess = sim::clip::range_excess(humanoid, joint, &qpos[joint.qpos.clone()]);
             if excess > 0.0 {
@@ -345,7 +372,7 @@ fn play(args: &PlayArgs) -> anyhow::Result<()> {
     let mut qpos = vec![0.0; humanoid.nq()];
     for k in 0..frames {
         let time = k as f64 / args.fps;
-        clip.pose_at(time).write_qpos(&humanoid, &mut qpos);
+        clip.write_qpos_at(&humanoid, time, &mut qpos);
         data.qpos_mut().copy_from_slice(&qpos);
         data.kinematics();
         let [right, left] = humanoid.foot_heights(&data);

@@ -192,6 +192,27 @@ fn every_cached_clip_plays_and_trains() {
                 stdout.contains("ranges    every joint stays within"),
                 "{stdout}"
             );
+            assert!(
+                stdout.contains("euler     every joint keeps the principal"),
+                "{stdout}"
+            );
+        }
+        // The backflip's hips flex past 90° through its tuck and take the other triple there;
+        // the cartwheel's spread hips keep theirs.
+        if name == "backflip" {
+            assert!(
+                stdout.contains(
+                    "Euler angles (middle angle past ±90°): right_hip in 8 of 29 \
+                                 frames, left_hip in 8 of 29 frames"
+                ),
+                "{stdout}"
+            );
+        }
+        if name == "cartwheel" {
+            assert!(
+                stdout.contains("euler     every joint keeps the principal"),
+                "{stdout}"
+            );
         }
         if name == "cartwheel" {
             assert!(stdout.contains("right_hip in 42 of 164 frames"), "{stdout}");

@@ -124,21 +124,17 @@ impl Pose {
 
 impl Pose {
     /// Writes this pose as MuJoCo `qpos` of `humanoid` (root position, root quaternion, then
-    /// each joint's hinge angles: intrinsic x-y-z Euler angles for spherical joints).
+    /// each joint's hinge angles: intrinsic x-y-z Euler angles for spherical joints, the
+    /// principal triple of [`Quat::euler_xyz_branches`]).
     ///
-    /// A rotation has two Euler triples ([`Quat::euler_xyz_branches`]); each spherical joint
-    /// gets the one that leaves its hinges' ranges least (the principal one on a tie). A hip
-    /// flexed past 90° (a backflip's tuck) has its principal x and z angles near ±π, far
-    /// outside their limits: set as a state, MuJoCo's limits would throw the leg back, and as
-    /// a PD target it would pull against them.
+    /// A clip's poses are written by [`Clip::write_qpos_at`] instead, whose angles follow the
+    /// clip continuously and may take the other triple (a hip flexed past 90°).
     ///
     /// # Panics
     ///
     /// If `qpos` is not `humanoid.nq()` long.
     pub fn write_qpos(&self, humanoid: &Humanoid, qpos: &mut [f64]) {
-        self.write_qpos_choosing(humanoid, qpos, |index, hinges| {
-            range_excess(humanoid, index, hinges)
-        });
+        self.write_qpos_choosing(humanoid, qpos, |_, _| 0);
     }
 
     /// Like [`Pose::write_qpos`], but each spherical joint takes the Euler triple nearest to
@@ -150,22 +146,19 @@ impl Pose {
     /// If `qpos` or `near` is not `humanoid.nq()` long.
     pub fn write_qpos_near(&self, humanoid: &Humanoid, near: &[f64], qpos: &mut [f64]) {
         assert_eq!(near.len(), humanoid.nq(), "near qpos length");
-        self.write_qpos_choosing(humanoid, qpos, |index, hinges| {
-            hinges
-                .iter()
-                .zip(&near[index.qpos.clone()])
-                .map(|(h, n)| math::wrap_angle(h - n).powi(2))
-                .sum()
+        self.write_qpos_choosing(humanoid, qpos, |index, [principal, other]| {
+            let near = &near[index.qpos.clone()];
+            usize::from(euler_distance(other, near) < euler_distance(principal, near))
         });
     }
 
-    /// Writes `qpos`, each spherical joint on the Euler triple of lower `cost` (the principal
-    /// one on a tie).
+    /// Writes `qpos`, each spherical joint on the Euler triple `choose` picks of its two
+    /// ([`Quat::euler_xyz_branches`]: 0 the principal one, 1 the other).
     fn write_qpos_choosing(
         &self,
         humanoid: &Humanoid,
         qpos: &mut [f64],
-        cost: impl Fn(&JointIndex, &Vec3) -> f64,
+        choose: impl Fn(&JointIndex, &[Vec3; 2]) -> usize,
     ) {
         assert_eq!(qpos.len(), humanoid.nq(), "qpos length");
         qpos[0..3].copy_from_slice(&self.root_pos);
@@ -174,13 +167,8 @@ impl Pose {
             let slot = &mut qpos[index.qpos.clone()];
             match self.joint(index.joint) {
                 JointRotation::Spherical(q) => {
-                    let [principal, other] = q.euler_xyz_branches();
-                    let chosen = if cost(index, &other) < cost(index, &principal) {
-                        other
-                    } else {
-                        principal
-                    };
-                    slot.copy_from_slice(&chosen);
+                    let branches = q.euler_xyz_branches();
+                    slot.copy_from_slice(&branches[choose(index, &branches)]);
                 }
                 JointRotation::Revolute(angle) => slot[0] = angle,
             }
@@ -234,6 +222,9 @@ pub struct Clip {
     /// Start time of each frame; the last is the clip's duration.
     times: Vec<f64>,
     quaternions: QuaternionRepair,
+    /// Which Euler triple each spherical joint takes in each frame, for the hinge ranges of
+    /// the humanoid it was last asked for ([`EulerTrack`]).
+    euler: EulerCache,
 }
 
 impl Clip {
@@ -353,13 +344,13 @@ impl Clip {
             times.push(time);
             time += duration;
         }
-        Ok(Clip {
-            source: source.to_owned(),
+        Ok(Clip::assemble(
+            source.to_owned(),
             loop_mode,
             frames,
             times,
-            quaternions: repair,
-        })
+            repair,
+        ))
     }
 
     /// A clip of `frames` spaced `frame_duration` seconds apart (at least one frame, and a
@@ -384,13 +375,13 @@ impl Clip {
         let times = (0..frames.len())
             .map(|i| i as f64 * frame_duration)
             .collect();
-        Ok(Clip {
-            source: source.to_owned(),
+        Ok(Clip::assemble(
+            source.to_owned(),
             loop_mode,
             frames,
             times,
-            quaternions: QuaternionRepair::default(),
-        })
+            QuaternionRepair::default(),
+        ))
     }
 
     /// This clip with other frames at `times` (increasing from 0, the last its duration), its
@@ -398,12 +389,29 @@ impl Clip {
     pub(crate) fn with_frames(&self, times: Vec<f64>, frames: Vec<Pose>, what: &str) -> Clip {
         debug_assert_eq!(times.len(), frames.len());
         debug_assert!(times.windows(2).all(|w| w[0] < w[1]));
-        Clip {
-            source: format!("{} ({what})", self.source),
-            loop_mode: self.loop_mode,
+        Clip::assemble(
+            format!("{} ({what})", self.source),
+            self.loop_mode,
             frames,
             times,
-            quaternions: self.quaternions,
+            self.quaternions,
+        )
+    }
+
+    fn assemble(
+        source: String,
+        loop_mode: LoopMode,
+        frames: Vec<Pose>,
+        times: Vec<f64>,
+        quaternions: QuaternionRepair,
+    ) -> Clip {
+        Clip {
+            source,
+            loop_mode,
+            frames,
+            times,
+            quaternions,
+            euler: EulerCache::default(),
         }
     }
 
@@ -503,6 +511,58 @@ impl Clip {
     /// The pose at `time` seconds: looping clips repeat with the root carried on by
     /// [`Clip::cycle_offset`] per cycle; others hold their first and last frames.
     pub fn pose_at(&self, time: f64) -> Pose {
+        self.sample(time).0
+    }
+
+    /// Writes the clip's MuJoCo `qpos` of `humanoid` at `time`: [`Clip::pose_at`], each
+    /// spherical joint on the Euler triple its frames take on the clip's [`EulerTrack`] for
+    /// `humanoid`'s hinge ranges (a hip flexed past 90° on the triple within them; between two
+    /// frames on different triples, the one that fits the ranges better). Allocation-free once
+    /// the track is computed (on the first call for a humanoid).
+    ///
+    /// # Panics
+    ///
+    /// If `qpos` is not `humanoid.nq()` long.
+    pub fn write_qpos_at(&self, humanoid: &Humanoid, time: f64, qpos: &mut [f64]) {
+        let (pose, [before, after]) = self.sample(time);
+        let mut write = |track: &EulerTrack| {
+            let (before, after) = (track.other[before], track.other[after]);
+            pose.write_qpos_choosing(humanoid, qpos, |index, [principal, other]| {
+                let bit = 1 << index.joint as usize;
+                if before & bit == after & bit {
+                    usize::from(before & bit != 0)
+                } else {
+                    // Between two frames on different triples the change comes where the
+                    // other one starts to fit the ranges better (where the motion passes ±π/2).
+                    usize::from(
+                        range_excess(humanoid, index, other)
+                            < range_excess(humanoid, index, principal),
+                    )
+                }
+            });
+        };
+        match self.euler.0.get() {
+            Some(track) if track.fits(humanoid) => write(track),
+            Some(_) => write(&EulerTrack::new(humanoid, &self.frames)),
+            None => write(
+                self.euler
+                    .0
+                    .get_or_init(|| EulerTrack::new(humanoid, &self.frames)),
+            ),
+        }
+    }
+
+    /// The clip's [`EulerTrack`] for `humanoid`'s hinge ranges.
+    pub fn euler_track(&self, humanoid: &Humanoid) -> EulerTrack {
+        match self.euler.0.get() {
+            Some(track) if track.fits(humanoid) => track.clone(),
+            _ => EulerTrack::new(humanoid, &self.frames),
+        }
+    }
+
+    /// The pose at `time` and the frames it lies between (equal at the ends of a clip that
+    /// does not loop, and for a clip of one frame).
+    fn sample(&self, time: f64) -> (Pose, [usize; 2]) {
         let duration = self.duration();
         let (cycle, local) = match self.loop_mode {
             _ if duration <= 0.0 => (0.0, 0.0),
@@ -518,15 +578,22 @@ impl Clip {
             .partition_point(|&t| t <= local)
             .saturating_sub(1)
             .min(self.frames.len().saturating_sub(2));
-        let mut pose = if self.frames.len() == 1 {
-            self.frames[0]
+        let (mut pose, between) = if self.frames.len() == 1 {
+            (self.frames[0], [0, 0])
         } else {
             let span = self.times[i + 1] - self.times[i];
             let t = ((local - self.times[i]) / span).clamp(0.0, 1.0);
-            self.frames[i].interpolate(&self.frames[i + 1], t)
+            let between = if t == 0.0 {
+                [i, i]
+            } else if t == 1.0 {
+                [i + 1, i + 1]
+            } else {
+                [i, i + 1]
+            };
+            (self.frames[i].interpolate(&self.frames[i + 1], t), between)
         };
         pose.root_pos = math::add(pose.root_pos, math::scale(self.cycle_offset(), cycle));
-        pose
+        (pose, between)
     }
 
     /// MuJoCo `qvel` of `humanoid` at `time`, by central differences over `step` seconds
@@ -547,7 +614,8 @@ impl Clip {
         let (p0, p1) = (self.pose_at(t0), self.pose_at(t1));
         // Both ends on the Euler triples of the pose at `time`, so that a hinge's rate is that
         // of the angles `qpos` holds there.
-        let centre = self.pose_at(time).to_qpos(humanoid);
+        let mut centre = vec![0.0; humanoid.nq()];
+        self.write_qpos_at(humanoid, time, &mut centre);
         let (mut q0, mut q1) = (vec![0.0; humanoid.nq()], vec![0.0; humanoid.nq()]);
         p0.write_qpos_near(humanoid, &centre, &mut q0);
         p1.write_qpos_near(humanoid, &centre, &mut q1);
@@ -574,6 +642,136 @@ pub fn range_excess(humanoid: &Humanoid, index: &JointIndex, hinges: &[f64]) -> 
             let angle = hinges[hinge.qpos - index.qpos.start];
             (hinge.range[0] - angle).max(0.0) + (angle - hinge.range[1]).max(0.0)
         })
+        .sum()
+}
+
+/// How near a spherical joint's middle hinge must be to ±π/2 for its Euler triple to change:
+/// the bend between the two triples, `2·(π/2 − |b|)` radians of the middle hinge, at most this
+/// (`b` within about 14° of ±90°). Between the two triples the first and last hinges differ by π;
+/// near `b = ±π/2` they turn about nearly one axis, so the limb barely moves, while far from it
+/// a change of triple would swing the limb through a half turn between two frames.
+pub const EULER_SWITCH_BEND: f64 = 0.5;
+
+/// Range excess (radians, summed over the frames) a change of triple must save to be made,
+/// so that a joint does not flick between triples for a frame or two.
+pub const EULER_SWITCH_SAVING: f64 = 1.0;
+
+/// Which of its two x-y-z Euler triples ([`Quat::euler_xyz_branches`]) each spherical joint
+/// takes in each frame of a clip, for one humanoid's hinge ranges: per joint, the sequence
+/// that leaves the ranges least over the clip ([`range_excess`] summed over the frames), where
+/// the triple may change only between frames whose middle angle is near ±π/2
+/// ([`EULER_SWITCH_BEND`]) and each change costs [`EULER_SWITCH_SAVING`]. A hip flexing past
+/// 90° into a tuck (a backflip, a get-up) takes the triple within its ranges there, where the
+/// principal one has its first and last angles near ±π; a joint the clip turns out of range on
+/// both triples far from ±π/2 (a cartwheel's spread hip) keeps its triple, and its angles
+/// move on without jumping.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EulerTrack {
+    /// The hinge ranges it was computed for, in actuator order.
+    ranges: Vec<[f64; 2]>,
+    /// Per frame, bit `j` set when joint `Joint::ALL[j]` takes the other triple.
+    other: Vec<u16>,
+}
+
+impl EulerTrack {
+    /// The track of `frames` for `humanoid`'s ranges, by dynamic programming over the frames
+    /// (two states per joint: principal or other triple).
+    pub fn new(humanoid: &Humanoid, frames: &[Pose]) -> EulerTrack {
+        let mut other = vec![0u16; frames.len()];
+        for index in humanoid.joints() {
+            if index.joint.kind() != JointKind::Spherical || frames.is_empty() {
+                continue;
+            }
+            let branches: Vec<[Vec3; 2]> = frames
+                .iter()
+                .map(|pose| pose.joint(index.joint).quat().euler_xyz_branches())
+                .collect();
+            let excess = |k: usize, s: usize| range_excess(humanoid, index, &branches[k][s]);
+            // The least bend between frames k − 1 and k, where the motion passes nearest
+            // ±π/2 (sampled along the interpolation; the frames alone may straddle it).
+            let segment_bend = |k: usize| {
+                let (a, b) = (
+                    frames[k - 1].joint(index.joint).quat(),
+                    frames[k].joint(index.joint).quat(),
+                );
+                (0..=SEGMENT_SAMPLES)
+                    .map(|i| euler_bend(a.slerp(b, i as f64 / SEGMENT_SAMPLES as f64)))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            // cost[s]: the least total excess of frames 0..=k ending on triple s; came[k][s]:
+            // the triple frame k − 1 took on that path.
+            let mut cost = [excess(0, 0), excess(0, 1)];
+            let mut came = vec![[0usize, 1]; frames.len()];
+            for (k, came) in came.iter_mut().enumerate().skip(1) {
+                let may_switch = segment_bend(k) <= EULER_SWITCH_BEND;
+                let mut next = [0.0; 2];
+                for s in 0..2 {
+                    let switched = cost[1 - s] + EULER_SWITCH_SAVING;
+                    let (best, from) = if may_switch && switched < cost[s] {
+                        (switched, 1 - s)
+                    } else {
+                        (cost[s], s)
+                    };
+                    next[s] = best + excess(k, s);
+                    came[s] = from;
+                }
+                cost = next;
+            }
+            // The principal triple on a tie.
+            let mut s = usize::from(cost[1] < cost[0]);
+            for k in (0..frames.len()).rev() {
+                if s == 1 {
+                    other[k] |= 1 << index.joint as usize;
+                }
+                s = came[k][s];
+            }
+        }
+        EulerTrack {
+            ranges: hinge_ranges(humanoid).collect(),
+            other,
+        }
+    }
+
+    /// Whether joint `joint` takes the other (non-principal) triple in frame `frame`.
+    pub fn takes_other(&self, frame: usize, joint: Joint) -> bool {
+        self.other[frame] & (1 << joint as usize) != 0
+    }
+
+    /// Whether it was computed for `humanoid`'s hinge ranges.
+    fn fits(&self, humanoid: &Humanoid) -> bool {
+        self.ranges.iter().copied().eq(hinge_ranges(humanoid))
+    }
+}
+
+/// Points sampled along a segment between two frames when looking for its least bend.
+const SEGMENT_SAMPLES: usize = 8;
+
+/// The bend between a rotation's two Euler triples: `2·(π/2 − |b|)`, `b` the principal
+/// triple's middle angle.
+fn euler_bend(q: Quat) -> f64 {
+    2.0 * (std::f64::consts::FRAC_PI_2 - q.to_euler_xyz()[1].abs())
+}
+
+fn hinge_ranges(humanoid: &Humanoid) -> impl Iterator<Item = [f64; 2]> + '_ {
+    humanoid.actuators().iter().map(|hinge| hinge.range)
+}
+
+/// A clip's [`EulerTrack`], computed on first use. Two clips compare equal whatever their
+/// caches hold: the track follows from the frames.
+#[derive(Clone, Debug, Default)]
+struct EulerCache(std::sync::OnceLock<EulerTrack>);
+
+impl PartialEq for EulerCache {
+    fn eq(&self, _: &EulerCache) -> bool {
+        true
+    }
+}
+
+/// Squared distance between two triples of hinge angles, each difference wrapped into (−π, π].
+fn euler_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| math::wrap_angle(x - y).powi(2))
         .sum()
 }
 

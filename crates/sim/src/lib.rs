@@ -55,8 +55,9 @@
 //! A spherical joint is three hinges `<name>_x`, `<name>_y`, `<name>_z` about the body's
 //! MuJoCo-frame axes, applied in that order, so its rotation is the intrinsic x-y-z Euler
 //! product `qx(a)·qy(b)·qz(c)` (singular at `b = ±π/2`). Every rotation has two such triples;
-//! a clip's pose is written with the one that fits the hinges' ranges (a hip flexed past 90°
-//! needs `b` past −π/2, [`Pose::write_qpos`]). Knees and elbows are one hinge about
+//! a clip's poses are written on the one its [`clip::EulerTrack`] picks, which fits the hinges'
+//! ranges and changes only near `b = ±π/2` (a hip flexed past 90° needs `b` past −π/2,
+//! [`Clip::write_qpos_at`]). Knees and elbows are one hinge about
 //! `(0, −1, 0)` (DeepMimic's +Z) with DeepMimic's angle. MuJoCo is Z-up and the character faces
 //! +x with its left side at +y; DeepMimic's Y-up position `(x, y, z)` is `(x, −z, y)` here and
 //! its quaternion `(w, x, y, z)` is `(w, x, −z, y)`.

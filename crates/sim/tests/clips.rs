@@ -413,7 +413,8 @@ fn a_hip_flexed_past_ninety_degrees_keeps_its_hinges_in_range_and_its_rates_smoo
     let hip = humanoid.joint(sim::Joint::RightHip);
     for i in 0..=100 {
         let t = i as f64 / 100.0;
-        let qpos = clip.pose_at(t).to_qpos(&humanoid);
+        let mut qpos = vec![0.0; humanoid.nq()];
+        clip.write_qpos_at(&humanoid, t, &mut qpos);
         let hinges = &qpos[hip.qpos.clone()];
         // Past 90° the principal Euler triple has x and z near ±π, outside ±1.2 and ±1.
         assert_eq!(
@@ -438,23 +439,82 @@ fn a_hip_flexed_past_ninety_degrees_keeps_its_hinges_in_range_and_its_rates_smoo
 
 #[test]
 fn walk_jog_and_run_keep_the_principal_euler_angles_everywhere() {
-    // Their hips never flex past 90°, so choosing the triple by the hinges' ranges leaves
+    // Their hips never flex past 90°, so following each joint's rotation continuously leaves
     // their qpos (and every walk, jog and run figure) as the principal triple had it.
     let humanoid = Humanoid::new().unwrap();
+    let mut qpos = vec![0.0; humanoid.nq()];
     for name in ["walk", "jog", "run"] {
         let Some(clip) = load(name) else { return };
-        for (i, pose) in clip.frames().iter().enumerate() {
-            let qpos = pose.to_qpos(&humanoid);
+        // Four samples per frame interval, over a cycle.
+        let samples = 4 * clip.frames().len();
+        for k in 0..samples {
+            let time = clip.duration() * k as f64 / samples as f64;
+            clip.write_qpos_at(&humanoid, time, &mut qpos);
+            let pose = clip.pose_at(time);
             for joint in humanoid.joints() {
                 if let JointRotation::Spherical(q) = pose.joint(joint.joint) {
                     let principal = q.euler_xyz_branches()[0];
                     assert_eq!(
                         &qpos[joint.qpos.clone()],
                         &principal[..],
-                        "{name} frame {i}"
+                        "{name} at {time} s"
                     );
                 }
             }
         }
+    }
+}
+
+#[test]
+fn a_joint_beyond_its_ranges_on_both_triples_keeps_continuous_angles() {
+    // A hip turning steadily from rest to (−2.0, 0.5, −2.2): its principal triple leaves the
+    // ranges (x ±1.2, z ±1) by 2.0 rad at the end, the other one, (1.14, 2.64, 0.94), by 1.07
+    // (y past 1.57). Choosing whichever is out of range by less would jump x and z by π
+    // halfway; the track stays on the principal triple, whose angles move smoothly.
+    let humanoid = Humanoid::new().unwrap();
+    let standing = common::standing_clip(1.0, false).frames()[0];
+    let frames = (0..=20)
+        .map(|i| {
+            let s = i as f64 / 20.0;
+            let mut pose = standing;
+            pose.joints[sim::Joint::RightHip as usize] =
+                JointRotation::Spherical(Quat::from_euler_xyz([-2.0 * s, 0.5, -2.2 * s]));
+            pose
+        })
+        .collect();
+    let clip = Clip::from_frames("spread", LoopMode::None, frames, 0.05).unwrap();
+    let hip = humanoid.joint(sim::Joint::RightHip);
+    let mut qpos = vec![0.0; humanoid.nq()];
+    let mut previous: Option<Vec<f64>> = None;
+    for i in 0..=200 {
+        let t = i as f64 / 200.0;
+        clip.write_qpos_at(&humanoid, t, &mut qpos);
+        let hinges = qpos[hip.qpos.clone()].to_vec();
+        if i % 10 == 0 {
+            // On a frame: the frame's principal angles.
+            let expected = [-2.0 * t, 0.5, -2.2 * t];
+            for (h, e) in hinges.iter().zip(expected) {
+                assert!((h - e).abs() < 1e-6, "t {t}: {hinges:?}");
+            }
+        }
+        if let Some(previous) = previous {
+            let step = hinges
+                .iter()
+                .zip(&previous)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(step < 0.02, "t {t}: a step of {step} rad");
+        }
+        previous = Some(hinges);
+    }
+    // A clip that starts in a tuck (hip flexed 120°) starts on the triple nearer zero: the
+    // other one, within the ranges.
+    let mut tucked = standing;
+    tucked.joints[sim::Joint::RightHip as usize] =
+        JointRotation::Spherical(Quat::from_euler_xyz([0.1, -2.1, 0.05]));
+    let alone = Clip::from_frames("tucked", LoopMode::None, vec![tucked], 0.05).unwrap();
+    alone.write_qpos_at(&humanoid, 0.0, &mut qpos);
+    for (h, e) in qpos[hip.qpos.clone()].iter().zip([0.1, -2.1, 0.05]) {
+        assert!((h - e).abs() < 1e-9, "{:?}", &qpos[hip.qpos.clone()]);
     }
 }

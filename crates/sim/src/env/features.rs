@@ -363,7 +363,7 @@ pub fn write_clip_qvel(
 ) {
     // The pose at `time`, whose Euler triples both ends below are written on; it stays in
     // `scratch` for `write_clip_state` and `set_clip_state` to copy as the state's `qpos`.
-    clip.pose_at(time).write_qpos(humanoid, &mut scratch.centre);
+    clip.write_qpos_at(humanoid, time, &mut scratch.centre);
     qvel.fill(0.0);
     let duration = clip.duration();
     if duration <= 0.0 {

@@ -1147,11 +1147,12 @@ impl Env {
 
     /// The clip's hinge angles at motion time `time`, in actuator order. Allocation-free.
     fn reference_hinges(&self, time: f64, out: &mut [f64; ACTION_DIM]) {
-        let pose = self.motions.clip(self.clip_index).pose_at(time);
         // On the stack: `check_layout` fixed nq at 7 + ACTION_DIM.
         let mut qpos = [0.0f64; 7 + ACTION_DIM];
         let nq = self.humanoid.nq();
-        pose.write_qpos(&self.humanoid, &mut qpos[..nq]);
+        self.motions
+            .clip(self.clip_index)
+            .write_qpos_at(&self.humanoid, time, &mut qpos[..nq]);
         let hinges = self.humanoid.root_qpos().end;
         out.copy_from_slice(&qpos[hinges..nq]);
     }
