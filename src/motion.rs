@@ -240,13 +240,19 @@ fn other_triples(humanoid: &Humanoid, clip: &sim::Clip) -> String {
             (count > 0).then(|| format!("{} in {count} of {frames} frames", joint.joint.name()))
         })
         .collect();
+    listed(
+        &named,
+        "every joint keeps the principal x-y-z Euler angles (middle angle within ±90°)",
+        "the other x-y-z Euler angles (middle angle past ±90°)",
+    )
+}
+
+/// `none` for an empty list, else `heading: a, b, c`.
+fn listed(named: &[String], none: &str, heading: &str) -> String {
     if named.is_empty() {
-        "every joint keeps the principal x-y-z Euler angles (middle angle within ±90°)".to_owned()
+        none.to_owned()
     } else {
-        format!(
-            "the other x-y-z Euler angles (middle angle past ±90°): {}",
-            named.join(", ")
-        )
+        format!("{heading}: {}", named.join(", "))
     }
 }
 
@@ -279,11 +285,11 @@ fn range_excesses(humanoid: &Humanoid, clip: &sim::Clip) -> String {
             )
         })
         .collect();
-    if named.is_empty() {
-        "every joint stays within the model's hinge ranges".to_owned()
-    } else {
-        format!("beyond the model's hinge ranges: {}", named.join(", "))
-    }
+    listed(
+        &named,
+        "every joint stays within the model's hinge ranges",
+        "beyond the model's hinge ranges",
+    )
 }
 
 /// The clip's flights (every body 10 cm or more off the floor) and how far each is from
