@@ -127,8 +127,8 @@ impl Pose {
     /// each joint's hinge angles: intrinsic x-y-z Euler angles for spherical joints, the
     /// principal triple of [`Quat::euler_xyz_branches`]).
     ///
-    /// A clip's poses are written by [`Clip::write_qpos_at`] instead, whose angles follow the
-    /// clip continuously and may take the other triple (a hip flexed past 90°).
+    /// A clip's poses are written by [`Clip::write_qpos_at`] instead, on the triples of the
+    /// clip's [`EulerTrack`], which may be the other one (a hip flexed past 90°).
     ///
     /// # Panics
     ///
