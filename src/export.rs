@@ -208,10 +208,10 @@ fn contract(
             "radians added to the clip's hinge angle at the end of the step (the reference \
              pose's qpos at this index, at the motion time one control step ahead; a \
              spherical joint's hinges hold the x-y-z Euler angles of its rotation, of the two \
-             triples the one that follows the clip continuously from its first frame, starting \
-             on the triple that keeps the angles nearer zero over the clip: the one with the \
-             middle angle in [-pi/2, pi/2] unless the joint bends past it); the sum is the PD \
-             target, clamped into the hinge's range"
+             triples the one with the middle angle in [-pi/2, pi/2] unless the other keeps the \
+             hinges within their ranges better over a stretch of the clip that begins and ends \
+             where the middle angle passes within about 14 degrees of +-90 degrees: a hip \
+             flexed past 90 degrees); the sum is the PD target, clamped into the hinge's range"
         }
         sim::ActionOffset::None => {
             "the PD target itself, in radians, clamped into the hinge's range"

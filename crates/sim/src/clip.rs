@@ -525,7 +525,7 @@ impl Clip {
     /// If `qpos` is not `humanoid.nq()` long.
     pub fn write_qpos_at(&self, humanoid: &Humanoid, time: f64, qpos: &mut [f64]) {
         let (pose, [before, after]) = self.sample(time);
-        let mut write = |track: &EulerTrack| {
+        self.with_euler_track(humanoid, |track| {
             let (before, after) = (track.other[before], track.other[after]);
             pose.write_qpos_choosing(humanoid, qpos, |index, [principal, other]| {
                 let bit = 1 << index.joint as usize;
@@ -540,23 +540,25 @@ impl Clip {
                     )
                 }
             });
-        };
-        match self.euler.0.get() {
-            Some(track) if track.fits(humanoid) => write(track),
-            Some(_) => write(&EulerTrack::new(humanoid, &self.frames)),
-            None => write(
-                self.euler
-                    .0
-                    .get_or_init(|| EulerTrack::new(humanoid, &self.frames)),
-            ),
-        }
+        });
     }
 
     /// The clip's [`EulerTrack`] for `humanoid`'s hinge ranges.
     pub fn euler_track(&self, humanoid: &Humanoid) -> EulerTrack {
-        match self.euler.0.get() {
-            Some(track) if track.fits(humanoid) => track.clone(),
-            _ => EulerTrack::new(humanoid, &self.frames),
+        self.with_euler_track(humanoid, EulerTrack::clone)
+    }
+
+    /// Calls `f` with the clip's track for `humanoid`: the cached one, computed on first use,
+    /// or for a humanoid of other hinge ranges than the cached track's, one computed anew.
+    fn with_euler_track<R>(&self, humanoid: &Humanoid, f: impl FnOnce(&EulerTrack) -> R) -> R {
+        let cached = self
+            .euler
+            .0
+            .get_or_init(|| EulerTrack::new(humanoid, &self.frames));
+        if cached.fits(humanoid) {
+            f(cached)
+        } else {
+            f(&EulerTrack::new(humanoid, &self.frames))
         }
     }
 
@@ -678,10 +680,11 @@ impl EulerTrack {
     /// (two states per joint: principal or other triple).
     pub fn new(humanoid: &Humanoid, frames: &[Pose]) -> EulerTrack {
         let mut other = vec![0u16; frames.len()];
-        for index in humanoid.joints() {
-            if index.joint.kind() != JointKind::Spherical || frames.is_empty() {
-                continue;
-            }
+        let spherical = humanoid
+            .joints()
+            .iter()
+            .filter(|index| index.joint.kind() == JointKind::Spherical && !frames.is_empty());
+        for index in spherical {
             let branches: Vec<[Vec3; 2]> = frames
                 .iter()
                 .map(|pose| pose.joint(index.joint).quat().euler_xyz_branches())

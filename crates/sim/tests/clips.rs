@@ -507,8 +507,8 @@ fn a_joint_beyond_its_ranges_on_both_triples_keeps_continuous_angles() {
         }
         previous = Some(hinges);
     }
-    // A clip that starts in a tuck (hip flexed 120°) starts on the triple nearer zero: the
-    // other one, within the ranges.
+    // A clip that starts in a tuck (hip flexed 120°) starts on the triple within the ranges:
+    // the other one.
     let mut tucked = standing;
     tucked.joints[sim::Joint::RightHip as usize] =
         JointRotation::Spherical(Quat::from_euler_xyz([0.1, -2.1, 0.05]));
