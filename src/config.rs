@@ -85,6 +85,10 @@ pub struct EnvSection {
     /// frames is read off: `forward` (DeepMimic's and AMP's) or `lateral` (the root's left,
     /// level through a flip about it, where the forward heading turns half round).
     pub heading: sim::HeadingAxis,
+    /// Which hinges MuJoCo holds within their ranges: `hinges` (every hinge with a range, the
+    /// three of each spherical joint too) or `deepmimic` (the knees and elbows only; the
+    /// spherical joints turn freely, as DeepMimic's do).
+    pub joint_limits: sim::JointLimits,
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
@@ -105,6 +109,7 @@ impl Default for EnvSection {
             reward: env.reward,
             flight: sim::flight::ReferenceFlight::Clip,
             heading: env.heading_axis,
+            joint_limits: sim::JointLimits::Hinges,
         }
     }
 }

@@ -102,8 +102,17 @@ pub struct ActionEntry {
     pub kd: f64,
     /// N·m; `null` for none.
     pub torque_limit: Option<f64>,
-    /// The hinge's range (rad); targets are clamped into it.
+    /// The hinge's range (rad) as the model declares it.
     pub range: [f64; 2],
+    /// Whether the simulator holds the hinge within `range` and clamps its targets into it
+    /// (`env.joint_limits`); a free hinge's target is any angle.
+    #[serde(default = "held_within_range")]
+    pub limited: bool,
+}
+
+/// Contracts written before `limited` existed held every hinge within its range.
+fn held_within_range() -> bool {
+    true
 }
 
 /// `stride export`.
@@ -211,10 +220,11 @@ fn contract(
              triples the one with the middle angle in [-pi/2, pi/2] unless the other keeps the \
              hinges within their ranges better over a stretch of the clip that begins and ends \
              where the middle angle passes within about 14 degrees of +-90 degrees: a hip \
-             flexed past 90 degrees); the sum is the PD target, clamped into the hinge's range"
+             flexed past 90 degrees); the sum is the PD target, clamped into the hinge's range \
+             where `limited`"
         }
         sim::ActionOffset::None => {
-            "the PD target itself, in radians, clamped into the hinge's range"
+            "the PD target itself, in radians, clamped into the hinge's range where `limited`"
         }
     };
     Ok(Contract {
@@ -255,6 +265,7 @@ fn action_entries(humanoid: &sim::Humanoid) -> Vec<ActionEntry> {
             kd: a.kd,
             torque_limit: a.torque_limit.is_finite().then_some(a.torque_limit),
             range: a.range,
+            limited: a.limited,
         })
         .collect()
 }

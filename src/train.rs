@@ -511,7 +511,8 @@ impl Setup {
         let _ = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build_global();
-        let humanoid = Arc::new(sim::Humanoid::new().context("loading the humanoid model")?);
+        let humanoid = sim::Humanoid::new().context("loading the humanoid model")?;
+        let humanoid = Arc::new(humanoid.with_joint_limits(config.env.joint_limits));
         let motions = match config.env.flight {
             sim::flight::ReferenceFlight::Clip => motions,
             sim::flight::ReferenceFlight::Physical => physical_flights(&humanoid, &motions),

@@ -9,7 +9,7 @@ use mujoco_rs::wrappers::mj_model::traits::ModelType;
 
 use crate::HUMANOID3D_XML;
 use crate::error::SimError;
-use crate::joint::Joint;
+use crate::joint::{Joint, JointKind};
 
 /// Index of a body in the MuJoCo model (`xpos()[id]`, `body_mass()[id]`, ...).
 pub type BodyId = usize;
@@ -52,8 +52,29 @@ pub struct ActuatorInfo {
     pub kd: f64,
     /// Torque limit (N·m), symmetric; infinite if the actuator is not force-limited.
     pub torque_limit: f64,
-    /// The hinge's range `[low, high]` in radians.
+    /// The hinge's range `[low, high]` in radians, as the model declares it (infinite for a
+    /// hinge declared without one). It chooses each clip's Euler angles
+    /// ([`EulerTrack`](crate::clip::EulerTrack)) whether or not MuJoCo enforces it.
     pub range: [f64; 2],
+    /// Whether MuJoCo holds the hinge within `range` (and the environment its PD targets);
+    /// see [`JointLimits`].
+    pub limited: bool,
+}
+
+/// Which hinges MuJoCo holds within their ranges.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum JointLimits {
+    /// Every hinge the model gives a range: the three hinges of each spherical joint too, and
+    /// PD targets are clamped into the ranges.
+    #[default]
+    Hinges,
+    /// DeepMimic's: the knees and elbows only. DeepMimic builds a limit constraint for its
+    /// revolute joints alone; its spherical joints (here three hinges each) turn freely and
+    /// their PD targets are any rotation, the ranges (its `LimLow`/`LimHigh`) bounding only
+    /// how its actions are scaled.
+    DeepMimic,
 }
 
 /// DeepMimic's humanoid3d loaded in MuJoCo, with named index tables.
@@ -210,6 +231,7 @@ impl Humanoid {
                     kd: model.dof_damping()[v],
                     torque_limit,
                     range,
+                    limited: model.jnt_limited()[id],
                 });
                 qpos.push(q);
                 acts.push(act);
@@ -254,6 +276,25 @@ impl Humanoid {
             feet,
             end_effectors,
         })
+    }
+
+    /// This humanoid with `limits`' hinges held within their ranges and the others free
+    /// (their ranges still declared). A hinge the model declares no range for stays free.
+    pub fn with_joint_limits(&self, limits: JointLimits) -> Humanoid {
+        let mut humanoid = self.clone();
+        let mut model = (*self.model).clone();
+        for joint in &self.joints {
+            let keep = match limits {
+                JointLimits::Hinges => true,
+                JointLimits::DeepMimic => joint.joint.kind() == JointKind::Revolute,
+            };
+            for actuator in &mut humanoid.actuators[joint.actuators.clone()] {
+                actuator.limited = keep && actuator.range.iter().all(|r| r.is_finite());
+                model.jnt_limited_mut()[actuator.hinge] = actuator.limited;
+            }
+        }
+        humanoid.model = Arc::new(model);
+        humanoid
     }
 
     /// The MuJoCo model.

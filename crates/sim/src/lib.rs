@@ -96,7 +96,7 @@ pub use env::{
     RewardConfig, STEER_OBS_DIM, SteerConfig, StepOutcome, TorqueLimit, VecEnv, VecEnvConfig,
 };
 pub use error::SimError;
-pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex};
+pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex, JointLimits};
 pub use joint::{Joint, JointKind};
 pub use motion_set::{MotionSet, MotionSetError};
 pub use motions::{Motion, MotionError, MotionOrigin, Resolver, ShippedClip};

@@ -175,3 +175,49 @@ fn ground_contact_detection_names_the_touching_body() {
     assert_eq!(touching.len(), 2, "{touching:?}");
     assert!(!h.non_foot_ground_contact(&data));
 }
+
+/// Drives one hinge's PD target to `target` for half a second (every other target 0) and
+/// returns the angle it reached.
+fn angle_reached(h: &Humanoid, hinge: &str, target: f64) -> f64 {
+    let actuator = h
+        .actuators()
+        .iter()
+        .find(|a| a.name == hinge)
+        .expect("a humanoid3d hinge");
+    let mut data = h.new_data();
+    data.forward();
+    for _ in 0..STEPS_PER_SECOND / 2 {
+        data.ctrl_mut().fill(0.0);
+        data.ctrl_mut()[h.actuators().iter().position(|a| a.name == hinge).unwrap()] = target;
+        data.step();
+    }
+    assert_finite(&data, &format!("driving {hinge} to {target}"));
+    data.qpos()[actuator.qpos]
+}
+
+#[test]
+fn deepmimic_joint_limits_free_the_spherical_hinges_and_keep_the_knees_and_elbows() {
+    let hinges = humanoid();
+    let deepmimic = hinges.with_joint_limits(sim::JointLimits::DeepMimic);
+    for (a, b) in hinges.actuators().iter().zip(deepmimic.actuators()) {
+        // The declared ranges stay (they choose the clips' Euler angles); only what MuJoCo
+        // enforces changes, and only for the spherical joints' hinges.
+        assert_eq!(a.range, b.range, "{}", a.name);
+        assert!(a.limited, "{} is limited in the embedded model", a.name);
+        assert_eq!(b.limited, a.joint.dof() == 1, "{}", b.name);
+    }
+    // right_shoulder_x's range is [-3.14, 0.5]: held there by one model, not by the other.
+    let held = angle_reached(&hinges, "right_shoulder_x", 1.2);
+    let free = angle_reached(&deepmimic, "right_shoulder_x", 1.2);
+    assert!(held < 0.55, "a limited shoulder reached {held} rad");
+    assert!(free > 0.9, "a free shoulder reached only {free} rad");
+    // The knees keep their limit, [-3.14, 0], in both (MuJoCo's limit is soft: a target 0.6
+    // rad past it presses the knee 0.08 rad in).
+    let knee = angle_reached(&hinges, "right_knee", 0.6);
+    assert!(knee < 0.15, "a knee bent {knee} rad the wrong way");
+    assert_eq!(angle_reached(&deepmimic, "right_knee", 0.6), knee);
+    // And back: the embedded model's limits again.
+    let again = deepmimic.with_joint_limits(sim::JointLimits::Hinges);
+    assert_eq!(again.actuators(), hinges.actuators());
+    assert!(angle_reached(&again, "right_shoulder_x", 1.2) < 0.55);
+}

@@ -984,3 +984,32 @@ fn a_lateral_heading_keeps_the_observation_whole_through_a_backward_flip() {
         "upright: observation {obs}, AMP frame {amp}"
     );
 }
+
+#[test]
+fn a_free_hinges_target_is_not_clamped_into_its_range() {
+    // Standing clip, actions are the PD targets; right_shoulder_x (range [-3.14, 0.5]) is
+    // asked for 1.2 rad for half a second.
+    let clip = common::standing_clip(1.0, true);
+    let reached = |limits: sim::JointLimits| {
+        let h = Arc::new(Humanoid::new().unwrap().with_joint_limits(limits));
+        let hinge = h
+            .actuators()
+            .iter()
+            .position(|a| a.name == "right_shoulder_x")
+            .unwrap();
+        let mut env = eval_env(&h, &clip);
+        let mut action = [0.0f32; ACTION_DIM];
+        action[hinge] = 1.2;
+        for _ in 0..15 {
+            env.step(&action).unwrap();
+        }
+        env.data().qpos()[h.actuators()[hinge].qpos]
+    };
+    let held = reached(sim::JointLimits::Hinges);
+    let free = reached(sim::JointLimits::DeepMimic);
+    assert!(held < 0.55, "a limited shoulder reached {held} rad");
+    assert!(
+        free > 0.9,
+        "a free shoulder's target was held back: {free} rad"
+    );
+}

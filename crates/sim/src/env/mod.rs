@@ -9,8 +9,9 @@
 //! [`EnvConfig::action_offset`] they are the **PD targets** themselves
 //! ([`ActionOffset::None`], DeepMimic's and AMP's form, this crate's default) or **corrections**
 //! added to the clip's hinge angles at the end of the step ([`ActionOffset::Reference`]). Each
-//! target is clamped into its hinge's range before it is written to `ctrl` (a target past a
-//! limit would only push into the limit). Each physics step the target is then held where the
+//! target of a hinge MuJoCo holds within its range ([`ActuatorInfo::limited`](crate::ActuatorInfo::limited), see
+//! [`JointLimits`](crate::JointLimits)) is clamped into it before it is written to `ctrl` (a
+//! target past a limit would only push into the limit); a free hinge's is not. Each physics step the target is then held where the
 //! joint's PD torque stays within the model's `forcerange` ([`EnvConfig::torque_limit`]: the
 //! whole torque by default, as DeepMimic limits it).
 //!
@@ -493,7 +494,19 @@ impl Env {
         check_layout(&humanoid)?;
         let policy_dt = config.policy_dt(&humanoid);
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
-        let ctrl_range = humanoid.actuators().iter().map(|a| a.range).collect();
+        // A PD target is clamped into its hinge's range where MuJoCo holds the hinge there;
+        // a free hinge's target is any angle (DeepMimic's spherical joints).
+        let ctrl_range = humanoid
+            .actuators()
+            .iter()
+            .map(|a| {
+                if a.limited {
+                    a.range
+                } else {
+                    [f64::NEG_INFINITY, f64::INFINITY]
+                }
+            })
+            .collect();
         let steering = config.steer.map(Steering::new);
         let fall_bodies = (0..motions.len())
             .map(|i| fall::fall_bodies(&humanoid, motions.clip(i), config.fall_contact))
