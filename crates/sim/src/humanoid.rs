@@ -53,7 +53,7 @@ pub struct ActuatorInfo {
     /// Torque limit (N·m), symmetric; infinite if the actuator is not force-limited.
     pub torque_limit: f64,
     /// The hinge's range `[low, high]` in radians, as the model declares it (infinite for a
-    /// hinge declared without one). It chooses each clip's Euler angles
+    /// hinge the model leaves unlimited). It chooses each clip's Euler angles
     /// ([`EulerTrack`](crate::clip::EulerTrack)) whether or not MuJoCo enforces it.
     pub range: [f64; 2],
     /// Whether MuJoCo holds the hinge within `range` (and the environment its PD targets);
@@ -279,7 +279,7 @@ impl Humanoid {
     }
 
     /// This humanoid with `limits`' hinges held within their ranges and the others free
-    /// (their ranges still declared). A hinge the model declares no range for stays free.
+    /// (their ranges still declared). A hinge the model leaves unlimited stays free.
     pub fn with_joint_limits(&self, limits: JointLimits) -> Humanoid {
         let mut humanoid = self.clone();
         let mut model = (*self.model).clone();
