@@ -9,11 +9,13 @@
 //! [`EnvConfig::action_offset`] they are the **PD targets** themselves
 //! ([`ActionOffset::None`], DeepMimic's and AMP's form, this crate's default) or **corrections**
 //! added to the clip's hinge angles at the end of the step ([`ActionOffset::Reference`]). Each
-//! target of a hinge MuJoCo holds within its range ([`ActuatorInfo::limited`](crate::ActuatorInfo::limited), see
+//! target of a hinge MuJoCo holds within its range
+//! ([`ActuatorInfo::limited`](crate::ActuatorInfo::limited), see
 //! [`JointLimits`](crate::JointLimits)) is clamped into it before it is written to `ctrl` (a
-//! target past a limit would only push into the limit); a free hinge's is not. Each physics step the target is then held where the
-//! joint's PD torque stays within the model's `forcerange` ([`EnvConfig::torque_limit`]: the
-//! whole torque by default, as DeepMimic limits it).
+//! target past a limit would only push into the limit); a free hinge's is not. Each physics
+//! step the target is then held where the joint's PD torque stays within the model's
+//! `forcerange` ([`EnvConfig::torque_limit`]: the whole torque by default, as DeepMimic limits
+//! it).
 //!
 //! # Episodes
 //!
