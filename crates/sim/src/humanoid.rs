@@ -61,6 +61,19 @@ pub struct ActuatorInfo {
     pub limited: bool,
 }
 
+impl ActuatorInfo {
+    /// Where the environment clamps this hinge's PD target: its range where MuJoCo holds the
+    /// hinge within it (a target past a limit would only push into it), anywhere for a free
+    /// hinge (DeepMimic's spherical joints take any target rotation).
+    pub fn target_range(&self) -> [f64; 2] {
+        if self.limited {
+            self.range
+        } else {
+            [f64::NEG_INFINITY, f64::INFINITY]
+        }
+    }
+}
+
 /// Which hinges MuJoCo holds within their ranges.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

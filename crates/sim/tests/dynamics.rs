@@ -179,20 +179,20 @@ fn ground_contact_detection_names_the_touching_body() {
 /// Drives one hinge's PD target to `target` for half a second (every other target 0) and
 /// returns the angle it reached.
 fn angle_reached(h: &Humanoid, hinge: &str, target: f64) -> f64 {
-    let actuator = h
+    let act = h
         .actuators()
         .iter()
-        .find(|a| a.name == hinge)
+        .position(|a| a.name == hinge)
         .expect("a humanoid3d hinge");
     let mut data = h.new_data();
     data.forward();
     for _ in 0..STEPS_PER_SECOND / 2 {
         data.ctrl_mut().fill(0.0);
-        data.ctrl_mut()[h.actuators().iter().position(|a| a.name == hinge).unwrap()] = target;
+        data.ctrl_mut()[act] = target;
         data.step();
     }
     assert_finite(&data, &format!("driving {hinge} to {target}"));
-    data.qpos()[actuator.qpos]
+    data.qpos()[h.actuators()[act].qpos]
 }
 
 #[test]

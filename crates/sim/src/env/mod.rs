@@ -10,7 +10,7 @@
 //! ([`ActionOffset::None`], DeepMimic's and AMP's form, this crate's default) or **corrections**
 //! added to the clip's hinge angles at the end of the step ([`ActionOffset::Reference`]). Each
 //! target of a hinge MuJoCo holds within its range
-//! ([`ActuatorInfo::limited`](crate::ActuatorInfo::limited), see
+//! ([`ActuatorInfo::target_range`], see
 //! [`JointLimits`](crate::JointLimits)) is clamped into it before it is written to `ctrl` (a
 //! target past a limit would only push into the limit); a free hinge's is not. Each physics
 //! step the target is then held where the joint's PD torque stays within the model's
@@ -61,7 +61,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::clip::{Clip, LoopMode};
-use crate::humanoid::{BodyId, Humanoid};
+use crate::humanoid::{ActuatorInfo, BodyId, Humanoid};
 use crate::math::{self, Quat};
 use crate::motion_set::MotionSet;
 
@@ -496,18 +496,10 @@ impl Env {
         check_layout(&humanoid)?;
         let policy_dt = config.policy_dt(&humanoid);
         let max_policy_steps = ((config.episode_seconds / policy_dt).round() as u64).max(1);
-        // A PD target is clamped into its hinge's range where MuJoCo holds the hinge there;
-        // a free hinge's target is any angle (DeepMimic's spherical joints).
         let ctrl_range = humanoid
             .actuators()
             .iter()
-            .map(|a| {
-                if a.limited {
-                    a.range
-                } else {
-                    [f64::NEG_INFINITY, f64::INFINITY]
-                }
-            })
+            .map(ActuatorInfo::target_range)
             .collect();
         let steering = config.steer.map(Steering::new);
         let fall_bodies = (0..motions.len())
