@@ -426,9 +426,10 @@ pub const RUN_SAMPLES: u64 = 9_000_000;
 pub const WALK_SAMPLES: u64 = 2_000_000;
 
 /// Samples a jog run trains for when no budget is given: the fewest at which jog met its
-/// targets on seeds 0, 1 and 2 (1.5M fell on seed 1), about 5½ minutes on two cores
-/// (docs/learning.md, "Default budgets").
-pub const JOG_SAMPLES: u64 = 2_000_000;
+/// targets on seeds 0 and 1 with the discriminator and the PPO update on host buffers (at 2M
+/// seed 1 fell from 4 of 20 random phases; an earlier build met them at 2M on seeds 0–2 and
+/// fell on seed 1 at 1.5M), about 8 minutes on two cores (docs/learning.md, "Default budgets").
+pub const JOG_SAMPLES: u64 = 3_000_000;
 
 /// Samples a run of an acrobatic clip (one that turns its root over or round) trains for when
 /// no budget is given: the cartwheel met every target on seeds 0 and 1 at 18M and fell from
@@ -726,7 +727,7 @@ mod tests {
             }
         };
         assert_eq!(samples("walk", 7.0, 8.0), 2_000_000);
-        assert_eq!(samples("jog", 23.0, 16.0), 2_000_000);
+        assert_eq!(samples("jog", 23.0, 16.0), 3_000_000);
         assert_eq!(samples("run", 32.0, 18.0), 9_000_000);
         // A kick leans its pelvis past a right angle, turns it through 153°, and stays on its feet.
         assert_eq!(samples("kick", 94.0, 153.0), 6_000_000);
