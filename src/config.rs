@@ -89,6 +89,11 @@ pub struct EnvSection {
     /// three of each spherical joint too) or `deepmimic` (the knees and elbows only; the
     /// spherical joints turn freely, as DeepMimic's do).
     pub joint_limits: sim::JointLimits,
+    /// Where the reference's root goes at each new cycle of a looping clip: `none` (on along
+    /// the clip's path from the episode's start, so the character is held to the clip's line)
+    /// or `cycle` (onto the character's root, horizontally, as DeepMimic's
+    /// `sync_char_root_pos` does; drift no longer carries over from one cycle to the next).
+    pub root_sync: sim::RootSync,
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
@@ -110,6 +115,7 @@ impl Default for EnvSection {
             flight: sim::flight::ReferenceFlight::Clip,
             heading: env.heading_axis,
             joint_limits: sim::JointLimits::Hinges,
+            root_sync: env.root_sync,
         }
     }
 }
@@ -135,6 +141,7 @@ impl EnvSection {
             torque_limit: self.torque_limit,
             reward: self.reward,
             heading_axis: self.heading,
+            root_sync: self.root_sync,
             ..base
         }
     }
@@ -671,7 +678,7 @@ impl RunConfig {
         if let Some((key, message)) = self.steer.invalid() {
             return fail(key, message);
         }
-        if let Err(e) = self.env.env_config(false).validate() {
+        if let Err(e) = self.env_config(false).validate() {
             return fail("env", e.to_string());
         }
         let mut train = self.train.clone();
@@ -893,6 +900,15 @@ mod tests {
             RunConfig::default().train.actor_hidden
         );
         assert_eq!(config.run, RunSection::default());
+        assert_eq!(config.env.root_sync, sim::RootSync::None);
+        // Training and evaluation both move the reference each cycle when the file says so.
+        let synced = RunConfig::from_toml("[env]\nroot_sync = \"cycle\"\n", "x.toml").unwrap();
+        for evaluation in [false, true] {
+            assert_eq!(
+                synced.env.env_config(evaluation).root_sync,
+                sim::RootSync::Cycle
+            );
+        }
     }
 
     #[test]
@@ -921,6 +937,11 @@ mod tests {
             ),
             ("[steer]\nheading_reward = \"lateral\"\n", "`lateral`"),
             ("[env]\nheading = \"sideways\"\n", "`sideways`"),
+            ("[env]\nroot_sync = \"each\"\n", "`each`"),
+            (
+                "[env]\nroot_sync = \"cycle\"\n[steer]\nenabled = true\n",
+                "root_sync",
+            ),
             ("[env.reward]\npose_scal = 1.0\n", "pose_scal"),
             ("not toml at all", "x.toml"),
         ] {

@@ -1013,3 +1013,111 @@ fn a_free_hinges_target_is_not_clamped_into_its_range() {
         "a free shoulder's target was held back: {free} rad"
     );
 }
+
+#[test]
+fn a_synced_reference_starts_each_cycle_at_the_character_and_keeps_the_clips_path_within_it() {
+    // A standing clip of 1 s cycles; the character stands 0.6 m off the clip's root at 0.98 s,
+    // so its first step (4 physics steps of 1/120 s) crosses into the second cycle.
+    let h = humanoid();
+    let clip = common::standing_clip(1.0, true);
+    let env_with = |root_sync: sim::RootSync| {
+        let config = EnvConfig {
+            max_root_distance: Some(0.5),
+            root_sync,
+            ..EnvConfig::eval()
+        };
+        Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap()
+    };
+    let (mut qpos, qvel) = clip_state(&h, &clip, 0.98);
+    let clip_root = [qpos[0], qpos[1]];
+    qpos[0] += 0.6;
+    let mut hold = [0.0f32; ACTION_DIM];
+    let mut synced = env_with(sim::RootSync::Cycle);
+    let mut unsynced = env_with(sim::RootSync::None);
+    synced.reference_targets(0.98, &mut hold);
+    for env in [&mut synced, &mut unsynced] {
+        env.set_state(&qpos, &qvel, 0.98).unwrap();
+    }
+    // Within the first cycle the reference is the clip's, however far off the character is.
+    assert_eq!(&synced.reference_data().qpos()[..2], &clip_root[..]);
+    assert_eq!(synced.observation(), unsynced.observation());
+    // The new cycle moves it onto the character, so the stray limit does not end the episode.
+    assert_eq!(unsynced.step(&hold).unwrap().done, Done::Failure);
+    assert_eq!(synced.step(&hold).unwrap().done, Done::No);
+    let (character, reference) = (synced.data().qpos(), synced.reference_data().qpos());
+    assert_eq!(&reference[..2], &character[..2]);
+    assert_eq!(
+        reference[2],
+        unsynced.reference_data().qpos()[2],
+        "the height stays the clip's"
+    );
+    // Through the rest of the cycle it moves as the clip does, from where it was moved to.
+    let shift = [reference[0] - clip_root[0], reference[1] - clip_root[1]];
+    assert!((shift[0] - 0.6).abs() < 0.05, "{shift:?}");
+    for _ in 0..10 {
+        assert_eq!(synced.step(&hold).unwrap().done, Done::No);
+        let time = synced.motion_time();
+        let (on_path, _) = clip_state(&h, &clip, time);
+        let reference = synced.reference_data().qpos();
+        assert_eq!(reference[0], on_path[0] + shift[0]);
+        assert_eq!(reference[1], on_path[1] + shift[1]);
+    }
+}
+
+#[test]
+fn a_synced_environment_continues_exactly_from_its_snapshot() {
+    let h = humanoid();
+    let clip = common::standing_clip(0.5, true);
+    let config = EnvConfig {
+        root_sync: sim::RootSync::Cycle,
+        ..EnvConfig::eval()
+    };
+    let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+    let (mut qpos, qvel) = clip_state(&h, &clip, 0.45);
+    qpos[1] += 0.3;
+    env.set_state(&qpos, &qvel, 0.45).unwrap();
+    let mut action = [0.0f32; ACTION_DIM];
+    env.reference_targets(0.45, &mut action);
+    for _ in 0..3 {
+        env.step(&action).unwrap();
+    }
+    // Past the cycle's end: the reference stands where the character was.
+    assert!((env.reference_data().qpos()[1] - qpos[1]).abs() < 0.05);
+    let mut bytes = Vec::new();
+    env.write_snapshot(&mut bytes);
+    let mut other = Env::new(h.clone(), clip.clone(), config, env_rng(7, 7)).unwrap();
+    other.restore_snapshot(&mut bytes.as_slice()).unwrap();
+    for _ in 0..20 {
+        let (a, b) = (env.step(&action).unwrap(), other.step(&action).unwrap());
+        assert_eq!(a.reward.to_bits(), b.reward.to_bits());
+        assert_eq!(env.observation(), other.observation());
+        assert_eq!(env.reference_data().qpos(), other.reference_data().qpos());
+    }
+    // An unsynced environment's snapshot is shorter: a synced one refuses it, naming the cut.
+    let mut plain = Vec::new();
+    eval_env(&h, &clip).write_snapshot(&mut plain);
+    assert_eq!(plain.len() + 24, bytes.len());
+    let message = other
+        .restore_snapshot(&mut plain.as_slice())
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("cut short"), "{message}");
+}
+
+#[test]
+fn root_sync_is_refused_beside_steering() {
+    let config = EnvConfig {
+        root_sync: sim::RootSync::Cycle,
+        steer: Some(sim::SteerConfig::default()),
+        ..EnvConfig::default()
+    };
+    let message = Env::new(
+        humanoid(),
+        common::standing_clip(1.0, true),
+        config,
+        env_rng(0, 0),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(message.contains("root_sync"), "{message}");
+}

@@ -27,7 +27,8 @@
 //!
 //! The motion time starts at the reset time and advances with the simulation; the reference
 //! for the reward is the clip at the motion time (a looping clip repeats, its root carried on
-//! by [`Clip::cycle_offset`] per cycle).
+//! by [`Clip::cycle_offset`] per cycle; with [`RootSync::Cycle`] each new cycle starts at the
+//! character's root instead).
 //!
 //! An episode ends with [`Done::Failure`] when a body touches the floor whose contact is a fall
 //! ([`FallContact`]: by default every body but the feet, except those the clip itself puts on
@@ -52,6 +53,7 @@ mod features;
 mod layout;
 mod reference;
 mod reward;
+mod root_sync;
 mod steer;
 mod vec;
 
@@ -73,6 +75,7 @@ pub use features::{
 pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
+pub use root_sync::RootSync;
 pub use steer::{
     BANK_LEAN_RATE, Commands, HeadingReward, STEER_OBS_DIM, SteerConfig, Steering, bank_angle,
     clip_direction,
@@ -80,6 +83,7 @@ pub use steer::{
 pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 
 use features::Snapshot;
+use root_sync::CycleSync;
 
 /// The random number generator of an environment (and of reference sampling).
 pub type EnvRng = ChaCha8Rng;
@@ -261,6 +265,9 @@ pub struct EnvConfig {
     /// Which axis of the root the heading frame of the observation and the AMP frames is
     /// read off ([`HeadingAxis`]; forward by default).
     pub heading_axis: HeadingAxis,
+    /// Whether each new cycle of the clip moves the reference's root onto the character's
+    /// ([`RootSync`]; not by default). Not with `steer`, whose path has its own `recenter`.
+    pub root_sync: RootSync,
 }
 
 /// Which part of a joint's PD torque `kp·(target − q) − kd·q̇` its torque limit bounds.
@@ -306,6 +313,7 @@ impl Default for EnvConfig {
             reward: RewardConfig::default(),
             steer: None,
             heading_axis: HeadingAxis::Forward,
+            root_sync: RootSync::None,
         }
     }
 }
@@ -355,6 +363,14 @@ impl EnvConfig {
         }
         if let Some(steer) = &self.steer {
             steer.validate()?;
+            if self.root_sync != RootSync::None {
+                return Err(EnvError::Config {
+                    field: "root_sync",
+                    message: "must be `none` when steered (steering's `recenter` moves the \
+                              steered path onto the character instead)"
+                        .into(),
+                });
+            }
         }
         Ok(())
     }
@@ -418,6 +434,9 @@ pub struct Env {
     amp_frame: [f32; AMP_FRAME_DIM],
     /// The steered path and its command, when [`EnvConfig::steer`] is set.
     steering: Option<Steering>,
+    /// The reference's shift onto the character, when [`EnvConfig::root_sync`] is
+    /// [`RootSync::Cycle`].
+    cycle_sync: Option<CycleSync>,
     /// For each clip of `motions`, the bodies whose floor contact ends its episodes.
     fall_bodies: Vec<FallBodies>,
     /// Why the last episode that failed did ([`Env::last_failure`]); kept across resets.
@@ -450,6 +469,7 @@ pub(crate) struct EnvSnapshot {
     rng: EnvRng,
     clip_index: usize,
     steering: Option<Steering>,
+    cycle_sync: Option<CycleSync>,
 }
 
 /// Checks that `humanoid` has the body and actuator layout the observation sizes assume.
@@ -528,6 +548,7 @@ impl Env {
             amp_prev: [0.0; AMP_FRAME_DIM],
             amp_frame: [0.0; AMP_FRAME_DIM],
             steering,
+            cycle_sync: None,
             fall_bodies,
             last_failure: None,
         };
@@ -642,6 +663,8 @@ impl Env {
             let root = clip.pose_at(time).root_pos;
             steering.begin(clip_direction(clip), [root[0], root[1]], &mut self.rng, dt);
         }
+        self.cycle_sync = (self.config.root_sync == RootSync::Cycle)
+            .then(|| CycleSync::begin(self.motions.clip(self.clip_index), time));
         self.update_reference();
         self.read_sim_features();
         self.amp_prev = self.amp_frame;
@@ -677,6 +700,9 @@ impl Env {
         }
         if let Some(steering) = &self.steering {
             steering.write(out);
+        }
+        if let Some(sync) = &self.cycle_sync {
+            sync.write(out);
         }
     }
 
@@ -771,6 +797,16 @@ impl Env {
             }
             None => None,
         };
+        let cycle_sync = match self.config.root_sync {
+            RootSync::Cycle => {
+                let state: [u8; CycleSync::SNAPSHOT_BYTES] =
+                    take(bytes, CycleSync::SNAPSHOT_BYTES)?
+                        .try_into()
+                        .expect("the length taken");
+                Some(CycleSync::read(&state).map_err(bad)?)
+            }
+            RootSync::None => None,
+        };
         Ok(EnvSnapshot {
             qpos,
             qvel,
@@ -785,6 +821,7 @@ impl Env {
             rng,
             clip_index,
             steering,
+            cycle_sync,
         })
     }
 
@@ -805,6 +842,7 @@ impl Env {
         self.policy_steps = state.policy_steps;
         self.rng = state.rng;
         self.steering = state.steering;
+        self.cycle_sync = state.cycle_sync;
         // The derived quantities, as a step leaves them: kinematics, features, the reference.
         features::update_kinematics(&mut self.sim);
         self.update_reference();
@@ -1001,6 +1039,16 @@ impl Env {
             let q = self.sim.qpos();
             let clip_speed = self.motions.clip(self.clip_index).speed();
             steering.apply(&mut self.reference, [q[0], q[1]], clip_speed);
+        }
+        if let Some(sync) = &mut self.cycle_sync {
+            let q = self.sim.qpos();
+            let character_root = [q[0], q[1]];
+            sync.apply(
+                self.motions.clip(self.clip_index),
+                time,
+                character_root,
+                self.reference.qpos_mut(),
+            );
         }
         features::update_kinematics(&mut self.reference);
         self.ref_snapshot =
