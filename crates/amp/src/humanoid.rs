@@ -264,7 +264,7 @@ impl VecEnv for HumanoidTask {
     /// last step's reset.
     fn root_positions(&self, env: usize) -> Option<RootPositions> {
         let one = self.envs.envs().get(env)?;
-        let (root, reference) = (one.data().qpos(), one.reference_data().qpos());
+        let (root, reference) = (one.data().qpos(), one.clip_root_position());
         Some(RootPositions {
             root: [root[0], root[1]],
             reference: [reference[0], reference[1]],

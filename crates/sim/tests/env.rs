@@ -1051,6 +1051,9 @@ fn a_synced_reference_starts_each_cycle_at_the_character_and_keeps_the_clips_pat
         unsynced.reference_data().qpos()[2],
         "the height stays the clip's"
     );
+    // Distances travelled are still measured against the clip's own path.
+    let clip_root = synced.clip_root_position();
+    assert_eq!(&clip_root[..], &unsynced.reference_data().qpos()[..3]);
     // Through the rest of the cycle it moves as the clip does, from where it was moved to.
     let shift = [reference[0] - clip_root[0], reference[1] - clip_root[1]];
     assert!((shift[0] - 0.6).abs() < 0.05, "{shift:?}");

@@ -1212,6 +1212,15 @@ impl Env {
         out.copy_from_slice(&qpos[hinges..nq]);
     }
 
+    /// The clip's root position (x, y, z) at the motion time, on its path (turned with the
+    /// steered path when steered): the reference's root less the shift [`RootSync::Cycle`]
+    /// gave it, so distances travelled compare with the clip's own.
+    pub fn clip_root_position(&self) -> math::Vec3 {
+        let q = self.reference.qpos();
+        let shift = self.cycle_sync.map_or([0.0; 2], |sync| sync.shift());
+        [q[0] - shift[0], q[1] - shift[1], q[2]]
+    }
+
     /// The simulated MuJoCo state.
     pub fn data(&self) -> &Data {
         &self.sim

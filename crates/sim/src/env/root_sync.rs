@@ -58,6 +58,11 @@ impl CycleSync {
         qpos[1] += self.shift[1];
     }
 
+    /// The shift (metres, x and y) added to the clip's root this cycle.
+    pub fn shift(&self) -> [f64; 2] {
+        self.shift
+    }
+
     /// Appends the state ([`CycleSync::SNAPSHOT_BYTES`]).
     pub fn write(&self, out: &mut Vec<u8>) {
         out.extend(self.cycle.to_le_bytes());

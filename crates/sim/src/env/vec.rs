@@ -541,7 +541,7 @@ impl VecEnv {
 /// Copies the simulated and the reference root position (`qpos[0..3]`) of `env`.
 fn write_root_positions(env: &Env, root: &mut [f64], reference: &mut [f64]) {
     root.copy_from_slice(&env.data().qpos()[..ROOT_POS_DIM]);
-    reference.copy_from_slice(&env.reference_data().qpos()[..ROOT_POS_DIM]);
+    reference.copy_from_slice(&env.clip_root_position());
 }
 
 /// Steps one environment and fills its rows, resetting it if its episode ended.
