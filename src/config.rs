@@ -92,7 +92,8 @@ pub struct EnvSection {
     /// Where the reference's root goes at each new cycle of a looping clip: `none` (on along
     /// the clip's path from the episode's start, so the character is held to the clip's line)
     /// or `cycle` (onto the character's root, horizontally, as DeepMimic's
-    /// `sync_char_root_pos` does; drift no longer carries over from one cycle to the next).
+    /// `sync_char_root_pos` does; drift no longer carries over from one cycle to the next)
+    /// or `cycle-heading` (that, and the cycle's path turned to the character's heading).
     pub root_sync: sim::RootSync,
 }
 

@@ -1096,6 +1096,28 @@ fn a_synced_environment_continues_exactly_from_its_snapshot() {
         assert_eq!(env.observation(), other.observation());
         assert_eq!(env.reference_data().qpos(), other.reference_data().qpos());
     }
+    // Turned to the heading too, the same holds.
+    let config = EnvConfig {
+        root_sync: sim::RootSync::CycleHeading,
+        ..EnvConfig::eval()
+    };
+    let mut turned = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+    qpos[3..7].copy_from_slice(&Quat::from_axis_angle([0.0, 0.0, 1.0], 0.4).to_array());
+    turned.set_state(&qpos, &qvel, 0.45).unwrap();
+    for _ in 0..3 {
+        turned.step(&action).unwrap();
+    }
+    let mut bytes_turned = Vec::new();
+    turned.write_snapshot(&mut bytes_turned);
+    let mut again = Env::new(h.clone(), clip.clone(), config, env_rng(7, 7)).unwrap();
+    again
+        .restore_snapshot(&mut bytes_turned.as_slice())
+        .unwrap();
+    for _ in 0..20 {
+        turned.step(&action).unwrap();
+        again.step(&action).unwrap();
+        assert_eq!(turned.observation(), again.observation());
+    }
     // An unsynced environment's snapshot is shorter: a synced one refuses it, naming the cut.
     let mut plain = Vec::new();
     eval_env(&h, &clip).write_snapshot(&mut plain);
@@ -1123,4 +1145,77 @@ fn root_sync_is_refused_beside_steering() {
     .unwrap_err()
     .to_string();
     assert!(message.contains("root_sync"), "{message}");
+}
+
+#[test]
+fn a_heading_synced_reference_turns_its_cycle_to_the_characters_heading() {
+    // A standing pose that glides 1 m along +x each 1 s cycle; the character stands 0.5 m to
+    // its left, turned 30° to the left, at 0.98 s.
+    let h = humanoid();
+    let standing = common::standing_clip(1.0, true);
+    let mut start = standing.frames()[0];
+    let mut end = start;
+    start.root_pos[0] = 0.0;
+    end.root_pos[0] = 1.0;
+    let clip =
+        Arc::new(Clip::from_frames("gliding", sim::LoopMode::Wrap, vec![start, end], 1.0).unwrap());
+    let turn = 30f64.to_radians();
+    let (mut qpos, qvel) = clip_state(&h, &clip, 0.98);
+    qpos[1] += 0.5;
+    qpos[3..7].copy_from_slice(&Quat::from_axis_angle([0.0, 0.0, 1.0], turn).to_array());
+    let run = |root_sync: sim::RootSync| {
+        let config = EnvConfig {
+            root_sync,
+            ..EnvConfig::eval()
+        };
+        let mut env = Env::new(h.clone(), clip.clone(), config, env_rng(0, 0)).unwrap();
+        env.set_state(&qpos, &qvel, 0.98).unwrap();
+        let mut hold = [0.0f32; ACTION_DIM];
+        env.reference_targets(0.98, &mut hold);
+        env.step(&hold).unwrap();
+        let q = env.data().qpos();
+        let character = ([q[0], q[1]], Quat::new(q[3], q[4], q[5], q[6]).heading());
+        let synced_at = env.clip_root_position();
+        let mut rows = Vec::new();
+        for _ in 0..10 {
+            env.step(&hold).unwrap();
+            let r = env.reference_data();
+            let rot = Quat::new(r.qpos()[3], r.qpos()[4], r.qpos()[5], r.qpos()[6]);
+            let clip_root = env.clip_root_position();
+            rows.push((
+                [r.qpos()[0], r.qpos()[1]],
+                rot.heading(),
+                [r.qvel()[0], r.qvel()[1]],
+                [clip_root[0] - synced_at[0], clip_root[1] - synced_at[1]],
+            ));
+        }
+        (character, rows)
+    };
+    let ((character, turn), rows) = run(sim::RootSync::CycleHeading);
+    assert!(
+        (turn - 30f64.to_radians()).abs() < 0.01,
+        "the character turned {turn}"
+    );
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+    for (position, heading, velocity, along_clip) in &rows {
+        assert!(close(*heading, turn), "heading {heading}");
+        // The clip's path from the sync, turned as the character, from where it was.
+        let (sin, cos) = turn.sin_cos();
+        let expected = [
+            character[0] + cos * along_clip[0] - sin * along_clip[1],
+            character[1] + sin * along_clip[0] + cos * along_clip[1],
+        ];
+        assert!(close(position[0], expected[0]) && close(position[1], expected[1]));
+        // At the clip's speed, along the character's heading.
+        assert!(
+            close(velocity[0], cos) && close(velocity[1], sin),
+            "{velocity:?}"
+        );
+    }
+    assert!(rows.last().unwrap().3[0] > 0.3, "the clip moved on");
+    // Position alone keeps the clip's heading and direction.
+    let (_, rows) = run(sim::RootSync::Cycle);
+    for (_, heading, velocity, _) in &rows {
+        assert!(close(*heading, 0.0) && close(velocity[0], 1.0) && close(velocity[1], 0.0));
+    }
 }

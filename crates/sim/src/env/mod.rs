@@ -437,6 +437,8 @@ pub struct Env {
     /// The reference's shift onto the character, when [`EnvConfig::root_sync`] is
     /// [`RootSync::Cycle`].
     cycle_sync: Option<CycleSync>,
+    /// The reference's root position before [`EnvConfig::root_sync`] moved it: the clip's.
+    clip_root: math::Vec3,
     /// For each clip of `motions`, the bodies whose floor contact ends its episodes.
     fall_bodies: Vec<FallBodies>,
     /// Why the last episode that failed did ([`Env::last_failure`]); kept across resets.
@@ -549,6 +551,7 @@ impl Env {
             amp_frame: [0.0; AMP_FRAME_DIM],
             steering,
             cycle_sync: None,
+            clip_root: [0.0; 3],
             fall_bodies,
             last_failure: None,
         };
@@ -663,8 +666,9 @@ impl Env {
             let root = clip.pose_at(time).root_pos;
             steering.begin(clip_direction(clip), [root[0], root[1]], &mut self.rng, dt);
         }
-        self.cycle_sync = (self.config.root_sync == RootSync::Cycle)
-            .then(|| CycleSync::begin(self.motions.clip(self.clip_index), time));
+        let (mode, axis) = (self.config.root_sync, self.config.heading_axis);
+        self.cycle_sync = (mode != RootSync::None)
+            .then(|| CycleSync::begin(mode, axis, self.motions.clip(self.clip_index), time));
         self.update_reference();
         self.read_sim_features();
         self.amp_prev = self.amp_frame;
@@ -797,15 +801,14 @@ impl Env {
             }
             None => None,
         };
-        let cycle_sync = match self.config.root_sync {
-            RootSync::Cycle => {
-                let state: [u8; CycleSync::SNAPSHOT_BYTES] =
-                    take(bytes, CycleSync::SNAPSHOT_BYTES)?
-                        .try_into()
-                        .expect("the length taken");
-                Some(CycleSync::read(&state).map_err(bad)?)
-            }
+        let mode = self.config.root_sync;
+        let cycle_sync = match mode {
             RootSync::None => None,
+            RootSync::Cycle | RootSync::CycleHeading => {
+                let state = take(bytes, CycleSync::snapshot_bytes(mode))?;
+                let axis = self.config.heading_axis;
+                Some(CycleSync::read(mode, axis, &state).map_err(bad)?)
+            }
         };
         Ok(EnvSnapshot {
             qpos,
@@ -1040,15 +1043,23 @@ impl Env {
             let clip_speed = self.motions.clip(self.clip_index).speed();
             steering.apply(&mut self.reference, [q[0], q[1]], clip_speed);
         }
+        self.clip_root = {
+            let q = self.reference.qpos();
+            [q[0], q[1], q[2]]
+        };
         if let Some(sync) = &mut self.cycle_sync {
             let q = self.sim.qpos();
-            let character_root = [q[0], q[1]];
+            let character = ([q[0], q[1]], Quat::new(q[3], q[4], q[5], q[6]).normalized());
+            let v = self.reference.qvel();
+            let mut linear_velocity = [v[0], v[1]];
             sync.apply(
                 self.motions.clip(self.clip_index),
                 time,
-                character_root,
+                character,
                 self.reference.qpos_mut(),
+                &mut linear_velocity,
             );
+            self.reference.qvel_mut()[..2].copy_from_slice(&linear_velocity);
         }
         features::update_kinematics(&mut self.reference);
         self.ref_snapshot =
@@ -1213,12 +1224,10 @@ impl Env {
     }
 
     /// The clip's root position (x, y, z) at the motion time, on its path (turned with the
-    /// steered path when steered): the reference's root less the shift [`RootSync::Cycle`]
-    /// gave it, so distances travelled compare with the clip's own.
+    /// steered path when steered): the reference's root before [`EnvConfig::root_sync`] moved
+    /// it, so distances travelled compare with the clip's own.
     pub fn clip_root_position(&self) -> math::Vec3 {
-        let q = self.reference.qpos();
-        let shift = self.cycle_sync.map_or([0.0; 2], |sync| sync.shift());
-        [q[0] - shift[0], q[1] - shift[1], q[2]]
+        self.clip_root
     }
 
     /// The simulated MuJoCo state.
