@@ -1130,6 +1130,34 @@ fn a_synced_environment_continues_exactly_from_its_snapshot() {
 }
 
 #[test]
+fn a_vector_snapshot_of_other_settings_is_refused_naming_the_settings_that_lay_it_out() {
+    let clip = common::standing_clip(0.5, true);
+    let config = |root_sync| VecEnvConfig {
+        env: EnvConfig {
+            root_sync,
+            ..EnvConfig::eval()
+        },
+        num_envs: 2,
+        seed: 1,
+        threads: 1,
+    };
+    let synced = VecEnv::new(humanoid(), clip.clone(), config(sim::RootSync::Cycle)).unwrap();
+    let mut plain = VecEnv::new(humanoid(), clip.clone(), config(sim::RootSync::None)).unwrap();
+    let before = plain.snapshot();
+    let message = plain.restore(&synced.snapshot()).unwrap_err().to_string();
+    assert!(message.contains("env.root_sync"), "{message}");
+    assert_eq!(
+        plain.snapshot(),
+        before,
+        "a refused snapshot changes nothing"
+    );
+    // The other way round the snapshot is short of the synced layout, and says so too.
+    let mut synced = synced;
+    let message = synced.restore(&before).unwrap_err().to_string();
+    assert!(message.contains("env.root_sync"), "{message}");
+}
+
+#[test]
 fn root_sync_is_refused_beside_steering() {
     let config = EnvConfig {
         root_sync: sim::RootSync::Cycle,

@@ -49,6 +49,11 @@ impl Default for VecEnvConfig {
 /// Marks the start of a [`VecEnv::snapshot`].
 const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
 
+/// Said with a snapshot whose environments do not parse: an environment's layout follows its
+/// settings, so a run whose settings were edited after its checkpoint fails this way too.
+const LAYOUT_HINT: &str = " (an environment's snapshot is laid out by its settings: were the \
+run's env.root_sync, [steer] or motion set changed after the checkpoint was written?)";
+
 /// `num_envs` [`Env`]s stepped together on a thread pool, auto-resetting finished episodes.
 ///
 /// After [`VecEnv::step`] the buffers hold, row-major `[num_envs, dim]`:
@@ -347,9 +352,16 @@ impl VecEnv {
             .envs
             .iter()
             .map(|env| env.read_snapshot(&mut rest))
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|error| match error {
+                EnvError::State { message, .. } => bad(format!("{message}{LAYOUT_HINT}")),
+                other => other,
+            })?;
         if !rest.is_empty() {
-            return Err(bad(format!("has {} bytes too many", rest.len())));
+            return Err(bad(format!(
+                "has {} bytes too many{LAYOUT_HINT}",
+                rest.len()
+            )));
         }
         for (env, state) in self.envs.iter_mut().zip(states) {
             env.apply_snapshot(state);
