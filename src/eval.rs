@@ -96,9 +96,50 @@ struct EvalFile {
     /// Each counted episode's path, in the order they finished: the means above hide whether
     /// one episode strayed far or all strayed a little.
     paths: Vec<EpisodePath>,
+    /// Each counted episode, in the order they finished: where in the clip it started, how
+    /// long it lasted, whether it fell. From random starts these tell which parts of the clip
+    /// the policy cannot be started in (printed as `falls by start`).
+    episode_starts: Vec<EpisodeStart>,
     /// `--steer`'s figures: the heading error and speed under the commands, per command.
     #[serde(skip_serializing_if = "Option::is_none")]
     steer: Option<SteerFigures>,
+}
+
+/// One episode's start and end in `eval.json`.
+#[derive(Debug, Serialize)]
+struct EpisodeStart {
+    /// The clip phase (0 to 1) at its reset; `null` where none was reported.
+    phase: Option<f64>,
+    seconds: f64,
+    fell: bool,
+    /// The body that touched the floor, `strayed` or `unstable`; `null` if it did not fall.
+    fall_cause: Option<String>,
+}
+
+/// Ranges of the start phase that `falls by start` counts falls in.
+const START_PHASE_BINS: usize = 10;
+
+/// `falls by start`'s lines: falls of episodes in each tenth of the clip's phase, five to a
+/// line after the label.
+fn falls_by_start_lines(ends: &[amp::EpisodeEnd]) -> String {
+    let cells: Vec<String> = amp::falls_by_start_phase(ends, START_PHASE_BINS)
+        .iter()
+        .enumerate()
+        .map(|(k, (falls, episodes))| {
+            let width = 1.0 / START_PHASE_BINS as f64;
+            format!(
+                "{:.1}–{:.1} {falls}/{episodes}",
+                k as f64 * width,
+                (k + 1) as f64 * width
+            )
+        })
+        .collect();
+    let mut out = String::new();
+    for (row, line) in cells.chunks(5).enumerate() {
+        let label = if row == 0 { "falls by start" } else { "" };
+        let _ = writeln!(out, "{label:<16}{}", line.join("   "));
+    }
+    out
 }
 
 /// One episode's figures in `eval.json`.
@@ -243,6 +284,16 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             .enumerate()
             .map(|(k, path)| EpisodePath::new(path, report.time_warped_errors.get(k).copied()))
             .collect(),
+        episode_starts: report
+            .episode_ends
+            .iter()
+            .map(|end| EpisodeStart {
+                phase: end.start_phase,
+                seconds: end.steps as f64 / policy_hz,
+                fell: end.fell,
+                fall_cause: end.cause.clone(),
+            })
+            .collect(),
         steer,
     };
     // Short of the episodes asked for, say so: the means cover fewer episodes than expected.
@@ -269,6 +320,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         result.episodes,
         FallCause::parenthesised(&result.fall_causes)
     );
+    if args.episodes_from.phase == Phase::Random {
+        summary.push_str(&falls_by_start_lines(&report.episode_ends));
+    }
     let _ = writeln!(
         summary,
         "disc reward     {}",

@@ -144,6 +144,7 @@ fn train_resume_and_eval_make_a_complete_run() {
     for line in ["falls           ", "speed vs clip", "sideways drift"] {
         assert!(stdout.contains(line), "{line}: {stdout}");
     }
+    assert!(!stdout.contains("falls by start"), "{stdout}");
     let read_eval = |name: &str| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(run.join(name)).unwrap()).unwrap()
     };
@@ -216,6 +217,29 @@ fn train_resume_and_eval_make_a_complete_run() {
             "{name}: {random}"
         );
     }
+    // Each episode says where in the clip it started: all at 0 from the clip's start, two
+    // drawn phases from random starts, tallied on the printed `falls by start` lines.
+    let phases = |eval: &serde_json::Value| -> Vec<f64> {
+        let starts = eval["episode_starts"].as_array().unwrap();
+        assert_eq!(starts.len() as u64, eval["episodes"].as_u64().unwrap());
+        let seconds: f64 = starts.iter().map(|s| s["seconds"].as_f64().unwrap()).sum();
+        assert!(close(
+            seconds / starts.len() as f64,
+            eval["episode_seconds"].as_f64().unwrap()
+        ));
+        starts
+            .iter()
+            .map(|s| s["phase"].as_f64().unwrap())
+            .collect()
+    };
+    assert!(phases(&eval).iter().all(|&p| p == 0.0), "{eval}");
+    let drawn = phases(&random);
+    assert!(
+        drawn.iter().all(|p| (0.0..1.0).contains(p)) && drawn[0] != drawn[1],
+        "{drawn:?}"
+    );
+    let printed = text(&out.stdout);
+    assert!(printed.contains("falls by start  0.0–0.1 "), "{printed}");
     let out = stride(&["eval", run_s, "--phase", "sideways"]).unwrap();
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     let trajectory = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();

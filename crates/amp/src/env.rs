@@ -210,6 +210,14 @@ pub trait VecEnv {
         None
     }
 
+    /// The clip phase (0 to 1) at which environment `env`'s current episode started, or
+    /// `None` (the default) when the environment plays no clip. Evaluation reads it after
+    /// each reset, so that falls can be told apart by where in the clip they started.
+    fn start_phase(&self, env: usize) -> Option<f64> {
+        let _ = env;
+        None
+    }
+
     /// Environment `env`'s root positions ([`RootPositions`]), or `None` (the default) when
     /// the environment has no characters on a floor. Evaluation reads them after the reset
     /// and after each step that ends an episode, to measure how far each episode travelled

@@ -43,6 +43,41 @@ pub struct EvalReport {
     /// finished, from the reset to the last step before the episode ended; empty when the
     /// environment reports no joint positions.
     pub time_warped_errors: Vec<f64>,
+    /// The counted episodes, in the order they finished: where in the clip each started, how
+    /// long it lasted, whether it fell. [`falls_by_start_phase`] tallies them.
+    pub episode_ends: Vec<EpisodeEnd>,
+}
+
+/// One counted episode of an [`EvalReport`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EpisodeEnd {
+    /// [`VecEnv::start_phase`] at its reset; `None` where the environment plays no clip.
+    pub start_phase: Option<f64>,
+    /// Steps it lasted.
+    pub steps: u64,
+    /// Whether it ended in failure.
+    pub fell: bool,
+    /// What ended it, where it fell and the environment says ([`VecEnv::failure_cause`]).
+    pub cause: Option<String>,
+}
+
+/// `(falls, episodes)` of `ends` in each of `bins` equal ranges of the start phase, in order:
+/// from random starts, which parts of the clip a policy cannot be started in. Episodes
+/// without a start phase are left out; a phase of 1 (a clip's end) counts in the last range.
+pub fn falls_by_start_phase(ends: &[EpisodeEnd], bins: usize) -> Vec<(usize, usize)> {
+    let mut tally = vec![(0, 0); bins];
+    for end in ends {
+        let Some(phase) = end.start_phase.filter(|p| p.is_finite()) else {
+            continue;
+        };
+        if let Some(bin) =
+            tally.get_mut(((phase * bins as f64) as usize).min(bins.saturating_sub(1)))
+        {
+            bin.0 += usize::from(end.fell);
+            bin.1 += 1;
+        }
+    }
+    tally
 }
 
 impl EvalReport {
@@ -330,6 +365,7 @@ pub fn evaluate_with<V: VecEnv>(
             track
         })
         .collect();
+    let mut start_phases: Vec<Option<f64>> = (0..n).map(|e| env.start_phase(e)).collect();
     let mut recording = true;
     if let Some(frame) = env.trajectory_frame(0) {
         report.trajectory.push(frame);
@@ -381,12 +417,20 @@ pub fn evaluate_with<V: VecEnv>(
                     report.time_warped_errors.extend(ended.error());
                     owed[e] -= 1;
                     report.episodes += 1;
-                    if done == Done::Failure {
+                    let fell = done == Done::Failure;
+                    let cause = fell.then(|| env.failure_cause(e)).flatten();
+                    if fell {
                         report.falls += 1;
-                        if let Some(cause) = env.failure_cause(e) {
-                            count_cause(&mut report.fall_causes, cause);
+                        if let Some(cause) = &cause {
+                            count_cause(&mut report.fall_causes, cause.clone());
                         }
                     }
+                    report.episode_ends.push(EpisodeEnd {
+                        start_phase: start_phases[e],
+                        steps: r.steps,
+                        fell,
+                        cause,
+                    });
                     steps_counted += r.steps;
                     length_sum += r.steps;
                     report.disc_reward += r.style;
@@ -406,6 +450,7 @@ pub fn evaluate_with<V: VecEnv>(
                     }
                 }
                 starts[e] = env.root_positions(e).map(start_of);
+                start_phases[e] = env.start_phase(e);
                 *r = Running {
                     extra: vec![0.0; n_extra],
                     ..Running::default()
@@ -523,5 +568,30 @@ mod tests {
         assert_eq!((f.sideways_drift, f.speed_ratio()), (None, None));
         assert!(close(f.distance, 0.2));
         assert_eq!(PathFigures::of(&[]), None);
+    }
+
+    #[test]
+    fn falls_are_tallied_by_the_range_of_their_start_phase() {
+        let end = |start_phase, fell| EpisodeEnd {
+            start_phase,
+            steps: 10,
+            fell,
+            cause: None,
+        };
+        let ends = [
+            end(Some(0.05), true),
+            end(Some(0.2), false),
+            end(Some(0.55), true),
+            end(Some(0.74), false),
+            end(Some(1.0), true),
+            end(None, true),
+            end(Some(f64::NAN), true),
+        ];
+        assert_eq!(
+            falls_by_start_phase(&ends, 4),
+            vec![(1, 2), (0, 0), (1, 2), (1, 1)]
+        );
+        assert_eq!(falls_by_start_phase(&ends, 1), vec![(3, 5)]);
+        assert!(falls_by_start_phase(&ends, 0).is_empty());
     }
 }

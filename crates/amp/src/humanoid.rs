@@ -260,6 +260,10 @@ impl VecEnv for HumanoidTask {
         one.last_failure().map(|f| f.describe(one.humanoid()))
     }
 
+    fn start_phase(&self, env: usize) -> Option<f64> {
+        Some(self.envs.envs().get(env)?.start_phase())
+    }
+
     /// From `qpos[0..2]` of the simulated and the reference character, now and before the
     /// last step's reset.
     fn root_positions(&self, env: usize) -> Option<RootPositions> {

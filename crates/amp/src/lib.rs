@@ -109,7 +109,10 @@ pub use config::{Budget, ConfigError, StyleReward, TrainConfig};
 pub use env::{
     Done, EnvError, JointPositions, ReferenceMotion, RootPositions, StepBuffers, VecEnv, VecEnvPart,
 };
-pub use eval::{EvalReport, PathFigures, PolicyResult, RootPath, evaluate_with};
+pub use eval::{
+    EpisodeEnd, EvalReport, PathFigures, PolicyResult, RootPath, evaluate_with,
+    falls_by_start_phase,
+};
 pub use humanoid::HumanoidTask;
 pub use metrics::IterationMetrics;
 pub use trainer::{Dims, ExportedNetwork, TrainError, Trainer};

@@ -169,6 +169,10 @@ impl amp::VecEnv for Uneven {
     fn failure_cause(&self, env: usize) -> Option<String> {
         (env == 0).then(|| if self.falls == 1 { "edge" } else { "wall" }.to_owned())
     }
+    /// Each environment starts its episodes a quarter of the clip after the one before.
+    fn start_phase(&self, env: usize) -> Option<f64> {
+        Some(env as f64 / 4.0)
+    }
 }
 
 /// Each environment counts its own first episodes: the short ones of environment 0 must not
@@ -191,6 +195,25 @@ fn evaluation_counts_an_equal_share_of_episodes_from_each_environment() {
     assert_eq!((report.episodes, report.falls), (4, 1));
     assert_eq!(report.fall_causes, vec![("edge".to_owned(), 1)]);
     assert_eq!(report.episode_length, (2.0 + 3.0 * 20.0) / 4.0);
+    // Each episode as it ended: environment 0's fall first, then the three time-outs.
+    let ends: Vec<_> = report
+        .episode_ends
+        .iter()
+        .map(|end| (end.start_phase, end.steps, end.fell, end.cause.as_deref()))
+        .collect();
+    assert_eq!(
+        ends,
+        vec![
+            (Some(0.0), 2, true, Some("edge")),
+            (Some(0.25), 20, false, None),
+            (Some(0.5), 20, false, None),
+            (Some(0.75), 20, false, None),
+        ]
+    );
+    assert_eq!(
+        amp::falls_by_start_phase(&report.episode_ends, 2),
+        vec![(1, 2), (0, 2)]
+    );
     // Eight episodes from four environments: two each.
     let report = trainer.evaluate(&mut uneven, 8, 1000).unwrap();
     assert_eq!((report.episodes, report.falls), (8, 2));

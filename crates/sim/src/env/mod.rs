@@ -1186,6 +1186,11 @@ impl Env {
         self.start_time + self.physics_steps as f64 * self.humanoid.timestep()
     }
 
+    /// The clip phase at the last reset: where in the clip this episode started.
+    pub fn start_phase(&self) -> f64 {
+        features::clip_phase(self.motions.clip(self.clip_index), self.start_time)
+    }
+
     /// Simulated seconds since the reset.
     pub fn episode_time(&self) -> f64 {
         self.physics_steps as f64 * self.humanoid.timestep()
