@@ -122,11 +122,11 @@ const START_PHASE_BINS: usize = 10;
 /// `falls by start`'s lines: falls of episodes in each tenth of the clip's phase, five to a
 /// line after the label.
 fn falls_by_start_lines(ends: &[amp::EpisodeEnd]) -> String {
+    let width = 1.0 / START_PHASE_BINS as f64;
     let cells: Vec<String> = amp::falls_by_start_phase(ends, START_PHASE_BINS)
         .iter()
         .enumerate()
         .map(|(k, (falls, episodes))| {
-            let width = 1.0 / START_PHASE_BINS as f64;
             format!(
                 "{:.1}–{:.1} {falls}/{episodes}",
                 k as f64 * width,

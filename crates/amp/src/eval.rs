@@ -66,16 +66,16 @@ pub struct EpisodeEnd {
 /// without a start phase are left out; a phase of 1 (a clip's end) counts in the last range.
 pub fn falls_by_start_phase(ends: &[EpisodeEnd], bins: usize) -> Vec<(usize, usize)> {
     let mut tally = vec![(0, 0); bins];
+    if bins == 0 {
+        return tally;
+    }
     for end in ends {
         let Some(phase) = end.start_phase.filter(|p| p.is_finite()) else {
             continue;
         };
-        if let Some(bin) =
-            tally.get_mut(((phase * bins as f64) as usize).min(bins.saturating_sub(1)))
-        {
-            bin.0 += usize::from(end.fell);
-            bin.1 += 1;
-        }
+        let bin = &mut tally[((phase * bins as f64) as usize).min(bins - 1)];
+        bin.0 += usize::from(end.fell);
+        bin.1 += 1;
     }
     tally
 }
