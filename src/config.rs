@@ -95,6 +95,10 @@ pub struct EnvSection {
     /// `sync_char_root_pos` does; drift no longer carries over from one cycle to the next)
     /// or `cycle-heading` (that, and the cycle's path turned to the character's heading).
     pub root_sync: sim::RootSync,
+    /// Where training episodes start in their clip: `uniform` (DeepMimic's and AMP's) or
+    /// `fall-weighted` (half uniformly, half toward the stretches whose starts fall within a
+    /// cycle, `sim::env::start_sampling`). Evaluation always starts uniformly.
+    pub start_sampling: sim::StartSampling,
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
@@ -117,6 +121,7 @@ impl Default for EnvSection {
             heading: env.heading_axis,
             joint_limits: sim::JointLimits::Hinges,
             root_sync: env.root_sync,
+            start_sampling: env.start_sampling,
         }
     }
 }
@@ -143,6 +148,12 @@ impl EnvSection {
             reward: self.reward,
             heading_axis: self.heading,
             root_sync: self.root_sync,
+            // Evaluation's random phases are the measure: they stay uniform.
+            start_sampling: if evaluation {
+                sim::StartSampling::Uniform
+            } else {
+                self.start_sampling
+            },
             ..base
         }
     }
@@ -910,6 +921,17 @@ mod tests {
                 sim::RootSync::Cycle
             );
         }
+        // Fall-weighted starts are for training; evaluation's random phases stay uniform.
+        let weighted =
+            RunConfig::from_toml("[env]\nstart_sampling = \"fall-weighted\"\n", "x.toml").unwrap();
+        assert_eq!(
+            weighted.env.env_config(false).start_sampling,
+            sim::StartSampling::FallWeighted
+        );
+        assert_eq!(
+            weighted.env.env_config(true).start_sampling,
+            sim::StartSampling::Uniform
+        );
     }
 
     #[test]
@@ -939,6 +961,7 @@ mod tests {
             ("[steer]\nheading_reward = \"lateral\"\n", "`lateral`"),
             ("[env]\nheading = \"sideways\"\n", "`sideways`"),
             ("[env]\nroot_sync = \"each\"\n", "`each`"),
+            ("[env]\nstart_sampling = \"weighted\"\n", "`weighted`"),
             (
                 "[env]\nroot_sync = \"cycle\"\n[steer]\nenabled = true\n",
                 "root_sync",

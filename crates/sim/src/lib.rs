@@ -93,8 +93,8 @@ pub use clip::{Clip, ClipError, JointRotation, LoopMode, Pose, QuaternionRepair}
 pub use env::{
     ACTION_DIM, AMP_FRAME_DIM, AMP_OBS_DIM, ActionOffset, Commands, Done, Env, EnvConfig, EnvError,
     Failure, FallContact, HeadingAxis, HeadingReward, OBS_DIM, ReferenceSampler, ResetMode,
-    RewardConfig, RootSync, STEER_OBS_DIM, SteerConfig, StepOutcome, TorqueLimit, VecEnv,
-    VecEnvConfig,
+    RewardConfig, RootSync, STEER_OBS_DIM, StartSampling, SteerConfig, StepOutcome, TorqueLimit,
+    VecEnv, VecEnvConfig,
 };
 pub use error::SimError;
 pub use humanoid::{ActuatorInfo, BodyId, GeomId, Humanoid, JointIndex, JointLimits};

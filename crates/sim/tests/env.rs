@@ -1247,3 +1247,145 @@ fn a_heading_synced_reference_turns_its_cycle_to_the_characters_heading() {
         assert!(close(*heading, 0.0) && close(velocity[0], 1.0) && close(velocity[1], 0.0));
     }
 }
+
+/// A clip of a standing pose whose first second glides 1 m along +x and whose second second
+/// stands still; it does not loop. Started in its first second, a character held to it with
+/// a 0.2 m stray limit strays (or falls) at once; started in its second, it stands to the end.
+fn glide_then_stand() -> Arc<Clip> {
+    let start = common::standing_clip(1.0, false).frames()[0];
+    let mut end = start;
+    end.root_pos[0] = 1.0;
+    Arc::new(
+        Clip::from_frames(
+            "glide-then-stand",
+            sim::LoopMode::None,
+            vec![start, end, end],
+            1.0,
+        )
+        .unwrap(),
+    )
+}
+
+fn fall_weighted() -> EnvConfig {
+    EnvConfig {
+        start_sampling: sim::StartSampling::FallWeighted,
+        max_root_distance: Some(0.2),
+        ..EnvConfig::default()
+    }
+}
+
+/// Runs `episodes` episodes holding the reference's pose; returns each one's start time and
+/// whether it failed.
+fn hold_reference_episodes(env: &mut Env, episodes: usize) -> Vec<(f64, bool)> {
+    let mut targets = [0.0f32; ACTION_DIM];
+    let mut ends = Vec::new();
+    env.reset();
+    while ends.len() < episodes {
+        let start = env.start_time();
+        env.reference_targets(env.motion_time() + env.policy_dt(), &mut targets);
+        let done = env.step(&targets).unwrap().done;
+        if done.is_done() {
+            ends.push((start, done == Done::Failure));
+            env.reset();
+        }
+    }
+    ends
+}
+
+#[test]
+fn fall_weighted_starts_move_toward_the_stretch_whose_starts_fall() {
+    let clip = glide_then_stand();
+    let mut env = Env::new(humanoid(), clip.clone(), fall_weighted(), env_rng(3, 0)).unwrap();
+    let before = env.start_probabilities(0).unwrap();
+    assert_eq!(before.len(), 20, "bins of 0.1 s over 2 s");
+    assert!(
+        before.iter().all(|&p| (p - 0.05).abs() < 1e-12),
+        "{before:?}"
+    );
+    let ends = hold_reference_episodes(&mut env, 400);
+    let (early, late): (Vec<_>, Vec<_>) = ends.iter().partition(|(t, _)| *t < 1.0);
+    // The clip does what its doc says: starts in the glide fail, starts in the stand do not.
+    let rate = |v: &[&(f64, bool)]| v.iter().filter(|e| e.1).count() as f64 / v.len() as f64;
+    assert!(
+        rate(&early) > 0.9 && rate(&late) < 0.1,
+        "{} {}",
+        rate(&early),
+        rate(&late)
+    );
+    let after = env.start_probabilities(0).unwrap();
+    assert!((after.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    let glide: f64 = after[..10].iter().sum();
+    // Half uniform (0.25 to the glide) and nearly all the weighted half: near 0.7 in all.
+    assert!(
+        glide > 0.65,
+        "the glide's share of starts is {glide}: {after:?}"
+    );
+    // And the draws follow: the last 200 episodes start in the glide far more than half the time.
+    let share = ends[200..].iter().filter(|(t, _)| *t < 1.0).count() as f64 / 200.0;
+    assert!(share > 0.6, "{share} of the last starts were in the glide");
+    assert!(ends.iter().all(|(t, _)| (0.0..2.0).contains(t)));
+}
+
+#[test]
+fn uniform_starts_keep_no_counts_and_weighted_ones_resume_exactly() {
+    let clip = glide_then_stand();
+    let uniform = Env::new(
+        humanoid(),
+        clip.clone(),
+        EnvConfig::default(),
+        env_rng(3, 0),
+    )
+    .unwrap();
+    assert_eq!(uniform.start_probabilities(0), None);
+    let config = VecEnvConfig {
+        env: fall_weighted(),
+        num_envs: 2,
+        seed: 5,
+        threads: 1,
+    };
+    let mut a = VecEnv::new(humanoid(), clip.clone(), config).unwrap();
+    let mut targets = vec![0.0f32; 2 * ACTION_DIM];
+    let mut hold = |envs: &mut VecEnv, steps: usize| -> Vec<f64> {
+        let mut starts = Vec::new();
+        for _ in 0..steps {
+            for (i, env) in envs.envs().iter().enumerate() {
+                let row = &mut targets[i * ACTION_DIM..(i + 1) * ACTION_DIM];
+                env.reference_targets(env.motion_time() + env.policy_dt(), row);
+            }
+            envs.step(&targets).unwrap();
+            starts.extend(envs.envs().iter().map(Env::start_time));
+        }
+        starts
+    };
+    hold(&mut a, 300);
+    let weights = a.envs()[0].start_probabilities(0).unwrap();
+    assert!(
+        weights.iter().any(|&p| (p - 0.05).abs() > 0.01),
+        "counts were kept: {weights:?}"
+    );
+    let snapshot = a.snapshot();
+    let mut b = VecEnv::new(humanoid(), clip.clone(), config).unwrap();
+    b.restore(&snapshot).unwrap();
+    assert_eq!(b.envs()[0].start_probabilities(0).unwrap(), weights);
+    assert_eq!(
+        hold(&mut a, 200),
+        hold(&mut b, 200),
+        "the same starts after the resume"
+    );
+    assert_eq!(a.snapshot(), b.snapshot());
+    // A snapshot with counts does not fit an environment that keeps none, and says why.
+    let mut plain = VecEnv::new(
+        humanoid(),
+        clip,
+        VecEnvConfig {
+            env: EnvConfig {
+                max_root_distance: Some(0.2),
+                ..EnvConfig::default()
+            },
+            ..config
+        },
+    )
+    .unwrap();
+    let message = plain.restore(&snapshot).unwrap_err().to_string();
+    assert!(message.contains("env.start_sampling"), "{message}");
+}

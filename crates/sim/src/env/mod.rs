@@ -19,7 +19,8 @@
 //!
 //! # Episodes
 //!
-//! [`ResetMode::ReferenceStateInit`] (training) starts at a uniformly random time of the clip,
+//! [`ResetMode::ReferenceStateInit`] (training) starts at a random time of the clip
+//! (uniformly, or by [`StartSampling::FallWeighted`] toward where starts fall),
 //! [`ResetMode::ClipStart`] (evaluation) at time 0. The state is the clip's pose and velocity
 //! at that time (velocities by central differences within one cycle, see
 //! [`write_clip_qvel`]); if a geom would start below the floor (the run clip's feet sink up to
@@ -54,6 +55,7 @@ mod layout;
 mod reference;
 mod reward;
 mod root_sync;
+pub mod start_sampling;
 mod steer;
 mod vec;
 
@@ -76,6 +78,7 @@ pub use layout::{ObservationEntry, observation_layout};
 pub use reference::{ReferenceSampler, reference_amp_obs};
 pub use reward::{ComTerm, JointWeighting, RewardConfig, RewardTerms};
 pub use root_sync::RootSync;
+pub use start_sampling::StartSampling;
 pub use steer::{
     BANK_LEAN_RATE, Commands, HeadingReward, STEER_OBS_DIM, SteerConfig, Steering, bank_angle,
     clip_direction,
@@ -84,6 +87,7 @@ pub use vec::{VecEnv, VecEnvConfig, VecEnvPart};
 
 use features::Snapshot;
 use root_sync::CycleSync;
+use start_sampling::StartSampler;
 
 /// The random number generator of an environment (and of reference sampling).
 pub type EnvRng = ChaCha8Rng;
@@ -268,6 +272,9 @@ pub struct EnvConfig {
     /// Whether each new cycle of the clip moves the reference's root onto the character's
     /// ([`RootSync`]; not by default). Not with `steer`, whose path has its own `recenter`.
     pub root_sync: RootSync,
+    /// How [`ResetMode::ReferenceStateInit`] draws an episode's start time in its clip
+    /// ([`StartSampling`]; uniformly by default).
+    pub start_sampling: StartSampling,
 }
 
 /// Which part of a joint's PD torque `kp·(target − q) − kd·q̇` its torque limit bounds.
@@ -314,6 +321,7 @@ impl Default for EnvConfig {
             steer: None,
             heading_axis: HeadingAxis::Forward,
             root_sync: RootSync::None,
+            start_sampling: StartSampling::Uniform,
         }
     }
 }
@@ -443,6 +451,8 @@ pub struct Env {
     fall_bodies: Vec<FallBodies>,
     /// Why the last episode that failed did ([`Env::last_failure`]); kept across resets.
     last_failure: Option<Failure>,
+    /// Fall counts by start, when [`EnvConfig::start_sampling`] weights starts by them.
+    start_sampler: Option<StartSampler>,
 }
 
 impl std::fmt::Debug for Env {
@@ -472,6 +482,7 @@ pub(crate) struct EnvSnapshot {
     clip_index: usize,
     steering: Option<Steering>,
     cycle_sync: Option<CycleSync>,
+    start_sampler: Option<StartSampler>,
 }
 
 /// Checks that `humanoid` has the body and actuator layout the observation sizes assume.
@@ -524,6 +535,8 @@ impl Env {
             .map(ActuatorInfo::target_range)
             .collect();
         let steering = config.steer.map(Steering::new);
+        let start_sampler = (config.start_sampling == StartSampling::FallWeighted)
+            .then(|| StartSampler::new((0..motions.len()).map(|i| motions.clip(i).as_ref())));
         let fall_bodies = (0..motions.len())
             .map(|i| fall::fall_bodies(&humanoid, motions.clip(i), config.fall_contact))
             .collect();
@@ -554,6 +567,7 @@ impl Env {
             clip_root: [0.0; 3],
             fall_bodies,
             last_failure: None,
+            start_sampler,
         };
         env.reset();
         Ok(env)
@@ -576,10 +590,13 @@ impl Env {
             ResetMode::ClipStart => 0.0,
             ResetMode::ReferenceStateInit => {
                 let duration = self.motions.clip(self.clip_index).duration();
-                if duration > 0.0 {
-                    self.rng.random_range(0.0..duration)
-                } else {
-                    0.0
+                match &self.start_sampler {
+                    _ if duration <= 0.0 => 0.0,
+                    None => self.rng.random_range(0.0..duration),
+                    Some(sampler) => {
+                        let (pick, within) = (self.rng.random(), self.rng.random());
+                        sampler.draw(self.clip_index, duration, pick, within)
+                    }
                 }
             }
         };
@@ -708,6 +725,9 @@ impl Env {
         if let Some(sync) = &self.cycle_sync {
             sync.write(out);
         }
+        if let Some(sampler) = &self.start_sampler {
+            sampler.write(out);
+        }
     }
 
     /// Restores a state written by [`Env::write_snapshot`] of an environment of the same model,
@@ -810,6 +830,13 @@ impl Env {
                 Some(CycleSync::read(mode, axis, &state).map_err(bad)?)
             }
         };
+        let start_sampler = match &self.start_sampler {
+            Some(sampler) => {
+                let state = take(bytes, sampler.snapshot_bytes())?;
+                Some(sampler.read(&state).map_err(bad)?)
+            }
+            None => None,
+        };
         Ok(EnvSnapshot {
             qpos,
             qvel,
@@ -825,6 +852,7 @@ impl Env {
             clip_index,
             steering,
             cycle_sync,
+            start_sampler,
         })
     }
 
@@ -846,6 +874,7 @@ impl Env {
         self.rng = state.rng;
         self.steering = state.steering;
         self.cycle_sync = state.cycle_sync;
+        self.start_sampler = state.start_sampler;
         // The derived quantities, as a step leaves them: kinematics, features, the reference.
         features::update_kinematics(&mut self.sim);
         self.update_reference();
@@ -935,6 +964,7 @@ impl Env {
 
         if broken {
             self.last_failure = Some(Failure::Unstable);
+            self.record_start(true);
             self.obs.fill(0.0);
             self.amp_frame.fill(0.0);
             return StepOutcome {
@@ -966,6 +996,9 @@ impl Env {
         } else {
             Done::No
         };
+        if done.is_done() {
+            self.record_start(done == Done::Failure);
+        }
         let heading_error_deg = self.steering.as_ref().map_or(0.0, |steering| {
             let v = self.sim_snapshot.root_linvel;
             steering.heading_error_deg([v[0], v[1]]) as f32
@@ -977,6 +1010,22 @@ impl Env {
             heading_error_deg,
             terms,
         }
+    }
+
+    /// Notes, for [`StartSampling::FallWeighted`], where the episode that just ended started and
+    /// whether it fell within one cycle of its clip (or the episode limit, if shorter).
+    fn record_start(&mut self, failed: bool) {
+        let Some(sampler) = &mut self.start_sampler else {
+            return;
+        };
+        let clip = self.motions.clip(self.clip_index);
+        let horizon = clip.duration().min(self.config.episode_seconds);
+        let elapsed = self.policy_steps as f64 * self.config.policy_dt(&self.humanoid);
+        sampler.record(
+            self.clip_index,
+            self.start_time,
+            failed && elapsed < horizon,
+        );
     }
 
     /// Writes this step's targets into the controls, each moved as far toward the joint's
@@ -1184,6 +1233,22 @@ impl Env {
     /// Motion time (seconds): the reset time plus the simulated time since the reset.
     pub fn motion_time(&self) -> f64 {
         self.start_time + self.physics_steps as f64 * self.humanoid.timestep()
+    }
+
+    /// With [`StartSampling::FallWeighted`], the probability that a training episode of clip
+    /// `clip` starts in each of the clip's bins (of about
+    /// [`BIN_SECONDS`](start_sampling::BIN_SECONDS), in order); `None` for uniform starts or a
+    /// clip outside the set.
+    pub fn start_probabilities(&self, clip: usize) -> Option<Vec<f64>> {
+        self.start_sampler
+            .as_ref()
+            .filter(|_| clip < self.motions.len())
+            .map(|sampler| sampler.probabilities(clip))
+    }
+
+    /// The motion time at the last reset: where in the clip this episode started (seconds).
+    pub fn start_time(&self) -> f64 {
+        self.start_time
     }
 
     /// The clip phase at the last reset: where in the clip this episode started.

@@ -52,7 +52,8 @@ const SNAPSHOT_MAGIC: &[u8; 8] = b"strdenv1";
 /// Said with a snapshot whose environments do not parse: an environment's layout follows its
 /// settings, so a run whose settings were edited after its checkpoint fails this way too.
 const LAYOUT_HINT: &str = " (an environment's snapshot is laid out by its settings: were the \
-run's env.root_sync, [steer] or motion set changed after the checkpoint was written?)";
+run's env.root_sync, env.start_sampling, [steer] or motion set changed after the checkpoint \
+was written?)";
 
 /// `num_envs` [`Env`]s stepped together on a thread pool, auto-resetting finished episodes.
 ///
