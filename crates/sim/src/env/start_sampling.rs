@@ -209,7 +209,7 @@ mod tests {
         // Bin 3's rate is near 1, the others' near 0: bin 3 takes most of the weighted half.
         assert!(p[3] > 0.4, "{p:?}");
         for (b, &x) in p.iter().enumerate().filter(|&(b, _)| b != 3) {
-            assert!(x >= UNIFORM_SHARE / 10.0 && x < 0.07, "bin {b}: {p:?}");
+            assert!((UNIFORM_SHARE / 10.0..0.07).contains(&x), "bin {b}: {p:?}");
         }
         // Draws follow the probabilities: a pick inside bin 3's share lands in bin 3.
         let before: f64 = p[..3].iter().sum();
