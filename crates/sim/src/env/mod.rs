@@ -595,7 +595,7 @@ impl Env {
                     None => self.rng.random_range(0.0..duration),
                     Some(sampler) => {
                         let (pick, within) = (self.rng.random(), self.rng.random());
-                        sampler.draw(self.clip_index, duration, pick, within)
+                        sampler.draw(self.clip_index, pick, within)
                     }
                 }
             }

@@ -39,7 +39,8 @@ const EPISODES_REMEMBERED_PER_BIN: f64 = 25.0;
 /// One clip's bins.
 #[derive(Clone, Debug, PartialEq)]
 struct ClipBins {
-    width: f64,
+    /// The clip's duration, seconds.
+    duration: f64,
     /// Decaying counts of episodes started in each bin, and of those that fell early.
     episodes: Vec<f64>,
     falls: Vec<f64>,
@@ -49,19 +50,25 @@ impl ClipBins {
     fn new(duration: f64) -> ClipBins {
         let count = ((duration / BIN_SECONDS).ceil() as usize).max(1);
         ClipBins {
-            width: if duration > 0.0 {
-                duration / count as f64
-            } else {
-                0.0
-            },
+            duration,
             episodes: vec![0.0; count],
             falls: vec![0.0; count],
         }
     }
 
+    /// Each bin's width, seconds (0 for a clip of no duration).
+    fn width(&self) -> f64 {
+        if self.duration > 0.0 {
+            self.duration / self.episodes.len() as f64
+        } else {
+            0.0
+        }
+    }
+
     fn bin_of(&self, time: f64) -> usize {
-        if self.width > 0.0 {
-            ((time / self.width).max(0.0) as usize).min(self.episodes.len() - 1)
+        let width = self.width();
+        if width > 0.0 {
+            ((time / width).max(0.0) as usize).min(self.episodes.len() - 1)
         } else {
             0
         }
@@ -103,33 +110,37 @@ impl StartSampler {
         }
     }
 
-    /// The probability of starting in each bin of clip `clip`.
-    pub(crate) fn probabilities(&self, clip: usize) -> Vec<f64> {
+    /// The probability of starting in each bin of clip `clip`, in order.
+    fn bin_probabilities(&self, clip: usize) -> impl Iterator<Item = f64> + '_ {
         let bins = &self.clips[clip];
         let count = bins.episodes.len();
-        let rates: Vec<f64> = (0..count).map(|b| bins.fall_rate(b)).collect();
-        let total: f64 = rates.iter().sum();
-        rates
-            .iter()
-            .map(|r| UNIFORM_SHARE / count as f64 + (1.0 - UNIFORM_SHARE) * r / total)
-            .collect()
+        let total: f64 = (0..count).map(|b| bins.fall_rate(b)).sum();
+        (0..count).map(move |b| {
+            UNIFORM_SHARE / count as f64 + (1.0 - UNIFORM_SHARE) * bins.fall_rate(b) / total
+        })
     }
 
-    /// A start time in clip `clip` of duration `duration` from two uniform numbers in [0, 1):
-    /// `pick` chooses the bin by [`StartSampler::probabilities`], `within` the time in it.
-    pub(crate) fn draw(&self, clip: usize, duration: f64, pick: f64, within: f64) -> f64 {
+    /// [`StartSampler::bin_probabilities`], collected.
+    pub(crate) fn probabilities(&self, clip: usize) -> Vec<f64> {
+        self.bin_probabilities(clip).collect()
+    }
+
+    /// A start time in clip `clip` from two uniform numbers in [0, 1): `pick` chooses the bin
+    /// by [`StartSampler::probabilities`], `within` the time in it. Allocation-free: it runs at
+    /// every reset of a training episode.
+    pub(crate) fn draw(&self, clip: usize, pick: f64, within: f64) -> f64 {
         let bins = &self.clips[clip];
-        let probabilities = self.probabilities(clip);
+        let last = bins.episodes.len() - 1;
         let mut left = pick;
-        let mut bin = probabilities.len() - 1;
-        for (b, p) in probabilities.iter().enumerate() {
-            if left < *p {
-                bin = b;
-                break;
-            }
-            left -= p;
-        }
-        ((bin as f64 + within) * bins.width).min(duration.next_down())
+        let bin = self
+            .bin_probabilities(clip)
+            .position(|p| {
+                let inside = left < p;
+                left -= p;
+                inside
+            })
+            .unwrap_or(last);
+        ((bin as f64 + within) * bins.width()).min(bins.duration.next_down())
     }
 
     /// Bytes of [`StartSampler::write`]'s output.
@@ -184,7 +195,7 @@ mod tests {
     fn bins_are_about_a_tenth_of_a_second_and_cover_the_clip() {
         let s = sampler(1.75);
         assert_eq!(s.clips[0].episodes.len(), 18);
-        assert!((s.clips[0].width * 18.0 - 1.75).abs() < 1e-12);
+        assert!((s.clips[0].width() * 18.0 - 1.75).abs() < 1e-12);
         assert_eq!(s.clips[0].bin_of(0.0), 0);
         assert_eq!(s.clips[0].bin_of(1.7499), 17);
         assert_eq!(s.clips[0].bin_of(5.0), 17);
@@ -213,9 +224,9 @@ mod tests {
         }
         // Draws follow the probabilities: a pick inside bin 3's share lands in bin 3.
         let before: f64 = p[..3].iter().sum();
-        let t = s.draw(0, 1.0, before + 0.5 * p[3], 0.25);
+        let t = s.draw(0, before + 0.5 * p[3], 0.25);
         assert!((t - 0.325).abs() < 1e-12, "{t}");
-        assert!(s.draw(0, 1.0, 0.999_999, 0.999_999) < 1.0);
+        assert!(s.draw(0, 0.999_999, 0.999_999) < 1.0);
     }
 
     #[test]
