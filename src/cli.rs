@@ -485,6 +485,8 @@ pub enum Camera {
     Side,
     /// From in front.
     Front,
+    /// From high above, looking steeply down: the way to see a steered turn.
+    Above,
 }
 
 impl Camera {
@@ -493,6 +495,7 @@ impl Camera {
             Camera::Track => sim::render::CameraView::Track,
             Camera::Side => sim::render::CameraView::Side,
             Camera::Front => sim::render::CameraView::Front,
+            Camera::Above => sim::render::CameraView::Above,
         }
     }
 }

@@ -141,6 +141,41 @@ fn a_clip_renders_to_a_filmstrip_and_a_gif_whose_frames_move() {
     }
     assert_eq!(count, 15, "0.5 s at 30 frames per second");
 
+    // From above, the top of the picture is floor; from the track view, sky (black).
+    let top_rows_lit = |camera: &str, file: &str| {
+        let out = stride(
+            &root,
+            &[
+                "render",
+                "jog",
+                "--seconds",
+                "0.1",
+                "--size",
+                "96x64",
+                "--frames",
+                "1",
+                "--camera",
+                camera,
+                "--out",
+                file,
+            ],
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let (_, _, rgb) = read_png(&root.join(file));
+        rgb[..96 * 6 * 3]
+            .chunks(3)
+            .filter(|p| p.iter().any(|&c| c > 8))
+            .count()
+    };
+    let (above, track) = (
+        top_rows_lit("above", "above.png"),
+        top_rows_lit("track", "track.png"),
+    );
+    assert!(
+        above > 400 && track < 100,
+        "lit pixels of the top six rows: {above} from above, {track} from the track view"
+    );
+
     // With ffmpeg on the PATH, an MP4 (odd sizes padded to even ones).
     let ffmpeg = Command::new("ffmpeg").arg("-version").output();
     if ffmpeg.is_ok_and(|o| o.status.success()) {

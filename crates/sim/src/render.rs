@@ -38,15 +38,35 @@ pub enum CameraView {
     Side,
     /// From in front.
     Front,
+    /// From high above and behind, looking steeply down: the way to see a turn, with the
+    /// clip's direction of travel up the picture.
+    Above,
 }
 
 impl CameraView {
     /// MuJoCo's azimuth of the view, in degrees (0 looks along +x, the way the character faces).
     fn azimuth(self) -> f64 {
         match self {
+            CameraView::Above => 0.0,
             CameraView::Track => 45.0,
             CameraView::Side => 90.0,
             CameraView::Front => 180.0,
+        }
+    }
+
+    /// MuJoCo's elevation of the view, in degrees below the horizon.
+    fn elevation(self) -> f64 {
+        match self {
+            CameraView::Above => -50.0,
+            _ => -15.0,
+        }
+    }
+
+    /// The camera's distance from the root, in metres.
+    fn distance(self) -> f64 {
+        match self {
+            CameraView::Above => 5.0,
+            _ => 4.0,
         }
     }
 }
@@ -108,8 +128,8 @@ impl Renderer {
             return Err(RenderError::Size { width, height });
         }
         let mut camera = MjvCamera::new_tracking(humanoid.root_body());
-        camera.distance = 4.0;
-        camera.elevation = -15.0;
+        camera.distance = view.distance();
+        camera.elevation = view.elevation();
         camera.azimuth = view.azimuth();
         let inner = MjRenderer::builder()
             .width(width)
