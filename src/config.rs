@@ -891,6 +891,9 @@ mod tests {
             RunConfig::from_toml(include_str!("../configs/steer.toml"), "steer.toml").unwrap();
         assert!(steer.steer.enabled);
         assert_eq!(steer.env.max_root_distance, 2.0);
+        assert_eq!(steer.steer.heading_reward_weight, 0.4);
+        assert_eq!(steer.steer.heading_reward, sim::HeadingReward::Velocity);
+        assert_eq!(steer.run.evaluate_every, 200);
         let paper =
             RunConfig::from_toml(include_str!("../configs/paper.toml"), "paper.toml").unwrap();
         assert_eq!(paper.train.actor_hidden, vec![1024, 1024]);
