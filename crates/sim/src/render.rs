@@ -38,8 +38,8 @@ pub enum CameraView {
     Side,
     /// From in front.
     Front,
-    /// From high above and behind, looking steeply down: the way to see a turn, with the
-    /// clip's direction of travel up the picture.
+    /// From high above and behind, looking steeply down along world +x (where DeepMimic's
+    /// clips travel, so their direction of travel is up the picture): the way to see a turn.
     Above,
 }
 
