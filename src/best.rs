@@ -10,7 +10,8 @@
 //! random starts, then a lower pose error. A steered run's evaluation adds
 //! [`STEERED_EPISODES`] episodes as `stride eval --steer` runs them (20 s under commands drawn
 //! from [`SEED`]), and for it steering comes first: fewer of those fall, then a lower heading
-//! error, then the rest as above. `stride eval RUN/best.ckpt` then judges the kept policy on
+//! error, then the rest as above. A dataset's policy runs these episodes on each of its clips
+//! and is judged on their sum. `stride eval RUN/best.ckpt` then judges the kept policy on
 //! `eval`'s own seeds, which the choice never saw. The evaluation reads the trainer and steps
 //! environments of its own, so training's numbers are the same bits with it or without.
 
@@ -20,7 +21,7 @@ use std::path::{Path, PathBuf};
 use amp::{HumanoidTask, Trainer};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Phase;
+use crate::eval::{Phase, episodes_on_every_clip};
 use crate::train::Setup;
 
 /// The file the best policy's checkpoint is kept in, beside `checkpoint.ckpt`.
@@ -39,13 +40,18 @@ pub const SEED: u64 = 1_000_003;
 pub struct Evaluation {
     pub iteration: u64,
     pub samples: u64,
-    /// Whether the episode from the clip's start fell.
+    /// The clips evaluated: every clip of a dataset, each with the episodes below (so a
+    /// dataset's `random_episodes` is [`RANDOM_EPISODES`] times its clips); absent, and 1,
+    /// in summaries written before datasets were judged on all their clips.
+    #[serde(default = "crate::run_dir::one_clip")]
+    pub clips: usize,
+    /// Whether the episode from the clip's start fell (of a dataset: any clip's).
     pub start_fell: bool,
     /// Falls among the episodes from random clip times, of `random_episodes`.
     pub random_falls: usize,
     pub random_episodes: usize,
-    /// Mean pose error of the episodes from random clip times (radians); `null` where the
-    /// environment reports none.
+    /// Mean pose error of the episodes from random clip times (radians; of a dataset, the
+    /// mean of its clips'); `null` where the environment reports none.
     pub pose_error: Option<f64>,
     /// A steered run's steered episodes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -232,17 +238,16 @@ impl Keeper {
 ///
 /// The environments cannot be made or the policy's episodes fail.
 pub fn evaluate(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Result<Evaluation> {
-    let (start, _) = crate::eval::episodes_of(setup, trainer, 1, Phase::Start, 0)?;
-    let (random, _) =
-        crate::eval::episodes_of(setup, trainer, RANDOM_EPISODES, Phase::Random, SEED)?;
+    let (start, _) = episodes_on_every_clip(setup, trainer, 1, Phase::Start, 0)?;
+    let (random, _) = episodes_on_every_clip(setup, trainer, RANDOM_EPISODES, Phase::Random, SEED)?;
     let steered = if setup.config.steer.enabled {
-        let (report, figures) =
-            crate::eval::steered_episodes_of(setup, trainer, STEERED_EPISODES, SEED)?;
+        let (tally, heading_error_deg) =
+            crate::eval::steered_episodes_on_every_clip(setup, trainer, STEERED_EPISODES, SEED)?;
         Some(SteeredEvaluation {
-            falls: report.falls,
-            episodes: report.episodes,
-            heading_error_deg: figures.heading_error_deg,
-            pose_error: report.extra_metric("pose_error").filter(|v| v.is_finite()),
+            falls: tally.falls,
+            episodes: tally.episodes,
+            heading_error_deg,
+            pose_error: tally.pose_error,
         })
     } else {
         None
@@ -250,10 +255,11 @@ pub fn evaluate(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Resul
     Ok(Evaluation {
         iteration: trainer.iterations_done(),
         samples: trainer.samples_done(),
+        clips: start.clips,
         start_fell: start.falls > 0,
         random_falls: random.falls,
         random_episodes: random.episodes,
-        pose_error: random.extra_metric("pose_error").filter(|v| v.is_finite()),
+        pose_error: random.pose_error,
         steered,
     })
 }
@@ -266,6 +272,7 @@ mod tests {
         Evaluation {
             iteration,
             samples: iteration * 1024,
+            clips: 1,
             start_fell,
             random_falls,
             random_episodes: 20,

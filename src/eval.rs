@@ -454,22 +454,96 @@ fn point_to_the_best(subject: &Subject) {
 pub const FINAL_CHECK_EPISODES: usize = 5;
 
 /// The check that ends a complete training run: [`FINAL_CHECK_EPISODES`] episodes of the
-/// final policy from the clip's start (a dataset's first clip), mean action, as `eval` runs
-/// them, so that a run says itself whether its policy stands.
+/// final policy from the clip's start (from each clip's, of a dataset), mean action, as `eval`
+/// runs them, so that a run says itself whether its policy stands.
 pub fn final_check(setup: &Setup, trainer: &Trainer<HumanoidTask>) -> anyhow::Result<FinalCheck> {
-    let (report, policy_dt) = episodes_of(setup, trainer, FINAL_CHECK_EPISODES, Phase::Start, 0)
-        .map_err(|e| anyhow::anyhow!("the final check: {e}"))?;
+    let (tally, policy_dt) =
+        episodes_on_every_clip(setup, trainer, FINAL_CHECK_EPISODES, Phase::Start, 0)
+            .map_err(|e| anyhow::anyhow!("the final check: {e}"))?;
     Ok(FinalCheck {
-        episodes: report.episodes,
-        falls: report.falls,
-        fall_causes: FallCause::from_counts(&report.fall_causes),
-        episode_seconds: report.episode_length * policy_dt,
-        pose_error: report.extra_metric("pose_error").unwrap_or(f64::NAN),
+        clips: tally.clips,
+        episodes: tally.episodes,
+        falls: tally.falls,
+        fall_causes: FallCause::from_counts(&tally.fall_causes),
+        episode_seconds: tally.episode_length * policy_dt,
+        pose_error: tally.pose_error.unwrap_or(f64::NAN),
     })
 }
 
-/// `episodes` episodes of the trainer's policy at most one episode time limit long, one
-/// environment each, starting as `phase` and `seed` say (a dataset's first clip), mean action;
+/// Episodes run on each clip of a run's set in turn, summed: a dataset's policy is judged on
+/// every clip it trained on, not on its first (a single clip's figures are its own).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClipTally {
+    /// Clips the episodes ran on.
+    pub clips: usize,
+    pub episodes: usize,
+    pub falls: usize,
+    /// What ended the falls and how many each, most first (ties by name).
+    pub fall_causes: Vec<(String, usize)>,
+    /// Mean episode length in steps, over every episode.
+    pub episode_length: f64,
+    /// Mean over the clips of each clip's mean pose error (radians); `None` where no clip
+    /// reports a finite one.
+    pub pose_error: Option<f64>,
+}
+
+impl ClipTally {
+    /// The tally of one report per clip.
+    pub fn of(reports: &[amp::EvalReport]) -> ClipTally {
+        let episodes = reports.iter().map(|r| r.episodes).sum();
+        let mut causes: std::collections::BTreeMap<String, usize> = Default::default();
+        for (cause, n) in reports.iter().flat_map(|r| &r.fall_causes) {
+            *causes.entry(cause.clone()).or_default() += n;
+        }
+        let mut fall_causes: Vec<(String, usize)> = causes.into_iter().collect();
+        // Most first; the map's order breaks ties by name, and the sort is stable.
+        fall_causes.sort_by_key(|(_, n)| std::cmp::Reverse(*n));
+        let steps: f64 = reports
+            .iter()
+            .map(|r| r.episode_length * r.episodes as f64)
+            .sum();
+        ClipTally {
+            clips: reports.len(),
+            episodes,
+            falls: reports.iter().map(|r| r.falls).sum(),
+            fall_causes,
+            episode_length: if episodes > 0 {
+                steps / episodes as f64
+            } else {
+                0.0
+            },
+            pose_error: mean_of_finite(reports.iter().filter_map(|r| r.extra_metric("pose_error"))),
+        }
+    }
+}
+
+/// The mean of the finite values among `values`; `None` where there are none.
+pub fn mean_of_finite(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let finite: Vec<f64> = values.filter(|v| v.is_finite()).collect();
+    (!finite.is_empty()).then(|| finite.iter().sum::<f64>() / finite.len() as f64)
+}
+
+/// [`episodes_of`] on each clip of the run's set in turn, `episodes` each, summed; with the
+/// policy's step in seconds.
+pub fn episodes_on_every_clip(
+    setup: &Setup,
+    trainer: &Trainer<HumanoidTask>,
+    episodes: usize,
+    phase: Phase,
+    seed: u64,
+) -> anyhow::Result<(ClipTally, f64)> {
+    let mut reports = Vec::with_capacity(setup.motions.len());
+    let mut policy_dt = 0.0;
+    for clip in 0..setup.motions.len() {
+        let (report, dt) = episodes_of(setup, trainer, episodes, phase, seed, clip)?;
+        reports.push(report);
+        policy_dt = dt;
+    }
+    Ok((ClipTally::of(&reports), policy_dt))
+}
+
+/// `episodes` episodes of the trainer's policy on clip `clip` of its set, at most one episode
+/// time limit long, one environment each, starting as `phase` and `seed` say, mean action;
 /// with the policy's step in seconds.
 pub fn episodes_of(
     setup: &Setup,
@@ -477,38 +551,50 @@ pub fn episodes_of(
     episodes: usize,
     phase: Phase,
     seed: u64,
+    clip: usize,
 ) -> anyhow::Result<(amp::EvalReport, f64)> {
-    let mut env = eval_task(setup, episodes, phase, seed, 0)?;
+    let mut env = eval_task(setup, episodes, phase, seed, clip)?;
     let policy_dt = env.envs().envs()[0].policy_dt();
     let seconds = setup.config.env.episode_seconds;
     let report = episodes_in(trainer, &mut env, episodes, seconds, |_, _| Ok(()))?;
     Ok((report, policy_dt))
 }
 
-/// `episodes` steered episodes of a steered run's policy as `stride eval --steer --episodes
-/// EPISODES --seed SEED` runs them: from the clip's start, 20 s under commands drawn from
-/// `seed`, mean action; with their steering figures.
-pub fn steered_episodes_of(
+/// `episodes` steered episodes of a steered run's policy on each clip of its set in turn, as
+/// `stride eval --steer --episodes EPISODES --seed SEED [--clip NAME]` runs them: from the
+/// clip's start, 20 s under commands drawn from `seed`, mean action. Returns their tally and
+/// the mean over the clips of each clip's heading error (`None` where no clip's command
+/// settled before its episodes fell).
+pub fn steered_episodes_on_every_clip(
     setup: &Setup,
     trainer: &Trainer<HumanoidTask>,
     episodes: usize,
     seed: u64,
-) -> anyhow::Result<(amp::EvalReport, crate::steer_eval::SteerFigures)> {
-    let mut env = eval_task(setup, episodes, Phase::Start, seed, 0)?;
-    let commands = SteerArgs {
-        steer: true,
-        headings: None,
-    };
-    let mut probe =
-        crate::steer_eval::steered(&mut env, setup, &commands, seed, Path::new("the run"))?;
-    let report = episodes_in(
-        trainer,
-        &mut env,
-        episodes,
-        STEER_EPISODE_SECONDS,
-        |task, b| probe.after_step(task, b),
-    )?;
-    Ok((report, probe.finish()))
+) -> anyhow::Result<(ClipTally, Option<f64>)> {
+    let mut reports = Vec::with_capacity(setup.motions.len());
+    let mut headings = Vec::with_capacity(setup.motions.len());
+    for clip in 0..setup.motions.len() {
+        let mut env = eval_task(setup, episodes, Phase::Start, seed, clip)?;
+        let commands = SteerArgs {
+            steer: true,
+            headings: None,
+        };
+        let mut probe =
+            crate::steer_eval::steered(&mut env, setup, &commands, seed, Path::new("the run"))?;
+        let report = episodes_in(
+            trainer,
+            &mut env,
+            episodes,
+            STEER_EPISODE_SECONDS,
+            |task, b| probe.after_step(task, b),
+        )?;
+        headings.extend(probe.finish().heading_error_deg);
+        reports.push(report);
+    }
+    Ok((
+        ClipTally::of(&reports),
+        mean_of_finite(headings.into_iter()),
+    ))
 }
 
 /// `episodes` episodes in `env` (one environment each), each at most `seconds` long.
@@ -527,7 +613,11 @@ fn episodes_in(
 
 /// The line a complete run ends with: how its check went and, where it fell, what to try.
 pub fn final_check_line(check: &FinalCheck, dir: &Path, samples: u64) -> String {
-    let from = "episodes from the clip's start";
+    let from = if check.clips > 1 {
+        format!("episodes from the starts of its {} clips", check.clips)
+    } else {
+        "episodes from the clip's start".to_owned()
+    };
     let causes = FallCause::parenthesised(&check.fall_causes);
     let more = format!(
         "train longer, e.g. `stride train --resume {} --samples {}`",
@@ -950,6 +1040,7 @@ mod final_check_tests {
     fn the_line_says_whether_the_policy_stands_and_suggests_a_round_budget() {
         let dir = Path::new("runs/cartwheel");
         let fell = FinalCheck {
+            clips: 1,
             episodes: 5,
             falls: 5,
             fall_causes: FallCause::from_counts(&[("right_knee".into(), 3), ("chest".into(), 2)]),
@@ -986,6 +1077,51 @@ mod final_check_tests {
             line.starts_with("check: 0 of 5") && !line.contains("--samples"),
             "{line}"
         );
+        let dataset = FinalCheck {
+            clips: 3,
+            episodes: 15,
+            ..none.clone()
+        };
+        let line = final_check_line(&dataset, dir, 1_000);
+        assert!(
+            line.starts_with("check: 0 of 15 episodes from the starts of its 3 clips fell"),
+            "{line}"
+        );
         assert_eq!(twice_rounded(1_000), 100_000);
+    }
+
+    fn report(episodes: usize, falls: usize, length: f64, pose: f64) -> amp::EvalReport {
+        amp::EvalReport {
+            episodes,
+            falls,
+            episode_length: length,
+            fall_causes: vec![("chest".into(), falls)],
+            extra: vec![("pose_error".into(), pose)],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_tally_sums_the_clips_falls_and_averages_their_figures() {
+        let mut knees = report(10, 4, 30.0, 0.2);
+        knees.fall_causes = vec![("right_knee".into(), 3), ("chest".into(), 1)];
+        let tally = ClipTally::of(&[
+            report(10, 2, 60.0, 0.1),
+            knees,
+            report(20, 0, 90.0, f64::NAN),
+        ]);
+        assert_eq!((tally.clips, tally.episodes, tally.falls), (3, 40, 6));
+        assert_eq!(
+            tally.fall_causes,
+            [("chest".to_owned(), 3), ("right_knee".to_owned(), 3)],
+            "most first, ties by name"
+        );
+        assert!((tally.episode_length - 67.5).abs() < 1e-12, "{tally:?}");
+        // The clip without a finite pose error is left out of the mean, not counted as 0.
+        assert!(
+            (tally.pose_error.unwrap() - 0.15).abs() < 1e-12,
+            "{tally:?}"
+        );
+        assert_eq!(ClipTally::of(&[]).pose_error, None);
     }
 }

@@ -53,9 +53,15 @@ pub struct RunSummary {
     pub best: Option<crate::best::Evaluation>,
 }
 
-/// A few episodes of the final policy from the clip's start, mean action: whether it stands.
+/// A few episodes of the final policy from the clip's start (from each clip's, of a dataset),
+/// mean action: whether it stands.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FinalCheck {
+    /// The clips the episodes ran on; absent, and 1, in summaries written before a dataset's
+    /// check ran on all its clips.
+    #[serde(default = "one_clip")]
+    pub clips: usize,
+    /// Episodes, over all the clips.
     pub episodes: usize,
     pub falls: usize,
     /// What ended the falls, most first; absent from summaries written before it was recorded.
@@ -65,6 +71,11 @@ pub struct FinalCheck {
     pub episode_seconds: f64,
     /// Mean pose error (radians).
     pub pose_error: f64,
+}
+
+/// The clips of a summary's figures written before they recorded it.
+pub fn one_clip() -> usize {
+    1
 }
 
 /// What ended some failed episodes: the body that touched the floor (`right_knee`), `strayed`

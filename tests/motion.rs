@@ -384,6 +384,49 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
     let min = table["balancer"]["bounds"]["min"].as_float().unwrap();
     assert!((min - 0.35).abs() < 1e-6, "{config}");
 
+    // The final check and the evaluations during training run on both clips, and the
+    // evaluation's figures are the sums (falls) and means (pose error) of each clip's own.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let check = &summary["final_check"];
+    assert_eq!(
+        (check["clips"].as_u64(), check["episodes"].as_u64()),
+        (Some(2), Some(10)),
+        "{check}"
+    );
+    let last = summary["evaluations"].as_array().unwrap().last().unwrap();
+    assert_eq!(last["clips"], 2, "{last}");
+    assert_eq!(last["random_episodes"], 40, "{last}");
+    let (mut falls, mut pose) = (0, 0.0);
+    for clip in ["walk", "jog"] {
+        let args = [
+            "eval",
+            run.to_str().unwrap(),
+            "--clip",
+            clip,
+            "--phase",
+            "random",
+            "--seed",
+            "1000003",
+            "--episodes",
+            "20",
+        ];
+        let out = stride(&args).unwrap();
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let file = run.join(format!("eval-random-{clip}.json"));
+        let eval: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+        assert_eq!(eval["iterations"], last["iteration"]);
+        falls += eval["falls"].as_u64().unwrap();
+        pose += eval["pose_error"].as_f64().unwrap() / 2.0;
+    }
+    assert_eq!(last["random_falls"].as_u64(), Some(falls), "{last}");
+    let kept = last["pose_error"].as_f64().unwrap();
+    assert!(
+        (kept - pose).abs() < 1e-9,
+        "{kept} against the clips' mean {pose}"
+    );
+
     for (clip, file) in [(None, "eval-walk.json"), (Some("jog"), "eval-jog.json")] {
         let mut args = vec!["eval", run.to_str().unwrap(), "--episodes", "2"];
         args.extend(clip.iter().flat_map(|c| ["--clip", *c]));
