@@ -759,7 +759,7 @@ impl Subject {
             config.run.motion = motion.to_owned();
         }
         let motion = resolve_motions(&config.run.motion)?;
-        let clip = pick_clip(&motion.set, clip, &motion.name)?;
+        let clip = pick_clip(&motion.set, clip, &motion.name, true)?;
         let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
         Ok(Subject {
             setup,
@@ -801,10 +801,20 @@ impl Subject {
 /// The run that `path` names (a run directory or a checkpoint in one), loaded, with `clip`
 /// picked from its motions.
 pub fn load(path: &Path, clip: Option<&str>) -> anyhow::Result<Loaded> {
+    load_picking(path, clip, true)
+}
+
+/// [`load`] for what takes a run's networks and no clip of it (`train --init`, `export`):
+/// a dataset's first clip, without saying so.
+pub fn load_networks(path: &Path) -> anyhow::Result<Loaded> {
+    load_picking(path, None, false)
+}
+
+fn load_picking(path: &Path, clip: Option<&str>, announce: bool) -> anyhow::Result<Loaded> {
     let (dir, checkpoint) = locate(path)?;
     let config = RunConfig::from_run_file(&dir.join(CONFIG_FILE))?;
     let motion = resolve_motions(&config.run.motion)?;
-    let clip = pick_clip(&motion.set, clip, &motion.name)?;
+    let clip = pick_clip(&motion.set, clip, &motion.name, announce)?;
     let setup = Setup::new(config, motion.name.clone(), motion.set, true)?;
     let trainer = Trainer::load_checkpoint(
         &checkpoint,
@@ -897,11 +907,12 @@ impl PickedClip {
 }
 
 /// `--clip NAME` in the run's set of clips: required to be one of a dataset's (clip 0 when not
-/// given, announced), and for one clip only its own name.
+/// given, said where `announce`), and for one clip only its own name.
 fn pick_clip(
     set: &sim::MotionSet,
     asked: Option<&str>,
     motion: &str,
+    announce: bool,
 ) -> anyhow::Result<PickedClip> {
     let names = || set.names().join(", ");
     if set.len() == 1 {
@@ -924,12 +935,14 @@ fn pick_clip(
             ))
         })?,
         None => {
-            eprintln!(
-                "stride: {motion} has {} clips ({}); evaluating the first, `{}` (--clip NAME picks another)",
-                set.len(),
-                names(),
-                set.name(0)
-            );
+            if announce {
+                eprintln!(
+                    "stride: {motion} has {} clips ({}); evaluating the first, `{}` (--clip NAME picks another)",
+                    set.len(),
+                    names(),
+                    set.name(0)
+                );
+            }
             0
         }
     };

@@ -117,7 +117,7 @@ fn held_within_range() -> bool {
 
 /// `stride export`.
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
-    let loaded = crate::eval::load(&args.run, None)?;
+    let loaded = crate::eval::load_networks(&args.run)?;
     let out = args
         .out
         .clone()

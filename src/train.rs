@@ -214,7 +214,7 @@ impl InitFrom {
         } else if path.extension().is_some_and(|e| e == "onnx") {
             crate::export::ExportedPolicy::load(path)?
         } else {
-            return Ok(InitFrom::Run(Box::new(crate::eval::load(path, None)?)));
+            return Ok(InitFrom::Run(Box::new(crate::eval::load_networks(path)?)));
         };
         let contract = &exported.contract;
         let action = &contract.action;

@@ -460,6 +460,31 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
     ])
     .unwrap();
     assert!(resumed.status.success(), "{}", text(&resumed.stderr));
+
+    // Starting from the dataset's networks picks no clip, so says none.
+    let again = dir.join("again");
+    let init = stride(&[
+        "train",
+        "--motion",
+        d,
+        "--config",
+        QUICK,
+        "--iterations",
+        "1",
+        "--init",
+        run.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        again.to_str().unwrap(),
+    ])
+    .unwrap();
+    let stderr = text(&init.stderr);
+    assert!(init.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("starting from the networks of")
+            && !stderr.contains("evaluating the first"),
+        "{stderr}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
