@@ -518,9 +518,11 @@ impl ClipTally {
 }
 
 /// The mean of the finite values among `values`; `None` where there are none.
-pub fn mean_of_finite(values: impl Iterator<Item = f64>) -> Option<f64> {
-    let finite: Vec<f64> = values.filter(|v| v.is_finite()).collect();
-    (!finite.is_empty()).then(|| finite.iter().sum::<f64>() / finite.len() as f64)
+fn mean_of_finite(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, count) = values
+        .filter(|v| v.is_finite())
+        .fold((0.0, 0usize), |(s, c), v| (s + v, c + 1));
+    (count > 0).then(|| sum / count as f64)
 }
 
 /// [`episodes_of`] on each clip of the run's set in turn, `episodes` each, summed; with the
@@ -545,7 +547,7 @@ pub fn episodes_on_every_clip(
 /// `episodes` episodes of the trainer's policy on clip `clip` of its set, at most one episode
 /// time limit long, one environment each, starting as `phase` and `seed` say, mean action;
 /// with the policy's step in seconds.
-pub fn episodes_of(
+fn episodes_of(
     setup: &Setup,
     trainer: &Trainer<HumanoidTask>,
     episodes: usize,
@@ -560,11 +562,9 @@ pub fn episodes_of(
     Ok((report, policy_dt))
 }
 
-/// `episodes` steered episodes of a steered run's policy on each clip of its set in turn, as
-/// `stride eval --steer --episodes EPISODES --seed SEED [--clip NAME]` runs them: from the
-/// clip's start, 20 s under commands drawn from `seed`, mean action. Returns their tally and
-/// the mean over the clips of each clip's heading error (`None` where no clip's command
-/// settled before its episodes fell).
+/// [`steered_episodes_of`] on each clip of the run's set in turn, `episodes` each. Returns
+/// their tally and the mean over the clips of each clip's heading error (`None` where no
+/// clip's command settled before its episodes fell).
 pub fn steered_episodes_on_every_clip(
     setup: &Setup,
     trainer: &Trainer<HumanoidTask>,
@@ -574,27 +574,42 @@ pub fn steered_episodes_on_every_clip(
     let mut reports = Vec::with_capacity(setup.motions.len());
     let mut headings = Vec::with_capacity(setup.motions.len());
     for clip in 0..setup.motions.len() {
-        let mut env = eval_task(setup, episodes, Phase::Start, seed, clip)?;
-        let commands = SteerArgs {
-            steer: true,
-            headings: None,
-        };
-        let mut probe =
-            crate::steer_eval::steered(&mut env, setup, &commands, seed, Path::new("the run"))?;
-        let report = episodes_in(
-            trainer,
-            &mut env,
-            episodes,
-            STEER_EPISODE_SECONDS,
-            |task, b| probe.after_step(task, b),
-        )?;
-        headings.extend(probe.finish().heading_error_deg);
+        let (report, figures) = steered_episodes_of(setup, trainer, episodes, seed, clip)?;
         reports.push(report);
+        headings.extend(figures.heading_error_deg);
     }
     Ok((
         ClipTally::of(&reports),
         mean_of_finite(headings.into_iter()),
     ))
+}
+
+/// `episodes` steered episodes of a steered run's policy on clip `clip` of its set, as
+/// `stride eval --steer --episodes EPISODES --seed SEED [--clip NAME]` runs them: from the
+/// clip's start, 20 s under commands drawn from `seed`, mean action; with their steering
+/// figures.
+fn steered_episodes_of(
+    setup: &Setup,
+    trainer: &Trainer<HumanoidTask>,
+    episodes: usize,
+    seed: u64,
+    clip: usize,
+) -> anyhow::Result<(amp::EvalReport, SteerFigures)> {
+    let mut env = eval_task(setup, episodes, Phase::Start, seed, clip)?;
+    let commands = SteerArgs {
+        steer: true,
+        headings: None,
+    };
+    let mut probe =
+        crate::steer_eval::steered(&mut env, setup, &commands, seed, Path::new("the run"))?;
+    let report = episodes_in(
+        trainer,
+        &mut env,
+        episodes,
+        STEER_EPISODE_SECONDS,
+        |task, b| probe.after_step(task, b),
+    )?;
+    Ok((report, probe.finish()))
 }
 
 /// `episodes` episodes in `env` (one environment each), each at most `seconds` long.
