@@ -336,6 +336,53 @@ fn degrees_after(stdout: &str, prefix: &str) -> f64 {
         .unwrap_or_else(|| panic!("no `{prefix}…°` in {stdout}"))
 }
 
+/// Checks that each row of `run`'s metrics.csv (a walk+jog dataset's) splits its falls,
+/// episodes, steps, episode length and pose error by clip, and that both clips stepped and
+/// some row had episode ends.
+fn assert_metrics_split_by_clip(run: &std::path::Path) {
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = metrics.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (mut rows_with_ends, mut clips_stepped) = (0, [false; 2]);
+    for line in lines {
+        let row: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        let at = |name: &str| {
+            let i = header.iter().position(|h| *h == name);
+            row[i.unwrap_or_else(|| panic!("no column {name} in {header:?}"))]
+        };
+        let per_clip = |name: &str| [at(&format!("{name}_walk")), at(&format!("{name}_jog"))];
+        let (steps, episodes) = (per_clip("steps"), per_clip("episodes"));
+        clips_stepped = [0, 1].map(|i| clips_stepped[i] || steps[i] > 0.0);
+        assert_eq!(
+            steps[0] + steps[1],
+            at("samples") / at("iteration"),
+            "{line}"
+        );
+        assert_eq!(per_clip("falls").iter().sum::<f64>(), at("falls"), "{line}");
+        assert_eq!(episodes.iter().sum::<f64>(), at("episodes"), "{line}");
+        // A clip without steps (or without ended episodes) has no mean: NaN, weighed 0.
+        let weighed = |counts: [f64; 2], means: [f64; 2]| {
+            let part = |i: usize| {
+                if counts[i] > 0.0 {
+                    counts[i] * means[i]
+                } else {
+                    0.0
+                }
+            };
+            (part(0) + part(1)) / (counts[0] + counts[1])
+        };
+        let pose = weighed(steps, per_clip("pose_error"));
+        assert!((pose - at("pose_error")).abs() < 1e-5, "{line}");
+        if at("episodes") > 0.0 {
+            rows_with_ends += 1;
+            let length = weighed(episodes, per_clip("episode_length"));
+            assert!((length - at("episode_length")).abs() < 1e-4, "{line}");
+        }
+    }
+    assert!(rows_with_ends > 0, "no row had an episode end: {metrics}");
+    assert_eq!(clips_stepped, [true; 2], "both clips step: {metrics}");
+}
+
 #[test]
 fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
     let dir = std::env::temp_dir().join(format!("stride-dataset-{}", std::process::id()));
@@ -461,7 +508,8 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
     .unwrap();
     assert!(resumed.status.success(), "{}", text(&resumed.stderr));
 
-    // Starting from the dataset's networks picks no clip, so says none.
+    // Starting from the dataset's networks picks no clip, so says none. Its episodes of 0.3 s
+    // end within an iteration: training's metrics split them by clip.
     let again = dir.join("again");
     let init = stride(&[
         "train",
@@ -469,8 +517,10 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
         d,
         "--config",
         QUICK,
+        "--set",
+        "env.episode_seconds=0.3",
         "--iterations",
-        "1",
+        "3",
         "--init",
         run.to_str().unwrap(),
         "--quiet",
@@ -485,6 +535,7 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
             && !stderr.contains("evaluating the first"),
         "{stderr}"
     );
+    assert_metrics_split_by_clip(&again);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -138,6 +138,15 @@ pub trait VecEnv {
         Vec::new()
     }
 
+    /// Figures of the steps taken since the last call, split by something the environment
+    /// knows and the batch's means do not (a dataset's clip, say), as named extra metrics;
+    /// none by default. The trainer calls it once an iteration, after the rollout, and logs
+    /// them after [`VecEnv::extra_metric_names`]' values: the names must be the same every
+    /// call (a value may be NaN).
+    fn take_split_metrics(&mut self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+
     /// Resets every environment and writes the first observations into `obs`
     /// (`[num_envs, obs_dim]`).
     ///

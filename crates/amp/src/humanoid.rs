@@ -162,6 +162,20 @@ impl VecEnvPart for HumanoidPart<'_> {
     }
 }
 
+/// A clip's name as part of a metric's: letters, digits, `-` and `_` kept, anything else
+/// (a comma would split a `metrics.csv` column) made `_`.
+fn metric_suffix(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
 /// The horizontal part (x, y) of row `env` of a `[num_envs, 3]` buffer of positions.
 fn horizontal(positions: &[f64], env: usize) -> [f64; 2] {
     [positions[3 * env], positions[3 * env + 1]]
@@ -196,6 +210,33 @@ impl VecEnv for HumanoidTask {
             .chain(steer)
             .map(|s| s.to_string())
             .collect()
+    }
+
+    /// For a set of several clips, each clip's steps, falls, ended episodes and their mean
+    /// length, and its steps' mean pose error (and heading error, steered), under the batch-wide
+    /// names with `_CLIP` after them ([`sim::env::ClipStats`]).
+    fn take_split_metrics(&mut self) -> Vec<(String, f64)> {
+        let stats = self.envs.take_clip_stats();
+        let Some(first) = self.envs.envs().first().filter(|_| stats.len() > 1) else {
+            return Vec::new();
+        };
+        let steered = first.steering().is_some();
+        let mut metrics = Vec::with_capacity(6 * stats.len());
+        for (name, clip) in first.motions().names().iter().zip(&stats) {
+            let name = metric_suffix(name);
+            metrics.extend([
+                (format!("steps_{name}"), clip.steps as f64),
+                (format!("falls_{name}"), clip.falls as f64),
+                (format!("episodes_{name}"), clip.episodes as f64),
+                (format!("episode_length_{name}"), clip.mean_episode_length()),
+                (format!("pose_error_{name}"), clip.mean_pose_error()),
+            ]);
+            if steered {
+                let heading = clip.mean_heading_error_deg();
+                metrics.push((format!("heading_error_deg_{name}"), heading));
+            }
+        }
+        metrics
     }
 
     fn reset(&mut self, obs: &mut [f32]) -> Result<(), EnvError> {

@@ -630,6 +630,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
             step_buffers: &mut self.step_buffers,
         };
         let rolled = rollout(&mut self.env, &policy, &noise, carry, &self.dims, steps)?;
+        let split_metrics = self.env.take_split_metrics();
         time_sim += rolled.times.sim;
         time_inference += rolled.times.inference;
         cpu_sim += rolled.times.cpu_sim;
@@ -895,6 +896,7 @@ impl<E: VecEnv + ReferenceMotion + Send> Trainer<E> {
                 .iter()
                 .cloned()
                 .zip(extra_sum.iter().map(|s| s / rows as f64))
+                .chain(split_metrics)
                 .collect(),
         })
     }

@@ -49,6 +49,7 @@
 //! the floor. Reference AMP observations come from [`ReferenceSampler`] through the same
 //! functions the environment uses.
 
+mod clip_stats;
 mod fall;
 mod features;
 mod layout;
@@ -69,6 +70,7 @@ use crate::humanoid::{ActuatorInfo, BodyId, Humanoid};
 use crate::math::{self, Quat};
 use crate::motion_set::MotionSet;
 
+pub use clip_stats::ClipStats;
 pub use fall::{CLIP_CONTACT_MARGIN, FallBodies, FallContact, clip_floor_clearance, fall_bodies};
 pub use features::{
     CLIP_VELOCITY_WINDOW, ClipScratch, Data, HeadingAxis, clip_phase, clip_state,
@@ -453,6 +455,8 @@ pub struct Env {
     last_failure: Option<Failure>,
     /// Fall counts by start, when [`EnvConfig::start_sampling`] weights starts by them.
     start_sampler: Option<StartSampler>,
+    /// The steps a [`VecEnv`] stepped, by clip of `motions`, since it last took them.
+    clip_stats: Vec<ClipStats>,
 }
 
 impl std::fmt::Debug for Env {
@@ -537,6 +541,7 @@ impl Env {
         let steering = config.steer.map(Steering::new);
         let start_sampler = (config.start_sampling == StartSampling::FallWeighted)
             .then(|| StartSampler::new((0..motions.len()).map(|i| motions.clip(i).as_ref())));
+        let motions_len = motions.len();
         let fall_bodies = (0..motions.len())
             .map(|i| fall::fall_bodies(&humanoid, motions.clip(i), config.fall_contact))
             .collect();
@@ -568,6 +573,7 @@ impl Env {
             fall_bodies,
             last_failure: None,
             start_sampler,
+            clip_stats: vec![ClipStats::default(); motions_len],
         };
         env.reset();
         Ok(env)

@@ -9,8 +9,8 @@ use crate::humanoid::Humanoid;
 use crate::motion_set::MotionSet;
 
 use super::{
-    ACTION_DIM, AMP_OBS_DIM, Done, Env, EnvConfig, EnvError, OBS_DIM, ResetMode, check_action,
-    env_rng,
+    ACTION_DIM, AMP_OBS_DIM, ClipStats, Done, Env, EnvConfig, EnvError, OBS_DIM, ResetMode,
+    check_action, env_rng,
 };
 
 /// Components of a root position in [`VecEnv::terminal_root_positions`] (x, y, z).
@@ -454,6 +454,20 @@ impl VecEnv {
         Ok(())
     }
 
+    /// The steps of every environment since the last call (or since the vector was built),
+    /// by clip of the set ([`ClipStats`]: one entry a clip, in the set's order), and starts
+    /// counting afresh.
+    pub fn take_clip_stats(&mut self) -> Vec<ClipStats> {
+        let clips = self.envs.first().map_or(0, |e| e.clip_stats.len());
+        let mut sum = vec![ClipStats::default(); clips];
+        for env in &mut self.envs {
+            for (total, stats) in sum.iter_mut().zip(&mut env.clip_stats) {
+                total.add(&std::mem::take(stats));
+            }
+        }
+        sum
+    }
+
     /// Number of environments.
     pub fn num_envs(&self) -> usize {
         self.envs.len()
@@ -764,6 +778,8 @@ fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
     env.write_amp_observation(rows.amp_obs);
     rows.terminal_obs.copy_from_slice(env.observation());
     write_root_positions(env, rows.terminal_root_pos, rows.terminal_ref_root_pos);
+    let episode_steps = env.episode_steps();
+    env.clip_stats[env.clip_index].record(&outcome, episode_steps);
     if outcome.done.is_done() {
         *rows.episode_length = u32::try_from(env.episode_steps()).unwrap_or(u32::MAX);
         env.reset();
