@@ -1,7 +1,8 @@
 //! Learning curves as pictures: `curves.png` and `curves.svg` of one or several runs' metrics
 //! over samples — episode length, falls, pose error, task and style reward, α, and for a
-//! steered run its heading error. `train` keeps a run's own up to date at each checkpoint;
-//! `stride plot` overlays runs.
+//! steered run its heading error; a dataset's run adds a line a clip to the panels its
+//! metrics split by clip. `train` keeps a run's own up to date at each checkpoint; `stride
+//! plot` overlays runs.
 
 use std::path::{Path, PathBuf};
 
@@ -33,16 +34,23 @@ const PANELS: [(&str, &str); 6] = [
 /// The panel a steered run adds (its metrics.csv has the column; others leave it empty).
 const STEER_PANEL: (&str, &str) = ("heading_error_deg", "heading error (°, every step)");
 
-/// One run's curves: its label and, per panel ([`PANELS`], then [`STEER_PANEL`]), (million
-/// samples, smoothed value) points.
+/// One run's curves (or one clip's of a dataset's run): its label and, per panel ([`PANELS`],
+/// then [`STEER_PANEL`]), (million samples, smoothed value) points.
 struct Curves {
     label: String,
     panels: Vec<Vec<(f64, f64)>>,
     steered: bool,
 }
 
+/// The first column of each clip's group in a dataset run's `metrics.csv`
+/// (`sim::env::ClipStats`): `steps_NAME` names the clip.
+const CLIP_STEPS_PREFIX: &str = "steps_";
+
 impl Curves {
-    fn read(dir: &Path) -> anyhow::Result<Curves> {
+    /// The run in `dir`, then each of its clips when its metrics split by clip: `NAME` of
+    /// `steps_NAME` reads `episode_length_NAME`, `falls_NAME`, … into the panels of those
+    /// names, the others left empty.
+    fn read(dir: &Path) -> anyhow::Result<Vec<Curves>> {
         if !dir.join(METRICS_FILE).is_file() && !dir.join(METRICS_ARCHIVE).is_file() {
             return Err(bad_input(format!(
                 "{} is not a run directory (it has no {METRICS_FILE} nor an archived \
@@ -64,11 +72,31 @@ impl Curves {
             || dir.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        Ok(Curves {
+        let clip_panel = |clip: &str, column: &str| {
+            metrics
+                .column(&format!("{column}_{clip}"))
+                .map_or_else(|_| Vec::new(), |values| smooth(&samples, &values))
+        };
+        let clips = metrics
+            .header()
+            .iter()
+            .filter_map(|h| h.strip_prefix(CLIP_STEPS_PREFIX))
+            .map(|clip| Curves {
+                label: format!("{label}: {clip}"),
+                panels: PANELS
+                    .iter()
+                    .chain([&STEER_PANEL])
+                    .map(|(column, _)| clip_panel(clip, column))
+                    .collect(),
+                steered,
+            })
+            .collect::<Vec<_>>();
+        let run = Curves {
             label,
             panels,
             steered,
-        })
+        };
+        Ok(std::iter::once(run).chain(clips).collect())
     }
 }
 
@@ -100,10 +128,10 @@ pub fn draw(dirs: &[PathBuf], png: &Path) -> anyhow::Result<()> {
     if dirs.is_empty() {
         return Err(bad_input("plot: no run directories given"));
     }
-    let runs = dirs
-        .iter()
-        .map(|d| Curves::read(d))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut runs = Vec::with_capacity(dirs.len());
+    for dir in dirs {
+        runs.extend(Curves::read(dir)?);
+    }
     write_png_atomically(png, SIZE, |root| draw_panels(&root, &runs))?;
     write_svg_atomically(&png.with_extension("svg"), SIZE, |root| {
         draw_panels(&root, &runs)
@@ -219,6 +247,70 @@ mod tests {
             "{lo} {hi}"
         );
         assert_eq!(y_range(f64::INFINITY, f64::NEG_INFINITY), (0.0, 1.0));
+    }
+
+    /// Dark pixels of `text` drawn at a label's size.
+    fn ink(text: &str) -> usize {
+        let (w, h) = (40u32, 30u32);
+        let mut buffer = vec![255u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buffer, (w, h)).into_drawing_area();
+            root.draw(&Text::new(text, (10, 5), ("sans-serif", 12)))
+                .unwrap();
+            root.present().unwrap();
+        }
+        buffer.chunks(3).filter(|px| px[0] < 128).count()
+    }
+
+    #[test]
+    fn a_letter_reaching_left_of_its_origin_is_drawn_whole() {
+        // `j` and `J` start left of where they are placed (a negative left side bearing): the
+        // glyph's bitmap is clipped on the left, and font-kit read it from its first column
+        // however much was clipped, drawing a label's `jog` as `,og` (third_party/font-kit).
+        let (j, i) = (ink("j"), ink("i"));
+        assert!(j >= i, "j has {j} dark pixels, i {i}");
+        assert!(
+            ink("J") >= ink("I"),
+            "J {} against I {}",
+            ink("J"),
+            ink("I")
+        );
+    }
+
+    #[test]
+    fn a_dataset_run_gets_a_line_a_clip_in_the_panels_split_by_clip() {
+        let dir = std::env::temp_dir().join(format!("stride-plot-clips-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let columns = "iteration,samples,episode_length,falls,pose_error,task_reward,disc_reward,\
+                       alpha,steps_walk,falls_walk,episode_length_walk,pose_error_walk,\
+                       steps_my_jog,falls_my_jog,episode_length_my_jog,pose_error_my_jog";
+        let rows = "1,32,10,3,0.2,0.5,1.0,0.5,20,1,12,0.1,12,2,9,0.3\n\
+                    2,64,11,1,0.2,0.5,1.0,0.5,32,1,11,0.2,0,0,NaN,NaN\n";
+        std::fs::write(dir.join(METRICS_FILE), format!("{columns}\n{rows}")).unwrap();
+        let curves = Curves::read(&dir).unwrap();
+        let labels: Vec<&str> = curves.iter().map(|c| c.label.as_str()).collect();
+        let name = dir.file_name().unwrap().to_str().unwrap();
+        assert_eq!(
+            labels,
+            [
+                name.to_owned(),
+                format!("{name}: walk"),
+                format!("{name}: my_jog")
+            ]
+        );
+        let (walk, jog) = (&curves[1], &curves[2]);
+        // Episode length, falls and pose error by clip (each log smoothed into one point);
+        // the task reward, style reward and α are not split, and a clip's NaN logs are left out.
+        assert_eq!(walk.panels[0], [(0.000064, 11.5)]);
+        assert_eq!(walk.panels[1], [(0.000064, 1.0)]);
+        assert_eq!(jog.panels[0], [(0.000032, 9.0)]);
+        assert!(
+            walk.panels[3..].iter().all(Vec::is_empty),
+            "{:?}",
+            walk.panels
+        );
+        assert!(!walk.steered);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -209,6 +209,11 @@ impl Metrics {
         })
     }
 
+    /// The column names, in file order.
+    pub fn header(&self) -> &[String] {
+        &self.header
+    }
+
     /// One column's values, in log order.
     pub fn column(&self, name: &str) -> anyhow::Result<Vec<f64>> {
         let index = self
