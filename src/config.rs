@@ -99,6 +99,10 @@ pub struct EnvSection {
     /// `fall-weighted` (half uniformly, half toward the stretches whose starts fall within a
     /// cycle, `sim::env::start_sampling`). Evaluation always starts uniformly.
     pub start_sampling: sim::StartSampling,
+    /// Whether the policy sees which clip of a dataset its episode imitates: one input a
+    /// clip (1 for the episode's), after the imitation's 229 and before a steered run's
+    /// command. Off: the policy tells the clips apart by the character's own motion.
+    pub observe_clip: bool,
 }
 
 /// Training episodes end when the root is farther than this (metres) from the clip's: the
@@ -122,6 +126,7 @@ impl Default for EnvSection {
             joint_limits: sim::JointLimits::Hinges,
             root_sync: env.root_sync,
             start_sampling: env.start_sampling,
+            observe_clip: env.observe_clip,
         }
     }
 }
@@ -148,6 +153,7 @@ impl EnvSection {
             reward: self.reward,
             heading_axis: self.heading,
             root_sync: self.root_sync,
+            observe_clip: self.observe_clip,
             // Evaluation's random phases are the measure: they stay uniform.
             start_sampling: if evaluation {
                 sim::StartSampling::Uniform

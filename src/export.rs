@@ -236,7 +236,15 @@ fn contract(
         control_hz: physics_hz / env.substeps as f64,
         physics_hz,
         substeps: env.substeps,
-        observation: sim::env::observation_layout(&setup.humanoid, env.steer.is_some()),
+        observation: sim::env::observation_layout(
+            &setup.humanoid,
+            if env.observe_clip {
+                setup.motions.names()
+            } else {
+                &[]
+            },
+            env.steer.is_some(),
+        ),
         action: ActionContract {
             offset: config.env.action_offset,
             meaning: meaning.into(),
@@ -540,9 +548,16 @@ fn check_layout(
     humanoid: &sim::Humanoid,
     contract_path: &Path,
 ) -> anyhow::Result<()> {
-    // A steered policy's contract lists the command after the imitation's numbers.
-    let steered = contract.observation.len() > sim::OBS_DIM;
-    let ours = sim::env::observation_layout(humanoid, steered);
+    // A policy that sees its clip lists the clips after the imitation's numbers, and a
+    // steered one the command after those.
+    let named = |prefix: &str| {
+        contract
+            .observation
+            .iter()
+            .any(|e| e.name.starts_with(prefix))
+    };
+    let clips: &[String] = if named("clip.") { &contract.clips } else { &[] };
+    let ours = sim::env::observation_layout(humanoid, clips, named("command."));
     if contract.observation.len() != ours.len() {
         return Err(bad_input(format!(
             "{}: the observation has {} numbers; this stride's has {}",
@@ -872,7 +887,7 @@ mod tests {
             control_hz: 30.0,
             physics_hz: 120.0,
             substeps: 4,
-            observation: sim::env::observation_layout(&humanoid, false),
+            observation: sim::env::observation_layout(&humanoid, &[], false),
             action: ActionContract {
                 offset: sim::ActionOffset::Reference,
                 meaning: String::new(),
@@ -900,5 +915,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(message.contains("has 228 numbers"), "{message}");
+
+        // A dataset's policy that sees its clip, steered: the clips its contract lists, then
+        // the command; clips named otherwise than the contract's list are a difference.
+        contract.clips = vec!["walk".into(), "jog".into()];
+        contract.observation = sim::env::observation_layout(&humanoid, &contract.clips, true);
+        check_layout(&contract, &humanoid, path).unwrap();
+        contract.clips = vec!["walk".into(), "run".into()];
+        let message = check_layout(&contract, &humanoid, path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("observation 230 is `clip.jog`") && message.contains("`clip.run`"),
+            "{message}"
+        );
     }
 }

@@ -779,6 +779,67 @@ fn the_torque_limit_bounds_the_whole_pd_torque_or_its_proportional_part() {
 }
 
 #[test]
+fn an_observed_clip_is_named_between_the_imitations_numbers_and_the_command() {
+    let h = humanoid();
+    let (Some(walk), Some(run)) = (load("walk"), load("run")) else {
+        return;
+    };
+    let set = Arc::new(
+        sim::MotionSet::new(vec![("walk".into(), walk, 1.0), ("run".into(), run, 1.0)]).unwrap(),
+    );
+    let config = |observe_clip| EnvConfig {
+        observe_clip,
+        steer: Some(sim::SteerConfig::default()),
+        ..EnvConfig::default()
+    };
+    let make = |observe_clip| {
+        Env::with_motions(h.clone(), set.clone(), config(observe_clip), env_rng(3, 0)).unwrap()
+    };
+    let (mut seen, mut unseen) = (make(true), make(false));
+    assert_eq!(seen.obs_dim(), OBS_DIM + 2 + sim::STEER_OBS_DIM);
+    assert_eq!(seen.clip_obs_range(), OBS_DIM..OBS_DIM + 2);
+    assert_eq!(unseen.clip_obs_range(), OBS_DIM..OBS_DIM);
+    let zeros = [0.0f32; ACTION_DIM];
+    let mut clips_seen = [0; 2];
+    for episode in 0..30 {
+        seen.reset();
+        unseen.reset();
+        // Seeing the clip draws nothing: both environments play the same episodes.
+        assert_eq!(seen.clip_index(), unseen.clip_index());
+        for _ in 0..episode % 3 {
+            seen.step(&zeros).unwrap();
+            unseen.step(&zeros).unwrap();
+        }
+        seen.set_command(0.5).unwrap();
+        unseen.set_command(0.5).unwrap();
+        let (a, b) = (seen.observation(), unseen.observation());
+        let one_hot: Vec<f32> = (0..2)
+            .map(|i| f32::from(u8::from(i == seen.clip_index())))
+            .collect();
+        assert_eq!(a[OBS_DIM..OBS_DIM + 2], one_hot[..]);
+        assert_eq!(a[..OBS_DIM], b[..OBS_DIM]);
+        assert_eq!(
+            a[OBS_DIM + 2..],
+            b[OBS_DIM..],
+            "the command follows the clips"
+        );
+        clips_seen[seen.clip_index()] += 1;
+    }
+    assert!(clips_seen.iter().all(|&n| n > 0), "{clips_seen:?}");
+
+    // A restored snapshot names the snapshot's clip, not the one the environment had.
+    seen.set_fixed_clip(Some(1)).unwrap();
+    seen.step(&zeros).unwrap();
+    let mut bytes = Vec::new();
+    seen.write_snapshot(&mut bytes);
+    let mut other = make(true);
+    other.set_fixed_clip(Some(0)).unwrap();
+    other.restore_snapshot(&mut bytes.as_slice()).unwrap();
+    assert_eq!(other.observation(), seen.observation());
+    assert_eq!(other.observation()[OBS_DIM..OBS_DIM + 2], [0.0, 1.0]);
+}
+
+#[test]
 fn a_set_of_clips_starts_episodes_by_weight_and_samples_references_from_each() {
     let h = humanoid();
     let (Some(walk), Some(run)) = (load("walk"), load("run")) else {

@@ -18,19 +18,27 @@ pub struct ObservationEntry {
     pub unit: String,
     /// `world` (the height above the floor), `heading` (the root's heading frame: x along the
     /// root's facing projected on the floor, z up; positions relative to the root) or `clip`
-    /// (the clip's phase φ in [0, 1) as sin 2πφ and cos 2πφ). A steered environment's command
-    /// (`command.direction.*`) is the commanded direction of travel in the heading frame.
+    /// (the clip's phase φ in [0, 1) as sin 2πφ and cos 2πφ; and with
+    /// [`super::EnvConfig::observe_clip`], `clip.NAME`: 1 when the episode imitates that clip
+    /// of the set, else 0). A steered environment's command (`command.direction.*`) is the
+    /// commanded direction of travel in the heading frame.
     pub frame: String,
 }
 
-/// The policy observation's layout for `humanoid` (its body names, in model order), with
-/// steering's [`STEER_OBS_DIM`] numbers after the imitation's when `steered`.
-pub fn observation_layout(humanoid: &Humanoid, steered: bool) -> Vec<ObservationEntry> {
+/// The policy observation's layout for `humanoid` (its body names, in model order): the
+/// imitation's [`OBS_DIM`] numbers, then one a clip of `observed_clips` (the set's names, in
+/// order, with [`super::EnvConfig::observe_clip`]; empty without), then steering's
+/// [`STEER_OBS_DIM`] when `steered`.
+pub fn observation_layout(
+    humanoid: &Humanoid,
+    observed_clips: &[String],
+    steered: bool,
+) -> Vec<ObservationEntry> {
     let root = humanoid.root_body();
     let bodies: Vec<String> = (root..root + NUM_BODIES)
         .map(|b| humanoid.body_name(b).unwrap_or("body").to_owned())
         .collect();
-    let mut out = Vec::with_capacity(OBS_DIM + STEER_OBS_DIM);
+    let mut out = Vec::with_capacity(OBS_DIM + observed_clips.len() + STEER_OBS_DIM);
     let mut push = |name: String, unit: &str, frame: &str| {
         out.push(ObservationEntry {
             index: out.len(),
@@ -72,6 +80,9 @@ pub fn observation_layout(humanoid: &Humanoid, steered: bool) -> Vec<Observation
     push("reference_root.heading.sin".into(), "1", "heading");
     push("phase.sin".into(), "1", "clip");
     push("phase.cos".into(), "1", "clip");
+    for clip in observed_clips {
+        push(format!("clip.{clip}"), "1", "clip");
+    }
     if steered {
         push("command.direction.cos".into(), "1", "heading");
         push("command.direction.sin".into(), "1", "heading");
@@ -86,7 +97,7 @@ mod tests {
     #[test]
     fn the_layout_names_every_number_once_at_the_table_offsets() {
         let humanoid = Humanoid::new().unwrap();
-        let layout = observation_layout(&humanoid, false);
+        let layout = observation_layout(&humanoid, &[], false);
         assert_eq!(layout.len(), OBS_DIM);
         assert!(layout.iter().enumerate().all(|(i, e)| e.index == i));
         let names: std::collections::HashSet<&str> =
@@ -105,10 +116,24 @@ mod tests {
         ] {
             assert_eq!(layout[index].name, name, "index {index}");
         }
-        let steered = observation_layout(&humanoid, true);
+        let steered = observation_layout(&humanoid, &[], true);
         assert_eq!(steered.len(), OBS_DIM + STEER_OBS_DIM);
         assert_eq!(steered[..OBS_DIM], layout[..]);
         assert_eq!(steered[OBS_DIM].name, "command.direction.cos");
         assert_eq!(steered[OBS_DIM + 1].name, "command.direction.sin");
+        // A dataset's clips, when observed, come between the imitation's and the command.
+        let clips = ["walk".to_owned(), "jog".to_owned()];
+        let named = observation_layout(&humanoid, &clips, true);
+        let names: Vec<&str> = named[OBS_DIM..].iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "clip.walk",
+                "clip.jog",
+                "command.direction.cos",
+                "command.direction.sin"
+            ]
+        );
+        assert!(named.iter().enumerate().all(|(i, e)| e.index == i));
     }
 }

@@ -125,9 +125,11 @@ pub const NUM_BODIES: usize = 15;
 /// | 227 | 2 | clip phase φ as sin(2πφ), cos(2πφ) |
 ///
 /// Body order is [`NUM_BODIES`]'s. Velocities are world velocities rotated into the heading
-/// frame (not relative to the root's velocity), as DeepMimic's state has them. A steered
-/// environment ([`EnvConfig::steer`]) appends [`STEER_OBS_DIM`] numbers at 229: the commanded
-/// direction of travel in the heading frame, cos then sin ([`Env::obs_dim`]).
+/// frame (not relative to the root's velocity), as DeepMimic's state has them. With
+/// [`EnvConfig::observe_clip`] one number a clip of the set follows at 229 (1 for the
+/// episode's clip). A steered environment ([`EnvConfig::steer`]) appends [`STEER_OBS_DIM`]
+/// numbers after those: the commanded direction of travel in the heading frame, cos then sin
+/// ([`Env::obs_dim`]).
 pub const OBS_DIM: usize = 1 + 3 * (NUM_BODIES - 1) + 6 * NUM_BODIES + 3 * NUM_BODIES * 2 + 4 + 2;
 
 /// Size of one AMP frame, 105 (DESIGN §5), heading frame throughout:
@@ -277,6 +279,11 @@ pub struct EnvConfig {
     /// How [`ResetMode::ReferenceStateInit`] draws an episode's start time in its clip
     /// ([`StartSampling`]; uniformly by default).
     pub start_sampling: StartSampling,
+    /// Whether the policy observation names the episode's clip of the set: one number a clip
+    /// of the set, 1 for the episode's and 0 for the others, after the imitation's
+    /// [`OBS_DIM`] and before steering's ([`Env::clip_obs_range`]). Not by default: the
+    /// policy tells the clips apart by the character's own state.
+    pub observe_clip: bool,
 }
 
 /// Which part of a joint's PD torque `kp·(target − q) − kd·q̇` its torque limit bounds.
@@ -324,6 +331,7 @@ impl Default for EnvConfig {
             heading_axis: HeadingAxis::Forward,
             root_sync: RootSync::None,
             start_sampling: StartSampling::Uniform,
+            observe_clip: false,
         }
     }
 }
@@ -564,7 +572,12 @@ impl Env {
             max_policy_steps,
             sim_snapshot: Snapshot::default(),
             ref_snapshot: Snapshot::default(),
-            obs: vec![0.0; OBS_DIM + config.steer.map_or(0, |_| STEER_OBS_DIM)],
+            obs: vec![
+                0.0;
+                OBS_DIM
+                    + usize::from(config.observe_clip) * motions_len
+                    + config.steer.map_or(0, |_| STEER_OBS_DIM)
+            ],
             amp_prev: [0.0; AMP_FRAME_DIM],
             amp_frame: [0.0; AMP_FRAME_DIM],
             steering,
@@ -1069,10 +1082,15 @@ impl Env {
             phase,
             &mut self.obs[..OBS_DIM],
         );
+        let clips = self.clip_obs_range();
+        let clip_index = self.clip_index;
+        for (i, x) in self.obs[clips.clone()].iter_mut().enumerate() {
+            *x = f32::from(u8::from(i == clip_index));
+        }
         if let Some(steering) = &self.steering {
             steering.write_obs(
                 self.sim_snapshot.root_rot.heading(),
-                &mut self.obs[OBS_DIM..],
+                &mut self.obs[clips.end..],
             );
         }
         features::write_amp_frame(
@@ -1168,9 +1186,17 @@ impl Env {
         &self.obs
     }
 
-    /// Size of the policy observation: [`OBS_DIM`], plus [`STEER_OBS_DIM`] when steered.
+    /// Size of the policy observation: [`OBS_DIM`], plus one a clip of the set with
+    /// [`EnvConfig::observe_clip`], plus [`STEER_OBS_DIM`] when steered.
     pub fn obs_dim(&self) -> usize {
         self.obs.len()
+    }
+
+    /// Where in the policy observation the episode's clip is named
+    /// ([`EnvConfig::observe_clip`]): `OBS_DIM..OBS_DIM + clips`, empty without it.
+    pub fn clip_obs_range(&self) -> std::ops::Range<usize> {
+        let clips = usize::from(self.config.observe_clip) * self.motions.len();
+        OBS_DIM..OBS_DIM + clips
     }
 
     /// The steered path and its command, when steered.
@@ -1185,6 +1211,7 @@ impl Env {
     ///
     /// [`EnvError::Config`] when the environment is not steered or `radians` is not finite.
     pub fn set_command(&mut self, radians: f64) -> Result<(), EnvError> {
+        let steer_obs = self.clip_obs_range().end;
         let Some(steering) = &mut self.steering else {
             return Err(EnvError::Config {
                 field: "steer",
@@ -1205,7 +1232,7 @@ impl Env {
         } else {
             steering.write_obs(
                 self.sim_snapshot.root_rot.heading(),
-                &mut self.obs[OBS_DIM..],
+                &mut self.obs[steer_obs..],
             );
         }
         Ok(())
