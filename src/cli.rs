@@ -382,6 +382,12 @@ pub struct EvalArgs {
     #[arg(long)]
     pub render: bool,
 
+    /// For a run trained on a dataset: evaluate each of its clips in turn as `--clip NAME`
+    /// does (writing each clip's files), then print the falls of all of them and the mean
+    /// over the clips of their pose (and, steered, heading) errors.
+    #[arg(long, conflicts_with_all = ["clip", "policy"])]
+    pub every_clip: bool,
+
     /// The reference's flights in these episodes (default: the run's `env.flight`): `clip`
     /// judges a run trained on physical flights against the clip's own; the files' names
     /// then end in `-flight-clip` (`-flight-physical` the other way round).

@@ -176,8 +176,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if args.episodes == 0 {
         return Err(bad_input("--episodes must be at least 1"));
     }
+    if args.every_clip {
+        return run_every_clip(args);
+    }
     let clip_asked = args.episodes_from.clip.as_deref();
-    let mut subject = match (&args.run, &args.policy) {
+    let subject = match (&args.run, &args.policy) {
         (_, Some(policy)) if policy.as_os_str() == crate::pretrained::PRETRAINED => {
             let motion = args
                 .motion
@@ -193,6 +196,48 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         (Some(run), None) => Subject::run(load(run, clip_asked)?),
         (None, None) => return Err(bad_input("give a run directory or --policy FILE.onnx")),
     };
+    evaluate_subject(args, subject).map(drop)
+}
+
+/// `eval --every-clip`: each clip of the run's set evaluated as `--clip NAME` evaluates it,
+/// then one line of them all.
+fn run_every_clip(args: &EvalArgs) -> anyhow::Result<()> {
+    let Some(run) = &args.run else {
+        return Err(bad_input(
+            "--every-clip evaluates a run directory's clips: give RUN_DIR",
+        ));
+    };
+    let names = load_networks(run)?.setup.motions.names().to_vec();
+    let mut results = Vec::with_capacity(names.len());
+    for name in &names {
+        results.push(evaluate_subject(
+            args,
+            Subject::run(load(run, Some(name))?),
+        )?);
+    }
+    let episodes: usize = results.iter().map(|r| r.episodes).sum();
+    let falls: usize = results.iter().map(|r| r.falls).sum();
+    let pose = mean_of_finite(results.iter().filter_map(|r| r.pose_error));
+    let heading = mean_of_finite(
+        results
+            .iter()
+            .filter_map(|r| r.steer.as_ref().and_then(|s| s.heading_error_deg)),
+    );
+    let mut line = format!(
+        "every clip      {falls} of {episodes} episodes of its {} clips fell; pose error {}",
+        names.len(),
+        pose.map_or("–".into(), |p| format!("{p:.4} rad"))
+    );
+    if args.steering.steer {
+        let heading = heading.map_or("–".into(), |h| format!("{h:.1}°"));
+        let _ = write!(line, ", heading error {heading}");
+    }
+    line.push_str(" (means over the clips)\n");
+    crate::output::print(&line)
+}
+
+/// Evaluates `subject` as `args` say: writes its files, prints its figures, returns them.
+fn evaluate_subject(args: &EvalArgs, mut subject: Subject) -> anyhow::Result<EvalFile> {
     let flight_suffix = match args.flight.as_deref() {
         Some(asked) => {
             let flight = match asked {
@@ -426,7 +471,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     }
     crate::output::print(&summary)?;
     point_to_the_best(&subject);
-    Ok(())
+    Ok(result)
 }
 
 /// Where a run's last policy was evaluated and its evaluations during training found a better

@@ -468,6 +468,24 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
         pose += eval["pose_error"].as_f64().unwrap() / 2.0;
     }
     assert_eq!(last["random_falls"].as_u64(), Some(falls), "{last}");
+    // `--every-clip` runs the same episodes on each clip and sums them.
+    let every = [
+        "eval",
+        run.to_str().unwrap(),
+        "--every-clip",
+        "--phase",
+        "random",
+        "--seed",
+        "1000003",
+        "--episodes",
+        "20",
+    ];
+    let out = stride(&every).unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let line = format!(
+        "every clip      {falls} of 40 episodes of its 2 clips fell; pose error {pose:.4} rad"
+    );
+    assert!(text(&out.stdout).contains(&line), "{}", text(&out.stdout));
     let kept = last["pose_error"].as_f64().unwrap();
     assert!(
         (kept - pose).abs() < 1e-9,
