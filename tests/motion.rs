@@ -445,20 +445,15 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
     assert_eq!(last["clips"], 2, "{last}");
     assert_eq!(last["random_episodes"], 40, "{last}");
     let (mut falls, mut pose) = (0, 0.0);
+    // Training's evaluation draws its random phases from this seed.
+    let random = ["--phase", "random", "--seed", "1000003", "--episodes", "20"];
+    let eval_args = |picked: &[&'static str]| {
+        let mut args = vec!["eval", run.to_str().unwrap()];
+        args.extend(picked.iter().chain(&random));
+        args
+    };
     for clip in ["walk", "jog"] {
-        let args = [
-            "eval",
-            run.to_str().unwrap(),
-            "--clip",
-            clip,
-            "--phase",
-            "random",
-            "--seed",
-            "1000003",
-            "--episodes",
-            "20",
-        ];
-        let out = stride(&args).unwrap();
+        let out = stride(&eval_args(&["--clip", clip])).unwrap();
         assert!(out.status.success(), "{}", text(&out.stderr));
         let file = run.join(format!("eval-random-{clip}.json"));
         let eval: serde_json::Value =
@@ -469,18 +464,7 @@ fn a_dataset_trains_on_its_clips_evaluates_each_and_resumes() {
     }
     assert_eq!(last["random_falls"].as_u64(), Some(falls), "{last}");
     // `--every-clip` runs the same episodes on each clip and sums them.
-    let every = [
-        "eval",
-        run.to_str().unwrap(),
-        "--every-clip",
-        "--phase",
-        "random",
-        "--seed",
-        "1000003",
-        "--episodes",
-        "20",
-    ];
-    let out = stride(&every).unwrap();
+    let out = stride(&eval_args(&["--every-clip"])).unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     let line = format!(
         "every clip      {falls} of 40 episodes of its 2 clips fell; pose error {pose:.4} rad"
