@@ -2,7 +2,8 @@
 # Copies what `stride report` reads of a grid into a results folder, small enough to commit:
 # grid.json, and per finished cell its summary.json, config.toml, eval.json, eval-random.json
 # and (steered grids) eval-steer.json, and its metrics.csv as metrics.csv.gz with the learning
-# columns only (no timings; a steered run's heading_error_deg too). Checkpoints stay behind.
+# columns only (no timings; a steered run's heading_error_deg and a dataset's per-clip columns
+# too). Checkpoints stay behind.
 # `stride report DEST` then reports from DEST alone.
 #
 #   scripts/archive-grid.sh GRID DEST
@@ -30,7 +31,12 @@ for cell in "$src"/*/; do
 import csv, sys
 rows = csv.reader(open(sys.argv[1], newline=""))
 header = next(rows)
-keep = [header.index(c) for c in sys.argv[2].split(",") if c in header]
+wanted = sys.argv[2].split(",")
+# A dataset's columns split by clip: NAME of steps_NAME, then each learning column _NAME.
+clips = [h[len("steps_"):] for h in header if h.startswith("steps_")]
+per_clip = ["steps", "falls", "episodes", "episode_length", "pose_error", "heading_error_deg"]
+wanted += [f"{c}_{clip}" for clip in clips for c in per_clip]
+keep = [header.index(c) for c in wanted if c in header]
 out = csv.writer(sys.stdout, lineterminator="\n")
 out.writerow([header[i] for i in keep])
 for row in rows:
