@@ -172,13 +172,14 @@ impl Grid {
         };
         grid.check_size().map_err(bad_input)?;
         grid.check_settings()?;
-        grid.check_init()?;
+        grid.check_init(args.out.as_deref())?;
         Ok(grid)
     }
 
-    /// Every cell's `--init` path exists: checked before anything runs, so that a grid does
-    /// not stop at its first cell whose imitation run is missing.
-    fn check_init(&self) -> anyhow::Result<()> {
+    /// Every `--init` path a cell still to train in `out` starts from exists: checked before
+    /// anything runs, so that a grid does not stop at its first cell whose imitation run is
+    /// missing. A complete cell needs its path no more (it may have been cleaned away).
+    fn check_init(&self, out: Option<&Path>) -> anyhow::Result<()> {
         let Some(template) = &self.init else {
             return Ok(());
         };
@@ -188,6 +189,14 @@ impl Grid {
         let missing: Vec<String> = self
             .cells()
             .iter()
+            .filter(|cell| {
+                out.is_none_or(|out| {
+                    !matches!(
+                        RunSummary::read_if_complete(&out.join(cell.name())),
+                        Ok(Some(_))
+                    )
+                })
+            })
             .map(|cell| cell.init(template))
             .filter(|path| !Path::new(path).exists())
             .collect::<std::collections::BTreeSet<_>>()

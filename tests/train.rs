@@ -488,6 +488,21 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
             assert!((0.0..=180.0).contains(&heading), "{line}");
         }
     }
+    // Complete cells need their imitation run no more: with it gone the grid is whole, and
+    // only a cell still to train asks for it.
+    std::fs::remove_dir_all(&imitation).unwrap();
+    let again = stride(&args).unwrap();
+    ok(&again);
+    let said = text(&again.stderr);
+    assert!(said.contains("0 runs to do, 2 already complete"), "{said}");
+    std::fs::remove_dir_all(grid.join("jog-full-0")).unwrap();
+    let missing = stride(&args).unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    let said = text(&missing.stderr);
+    assert!(
+        said.contains(&format!("{} does not exist", imitation.display())),
+        "{said}"
+    );
     std::fs::remove_dir_all(root).unwrap();
 }
 
