@@ -433,13 +433,16 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
         grid_s,
     ];
     let imitation = root.join("jog-imitation-0");
-    let missing = stride(&args).unwrap();
-    assert_eq!(missing.status.code(), Some(2));
-    let said = text(&missing.stderr);
-    assert!(
-        said.contains(&format!("{} does not exist", imitation.display())),
-        "{said}"
-    );
+    let refused_for_want_of_imitation = || {
+        let missing = stride(&args).unwrap();
+        assert_eq!(missing.status.code(), Some(2));
+        let said = text(&missing.stderr);
+        assert!(
+            said.contains(&format!("{} does not exist", imitation.display())),
+            "{said}"
+        );
+    };
+    refused_for_want_of_imitation();
     assert!(!grid.join("grid.json").exists());
     std::fs::rename(&plain, &imitation).unwrap();
     let out = stride(&args).unwrap();
@@ -496,13 +499,7 @@ fn a_steered_run_trains_and_evaluates_its_turns() {
     let said = text(&again.stderr);
     assert!(said.contains("0 runs to do, 2 already complete"), "{said}");
     std::fs::remove_dir_all(grid.join("jog-full-0")).unwrap();
-    let missing = stride(&args).unwrap();
-    assert_eq!(missing.status.code(), Some(2));
-    let said = text(&missing.stderr);
-    assert!(
-        said.contains(&format!("{} does not exist", imitation.display())),
-        "{said}"
-    );
+    refused_for_want_of_imitation();
     std::fs::remove_dir_all(root).unwrap();
 }
 
