@@ -1006,21 +1006,9 @@ fn pick_clip(
             0
         }
     };
-    // Clip names become file names: anything but letters, digits, `-` and `_` is replaced.
-    let safe: String = set
-        .name(index)
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
     Ok(PickedClip {
         index,
-        suffix: format!("-{safe}"),
+        suffix: format!("-{}", set.safe_name(index)),
         of_dataset: Some(set.name(index).to_owned()),
     })
 }

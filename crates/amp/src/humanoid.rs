@@ -162,20 +162,6 @@ impl VecEnvPart for HumanoidPart<'_> {
     }
 }
 
-/// A clip's name as part of a metric's: letters, digits, `-` and `_` kept, anything else
-/// (a comma would split a `metrics.csv` column) made `_`.
-fn metric_suffix(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
 /// The horizontal part (x, y) of row `env` of a `[num_envs, 3]` buffer of positions.
 fn horizontal(positions: &[f64], env: usize) -> [f64; 2] {
     [positions[3 * env], positions[3 * env + 1]]
@@ -222,8 +208,9 @@ impl VecEnv for HumanoidTask {
         };
         let steered = first.steering().is_some();
         let mut metrics = Vec::with_capacity(6 * stats.len());
-        for (name, clip) in first.motions().names().iter().zip(&stats) {
-            let name = metric_suffix(name);
+        let motions = first.motions();
+        for (index, clip) in stats.iter().enumerate() {
+            let name = motions.safe_name(index);
             metrics.extend([
                 (format!("steps_{name}"), clip.steps as f64),
                 (format!("falls_{name}"), clip.falls as f64),

@@ -164,6 +164,21 @@ impl MotionSet {
         &self.names
     }
 
+    /// The name of clip `index` as a file name or a `metrics.csv` column may carry it:
+    /// letters, digits, `-` and `_` kept, anything else (a `/`, a comma) made `_`.
+    pub fn safe_name(&self, index: usize) -> String {
+        self.names[index]
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    }
+
     /// The weight of clip `index`, normalised.
     pub fn weight(&self, index: usize) -> f64 {
         self.weights[index]

@@ -549,7 +549,8 @@ impl Env {
         let steering = config.steer.map(Steering::new);
         let start_sampler = (config.start_sampling == StartSampling::FallWeighted)
             .then(|| StartSampler::new((0..motions.len()).map(|i| motions.clip(i).as_ref())));
-        let motions_len = motions.len();
+        let clips = motions.len();
+        let clip_obs = usize::from(config.observe_clip) * clips;
         let fall_bodies = (0..motions.len())
             .map(|i| fall::fall_bodies(&humanoid, motions.clip(i), config.fall_contact))
             .collect();
@@ -572,12 +573,7 @@ impl Env {
             max_policy_steps,
             sim_snapshot: Snapshot::default(),
             ref_snapshot: Snapshot::default(),
-            obs: vec![
-                0.0;
-                OBS_DIM
-                    + usize::from(config.observe_clip) * motions_len
-                    + config.steer.map_or(0, |_| STEER_OBS_DIM)
-            ],
+            obs: vec![0.0; OBS_DIM + clip_obs + config.steer.map_or(0, |_| STEER_OBS_DIM)],
             amp_prev: [0.0; AMP_FRAME_DIM],
             amp_frame: [0.0; AMP_FRAME_DIM],
             steering,
@@ -586,7 +582,7 @@ impl Env {
             fall_bodies,
             last_failure: None,
             start_sampler,
-            clip_stats: vec![ClipStats::default(); motions_len],
+            clip_stats: vec![ClipStats::default(); clips],
         };
         env.reset();
         Ok(env)

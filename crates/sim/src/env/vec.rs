@@ -781,7 +781,7 @@ fn step_one(env: &mut Env, action: &[f32], rows: Rows<'_>) {
     let episode_steps = env.episode_steps();
     env.clip_stats[env.clip_index].record(&outcome, episode_steps);
     if outcome.done.is_done() {
-        *rows.episode_length = u32::try_from(env.episode_steps()).unwrap_or(u32::MAX);
+        *rows.episode_length = u32::try_from(episode_steps).unwrap_or(u32::MAX);
         env.reset();
     } else {
         *rows.episode_length = 0;
