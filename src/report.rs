@@ -96,6 +96,9 @@ pub struct RunResult {
     pub eval: Option<EvalFigures>,
     /// Its steered evaluation (`eval-steer.json`), if it has one.
     pub steered: Option<SteeredEval>,
+    /// Its steered evaluations during training, over its last third
+    /// ([`crate::steer_report::training_tail`]), if it made any there.
+    pub steered_training: Option<SteeredEval>,
 }
 
 impl RunResult {
@@ -162,6 +165,8 @@ pub struct Row {
     pub eval: Option<EvalEstimates>,
     /// Over the seeds evaluated with `eval --steer`; `None` when none was.
     pub steered: Option<SteeredEstimates>,
+    /// Over the seeds whose training made steered evaluations in its last third.
+    pub steered_training: Option<SteeredEstimates>,
 }
 
 /// [`EvalFigures`] over seeds.
@@ -451,6 +456,7 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
     };
     let steps: Vec<f64> = alpha.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     let gaps: Vec<f64> = alpha.iter().map(|a| (2.0 * a - 1.0).abs()).collect();
+    let steered_training = crate::steer_report::training_tail(&summary);
     Ok(RunResult {
         motion: summary.motion,
         scheme: summary.scheme,
@@ -463,6 +469,7 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
         weight_gap: mean_or_nan(&gaps),
         eval: read_eval(dir)?,
         steered: crate::steer_report::read(dir)?,
+        steered_training,
         disc_reward: final_disc,
         pose_error: Estimate::of(&last(&pose)).mean,
         stability_variance: variance,
@@ -554,6 +561,12 @@ pub fn compare(runs: &[RunResult]) -> Vec<Row> {
                 eval,
                 steered: crate::steer_report::estimates(
                     &runs.iter().filter_map(|r| r.steered).collect::<Vec<_>>(),
+                ),
+                steered_training: crate::steer_report::estimates(
+                    &runs
+                        .iter()
+                        .filter_map(|r| r.steered_training)
+                        .collect::<Vec<_>>(),
                 ),
             }
         })

@@ -3,11 +3,15 @@
 //! error and discriminator reward under commands, over seeds, and each scheme's difference
 //! from `fixed` on the same motion and settings with its standard error, flagged where it is
 //! beyond twice that: whether balancing changes anything when following the turned path and
-//! looking like the clip disagree.
+//! looking like the clip disagree. A final evaluation is 10 episodes of one policy; the same
+//! comparison is also made on the steered evaluations training itself made over the last
+//! third of each run ([`crate::best`]: 20 episodes under the same commands every 200
+//! iterations or so, many times more episodes of policies close to the last).
 
 use std::path::Path;
 
 use crate::report::{Estimate, EvalJson, Row, estimate_text};
+use crate::run_dir::RunSummary;
 
 /// The steered evaluation's file in a run directory.
 pub const STEERED_EVAL_FILE: &str = "eval-steer.json";
@@ -55,6 +59,44 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<SteeredEval>> {
     }))
 }
 
+/// The share of a run's samples, at its end, whose evaluations during training
+/// [`training_tail`] averages.
+pub const TRAINING_TAIL: f64 = 1.0 / 3.0;
+
+/// The mean of the steered evaluations training made over the last [`TRAINING_TAIL`] of the
+/// run's samples (no discriminator reward: those evaluations do not record it); `None` where
+/// it made none there.
+pub fn training_tail(summary: &RunSummary) -> Option<SteeredEval> {
+    let from = summary.samples as f64 * (1.0 - TRAINING_TAIL);
+    let tail: Vec<_> = summary
+        .evaluations
+        .iter()
+        .filter(|e| e.samples as f64 > from)
+        .filter_map(|e| e.steered.as_ref())
+        .filter(|s| s.episodes > 0)
+        .collect();
+    if tail.is_empty() {
+        return None;
+    }
+    let mean = |values: Vec<f64>| {
+        if values.is_empty() {
+            f64::NAN
+        } else {
+            values.iter().sum::<f64>() / values.len() as f64
+        }
+    };
+    Some(SteeredEval {
+        heading_error: mean(tail.iter().filter_map(|s| s.heading_error_deg).collect()),
+        fall_rate: mean(
+            tail.iter()
+                .map(|s| s.falls as f64 / s.episodes as f64)
+                .collect(),
+        ),
+        pose_error: mean(tail.iter().filter_map(|s| s.pose_error).collect()),
+        disc_reward: f64::NAN,
+    })
+}
+
 /// Over the runs of one row that have a steered evaluation; `None` when none has.
 pub fn estimates(evaluated: &[SteeredEval]) -> Option<SteeredEstimates> {
     (!evaluated.is_empty()).then(|| {
@@ -94,33 +136,56 @@ fn difference(a: Estimate, b: Estimate, enough_seeds: bool) -> (Estimate, bool) 
 
 /// The report's steered section; empty when no row has a steered evaluation.
 pub fn section(rows: &[Row]) -> String {
-    let steered: Vec<&Row> = rows.iter().filter(|r| r.steered.is_some()).collect();
-    if steered.is_empty() {
-        return String::new();
+    let mut md = String::new();
+    if rows.iter().any(|r| r.steered.is_some()) {
+        md.push_str(
+            "\n## Steered evaluation\n\n`stride eval --steer` of each run (10 episodes of 20 s, \
+             commands of up to ±90° every 2–6 s drawn from seed 0): the heading error from 1 s \
+             after each command change, the share of episodes that fell, the pose error against \
+             the turned reference and the discriminator reward; ± is the standard error over \
+             seeds. Each scheme's column Δ is its difference from `fixed` on the same motion and \
+             settings, ± both standard errors combined; **bold** where it is beyond twice that.\n\n",
+        );
+        md.push_str(&table(rows, |r| r.steered, &MEASURES));
     }
-    let mut md = String::from(
-        "\n## Steered evaluation\n\n`stride eval --steer` of each run (10 episodes of 20 s, \
-         commands of up to ±90° every 2–6 s drawn from seed 0): the heading error from 1 s \
-         after each command change, the share of episodes that fell, the pose error against \
-         the turned reference and the discriminator reward; ± is the standard error over \
-         seeds. Each scheme's column Δ is its difference from `fixed` on the same motion and \
-         settings, ± both standard errors combined; **bold** where it is beyond twice that.\n\n\
-         | motion | scheme | seeds | α |",
-    );
-    for (name, _, _) in MEASURES {
+    if rows.iter().any(|r| r.steered_training.is_some()) {
+        md.push_str(
+            "\n### Steered evaluations during training, over each run's last third\n\n\
+             The steered episodes training evaluated its policy on (`summary.json`'s \
+             `evaluations`: 20 episodes of 20 s under the same commands each time), averaged \
+             per run over those after two thirds of its samples, then over seeds as above.\n\n",
+        );
+        md.push_str(&table(
+            rows,
+            |r| r.steered_training,
+            &MEASURES[..MEASURES.len() - 1],
+        ));
+    }
+    md
+}
+
+/// A table of `measures` of the rows that have `figures`, each scheme's against `fixed`'s.
+fn table(
+    rows: &[Row],
+    figures: fn(&Row) -> Option<SteeredEstimates>,
+    measures: &[Measure],
+) -> String {
+    let steered: Vec<&Row> = rows.iter().filter(|r| figures(r).is_some()).collect();
+    let mut md = String::from("| motion | scheme | seeds | α |");
+    for (name, _, _) in measures {
         md.push_str(&format!(" {name} | Δ vs fixed |"));
     }
     md.push_str("\n|---|---|---|---|");
-    md.push_str(&"---|---|".repeat(MEASURES.len()));
+    md.push_str(&"---|---|".repeat(measures.len()));
     md.push('\n');
     for row in &steered {
-        let Some(figures) = row.steered else {
+        let Some(values) = figures(row) else {
             continue;
         };
         let fixed = steered
             .iter()
             .find(|f| f.scheme == "fixed" && f.motion == row.motion && f.settings == row.settings)
-            .and_then(|f| f.steered.map(|s| (s, f)));
+            .and_then(|f| figures(f));
         md.push_str(&format!(
             "| {} | {} | {} | {} |",
             row.motion,
@@ -129,18 +194,18 @@ pub fn section(rows: &[Row]) -> String {
             } else {
                 format!("{} ({})", row.scheme, row.setting_label())
             },
-            figures.seeds,
+            values.seeds,
             if row.alpha_final.mean.is_finite() {
                 format!("{:.2}", row.alpha_final.mean)
             } else {
                 "–".to_owned()
             }
         ));
-        for (_, measure, digits) in MEASURES {
-            let value = measure(&figures);
+        for &(_, measure, digits) in measures {
+            let value = measure(&values);
             let delta = match fixed {
-                Some((base, _)) if row.scheme != "fixed" => {
-                    let enough = figures.seeds >= 2 && base.seeds >= 2;
+                Some(base) if row.scheme != "fixed" => {
+                    let enough = values.seeds >= 2 && base.seeds >= 2;
                     let (d, beyond) = difference(value, measure(&base), enough);
                     let text = if enough {
                         format!("{:+.digits$} ± {:.digits$}", d.mean, d.se)
@@ -158,13 +223,24 @@ pub fn section(rows: &[Row]) -> String {
     md
 }
 
-/// The CSV's steered columns' names, after the report's own.
-pub const CSV_COLUMNS: &str = "steer_seeds,steer_heading_error_mean,steer_heading_error_se,steer_fall_rate_mean,steer_fall_rate_se,steer_pose_error_mean,steer_pose_error_se,steer_disc_reward_mean,steer_disc_reward_se";
+/// The CSV's steered columns' names, after the report's own: the final steered evaluation's,
+/// then training's own over its last third.
+pub const CSV_COLUMNS: &str = "steer_seeds,steer_heading_error_mean,steer_heading_error_se,steer_fall_rate_mean,steer_fall_rate_se,steer_pose_error_mean,steer_pose_error_se,steer_disc_reward_mean,steer_disc_reward_se,steer_training_seeds,steer_training_heading_error_mean,steer_training_heading_error_se,steer_training_fall_rate_mean,steer_training_fall_rate_se,steer_training_pose_error_mean,steer_training_pose_error_se";
 
-/// A row's values of [`CSV_COLUMNS`] (empty where it has no steered evaluation).
+/// A row's values of [`CSV_COLUMNS`] (empty where it has no such evaluation).
 pub fn csv_fields(row: &Row) -> Vec<String> {
-    let Some(s) = row.steered else {
-        return vec![String::new(); CSV_COLUMNS.split(',').count()];
+    let mut fields = estimate_fields(row.steered, &MEASURES);
+    fields.extend(estimate_fields(
+        row.steered_training,
+        &MEASURES[..MEASURES.len() - 1],
+    ));
+    fields
+}
+
+/// Seeds, then mean and standard error of each of `measures`; empty fields for `None`.
+fn estimate_fields(figures: Option<SteeredEstimates>, measures: &[Measure]) -> Vec<String> {
+    let Some(s) = figures else {
+        return vec![String::new(); 1 + 2 * measures.len()];
     };
     let number = |v: f64| {
         if v.is_finite() {
@@ -174,7 +250,7 @@ pub fn csv_fields(row: &Row) -> Vec<String> {
         }
     };
     let mut fields = vec![s.seeds.to_string()];
-    for (_, measure, _) in MEASURES {
+    for (_, measure, _) in measures {
         let e = measure(&s);
         fields.push(number(e.mean));
         fields.push(number(e.se));

@@ -415,6 +415,58 @@ fn steered_runs_get_the_steered_section_with_differences_from_fixed() {
         .find(|l| l.starts_with("| run | fixed |"))
         .unwrap();
     assert!(!fixed.contains("**"), "{fixed}");
+    assert!(!md.contains("during training"), "no run recorded evaluations");
+    // Training's own steered evaluations, averaged over each run's last third (samples above
+    // 13,333 of 20,000): fixed falls in 10 of 20 there, full in 16 (the evaluation at 10,000
+    // samples, all 20 down, is before the tail and not counted).
+    for (scheme, late_falls) in [("fixed", 10), ("full", 16)] {
+        for seed in 0..3u64 {
+            let summary = root.join(format!("run-{scheme}-{seed}/summary.json"));
+            let evaluation = |samples: u64, falls: u64, heading: f64| {
+                format!(
+                    r#"{{"iteration": {}, "samples": {samples}, "start_fell": false,
+                        "random_falls": 0, "random_episodes": 20, "pose_error": 0.1,
+                        "steered": {{"falls": {falls}, "episodes": 20,
+                        "heading_error_deg": {heading}, "pose_error": 0.2}}}}"#,
+                    samples / 100
+                )
+            };
+            let evaluations = [
+                evaluation(10_000, 20, 90.0),
+                evaluation(15_000, late_falls + seed % 2, 10.0 + seed as f64),
+                evaluation(20_000, late_falls - seed % 2, 12.0 + seed as f64),
+            ]
+            .join(",");
+            std::fs::write(
+                &summary,
+                format!(
+                    r#"{{"motion": "run", "scheme": "{scheme}", "seed": {seed}, "complete": true,
+                        "iterations": 200, "samples": 20000, "evaluations": [{evaluations}]}}"#
+                ),
+            )
+            .unwrap();
+        }
+    }
+    report_ok(&root);
+    let md = std::fs::read_to_string(root.join("report.md")).unwrap();
+    let tail = &md[md.find("during training").expect("the training table")..];
+    let full = tail
+        .lines()
+        .find(|l| l.starts_with("| run | full |"))
+        .unwrap();
+    // Heading 12 ± 0.58 in both; falls 0.80 against 0.50, Δ +0.30 ± 0.00, bold.
+    assert!(full.contains("| 12.0 ± 0.6 | +0.0 ± 0.8 |"), "{full}");
+    assert!(full.contains("| 0.80 ± 0.00 | **+0.30 ± 0.00** |"), "{full}");
+    let csv = std::fs::read_to_string(root.join("report.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = header
+        .iter()
+        .position(|c| *c == "steer_training_fall_rate_mean")
+        .expect("the training column");
+    let row = csv.lines().find(|l| l.starts_with("run,full,")).unwrap();
+    assert_eq!(row.split(',').count(), header.len(), "{row}");
+    let value: f64 = row.split(',').nth(column).unwrap().parse().unwrap();
+    assert!((value - 0.8).abs() < 1e-12, "{row}");
     // A damaged steered evaluation names its file.
     std::fs::write(
         root.join("run-full-0/eval-steer.json"),
