@@ -456,7 +456,7 @@ fn reduce(dir: &Path, summary: RunSummary) -> anyhow::Result<RunResult> {
     };
     let steps: Vec<f64> = alpha.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     let gaps: Vec<f64> = alpha.iter().map(|a| (2.0 * a - 1.0).abs()).collect();
-    let steered_training = crate::steer_report::training_tail(&summary);
+    let steered_training = crate::steer_report::training_tail(&summary, &metrics);
     Ok(RunResult {
         motion: summary.motion,
         scheme: summary.scheme,

@@ -11,7 +11,7 @@
 use std::path::Path;
 
 use crate::report::{Estimate, EvalJson, Row, estimate_text};
-use crate::run_dir::RunSummary;
+use crate::run_dir::{Metrics, RunSummary};
 
 /// The steered evaluation's file in a run directory.
 pub const STEERED_EVAL_FILE: &str = "eval-steer.json";
@@ -26,6 +26,10 @@ pub struct SteeredEval {
     pub pose_error: f64,
     /// NaN where the evaluation had no discriminator.
     pub disc_reward: f64,
+    /// Over training's last third ([`training_tail`]): the correlation of the logged α with
+    /// the logged heading error, whether α moves with how far the character is from its
+    /// commands; NaN for a final evaluation and where α does not move (`fixed`).
+    pub alpha_heading_correlation: f64,
 }
 
 /// [`SteeredEval`] over seeds.
@@ -36,6 +40,7 @@ pub struct SteeredEstimates {
     pub fall_rate: Estimate,
     pub pose_error: Estimate,
     pub disc_reward: Estimate,
+    pub alpha_heading_correlation: Estimate,
 }
 
 /// The run's steered evaluation, if it has one; a damaged file is an error naming it.
@@ -56,6 +61,7 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<SteeredEval>> {
         fall_rate: eval.fall_rate,
         pose_error: eval.pose_error,
         disc_reward: eval.number("disc_reward").unwrap_or(f64::NAN),
+        alpha_heading_correlation: f64::NAN,
     }))
 }
 
@@ -64,9 +70,10 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<SteeredEval>> {
 pub const TRAINING_TAIL: f64 = 1.0 / 3.0;
 
 /// The mean of the steered evaluations training made over the last [`TRAINING_TAIL`] of the
-/// run's samples (no discriminator reward: those evaluations do not record it); `None` where
-/// it made none there.
-pub fn training_tail(summary: &RunSummary) -> Option<SteeredEval> {
+/// run's samples (no discriminator reward: those evaluations do not record it), and the
+/// correlation of α with the heading error over the logs of `metrics` in that stretch;
+/// `None` where it made no evaluation there.
+pub fn training_tail(summary: &RunSummary, metrics: &Metrics) -> Option<SteeredEval> {
     let from = summary.samples as f64 * (1.0 - TRAINING_TAIL);
     let tail: Vec<_> = summary
         .evaluations
@@ -94,7 +101,50 @@ pub fn training_tail(summary: &RunSummary) -> Option<SteeredEval> {
         ),
         pose_error: mean(tail.iter().filter_map(|s| s.pose_error).collect()),
         disc_reward: f64::NAN,
+        alpha_heading_correlation: logged_correlation(metrics, from),
     })
+}
+
+/// The correlation of the logged α and heading error over the logs after `from` samples;
+/// NaN where a column is missing or either is constant there.
+fn logged_correlation(metrics: &Metrics, from: f64) -> f64 {
+    let (Ok(samples), Ok(alpha), Ok(heading)) = (
+        metrics.column("samples"),
+        metrics.column("alpha"),
+        metrics.column("heading_error_deg"),
+    ) else {
+        return f64::NAN;
+    };
+    let pairs: Vec<(f64, f64)> = samples
+        .iter()
+        .zip(alpha.iter().zip(&heading))
+        .filter(|(s, (a, h))| **s > from && a.is_finite() && h.is_finite())
+        .map(|(_, (a, h))| (*a, *h))
+        .collect();
+    correlation(&pairs)
+}
+
+/// Pearson's correlation of the pairs; NaN for fewer than two or where either is constant.
+fn correlation(pairs: &[(f64, f64)]) -> f64 {
+    let n = pairs.len() as f64;
+    if pairs.len() < 2 {
+        return f64::NAN;
+    }
+    let (mx, my) = (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (x, y) in pairs {
+        sxy += (x - mx) * (y - my);
+        sxx += (x - mx).powi(2);
+        syy += (y - my).powi(2);
+    }
+    // A fixed α is constant to within its f32 rounding.
+    if sxx <= 1e-12 * n || syy <= 1e-12 * n {
+        return f64::NAN;
+    }
+    sxy / (sxx * syy).sqrt()
 }
 
 /// Over the runs of one row that have a steered evaluation; `None` when none has.
@@ -109,6 +159,7 @@ pub fn estimates(evaluated: &[SteeredEval]) -> Option<SteeredEstimates> {
             fall_rate: of(|e| e.fall_rate),
             pose_error: of(|e| e.pose_error),
             disc_reward: of(|e| e.disc_reward),
+            alpha_heading_correlation: of(|e| e.alpha_heading_correlation),
         }
     })
 }
@@ -116,12 +167,21 @@ pub fn estimates(evaluated: &[SteeredEval]) -> Option<SteeredEstimates> {
 /// One measure of the section: its column name, how to read it, its digits.
 type Measure = (&'static str, fn(&SteeredEstimates) -> Estimate, usize);
 
-/// The four measures, in the section's order.
+/// The final evaluation's four measures, in the section's order.
 const MEASURES: [Measure; 4] = [
     ("heading error (°)", |e| e.heading_error, 1),
     ("falls (share)", |e| e.fall_rate, 2),
     ("pose error (rad)", |e| e.pose_error, 3),
     ("disc reward", |e| e.disc_reward, 3),
+];
+
+/// Training's evaluations' measures: the first three, then α's correlation with the heading
+/// error.
+const TRAINING_MEASURES: [Measure; 4] = [
+    MEASURES[0],
+    MEASURES[1],
+    MEASURES[2],
+    ("corr(α, heading error)", |e| e.alpha_heading_correlation, 2),
 ];
 
 /// `a − b` with both standard errors combined, and whether it is beyond twice that (only
@@ -153,13 +213,11 @@ pub fn section(rows: &[Row]) -> String {
             "\n### Steered evaluations during training, over each run's last third\n\n\
              The steered episodes training evaluated its policy on (`summary.json`'s \
              `evaluations`: 20 episodes of 20 s under the same commands each time), averaged \
-             per run over those after two thirds of its samples, then over seeds as above.\n\n",
+             per run over those after two thirds of its samples, then over seeds as above; \
+             and the correlation of α with training's heading error over the same stretch's \
+             logs (– where α is fixed): whether α moves with the turns.\n\n",
         );
-        md.push_str(&table(
-            rows,
-            |r| r.steered_training,
-            &MEASURES[..MEASURES.len() - 1],
-        ));
+        md.push_str(&table(rows, |r| r.steered_training, &TRAINING_MEASURES));
     }
     md
 }
@@ -204,7 +262,7 @@ fn table(
         for &(_, measure, digits) in measures {
             let value = measure(&values);
             let delta = match fixed {
-                Some(base) if row.scheme != "fixed" => {
+                Some(base) if row.scheme != "fixed" && measure(&base).mean.is_finite() => {
                     let enough = values.seeds >= 2 && base.seeds >= 2;
                     let (d, beyond) = difference(value, measure(&base), enough);
                     let text = if enough {
@@ -225,15 +283,12 @@ fn table(
 
 /// The CSV's steered columns' names, after the report's own: the final steered evaluation's,
 /// then training's own over its last third.
-pub const CSV_COLUMNS: &str = "steer_seeds,steer_heading_error_mean,steer_heading_error_se,steer_fall_rate_mean,steer_fall_rate_se,steer_pose_error_mean,steer_pose_error_se,steer_disc_reward_mean,steer_disc_reward_se,steer_training_seeds,steer_training_heading_error_mean,steer_training_heading_error_se,steer_training_fall_rate_mean,steer_training_fall_rate_se,steer_training_pose_error_mean,steer_training_pose_error_se";
+pub const CSV_COLUMNS: &str = "steer_seeds,steer_heading_error_mean,steer_heading_error_se,steer_fall_rate_mean,steer_fall_rate_se,steer_pose_error_mean,steer_pose_error_se,steer_disc_reward_mean,steer_disc_reward_se,steer_training_seeds,steer_training_heading_error_mean,steer_training_heading_error_se,steer_training_fall_rate_mean,steer_training_fall_rate_se,steer_training_pose_error_mean,steer_training_pose_error_se,steer_training_alpha_heading_correlation_mean,steer_training_alpha_heading_correlation_se";
 
 /// A row's values of [`CSV_COLUMNS`] (empty where it has no such evaluation).
 pub fn csv_fields(row: &Row) -> Vec<String> {
     let mut fields = estimate_fields(row.steered, &MEASURES);
-    fields.extend(estimate_fields(
-        row.steered_training,
-        &MEASURES[..MEASURES.len() - 1],
-    ));
+    fields.extend(estimate_fields(row.steered_training, &TRAINING_MEASURES));
     fields
 }
 
@@ -272,5 +327,28 @@ mod tests {
         assert!(!difference(e(12.0, 1.0), e(10.0, 1.0), true).1);
         // One seed on a side: no standard error, never flagged.
         assert!(!difference(e(20.0, 0.0), e(10.0, 0.0), false).1);
+    }
+
+    #[test]
+    fn alpha_correlates_with_the_heading_error_only_where_both_move() {
+        let rising: Vec<(f64, f64)> = (0..10)
+            .map(|k| (0.4 + 0.01 * k as f64, 20.0 + k as f64))
+            .collect();
+        assert!((correlation(&rising) - 1.0).abs() < 1e-12);
+        let falling: Vec<(f64, f64)> = rising.iter().map(|&(a, h)| (a, -h)).collect();
+        assert!((correlation(&falling) + 1.0).abs() < 1e-12);
+        // A fixed α (constant but for f32 rounding) has no correlation to speak of.
+        let fixed: Vec<(f64, f64)> = rising
+            .iter()
+            .map(|&(_, h)| (f64::from(0.5f32), h))
+            .collect();
+        assert!(correlation(&fixed).is_nan());
+        assert!(correlation(&rising[..1]).is_nan());
+        // Only the logs after `from` samples count: α rises with the error there, falls before.
+        let csv =
+            "samples,alpha,heading_error_deg\n1,0.9,10\n2,0.1,20\n3,0.4,20\n4,0.5,21\n5,0.6,23\n";
+        let metrics = Metrics::parse(csv.as_bytes(), "metrics.csv".to_owned()).unwrap();
+        assert!(logged_correlation(&metrics, 2.5) > 0.9);
+        assert!(logged_correlation(&metrics, 0.0) < 0.0);
     }
 }

@@ -415,7 +415,10 @@ fn steered_runs_get_the_steered_section_with_differences_from_fixed() {
         .find(|l| l.starts_with("| run | fixed |"))
         .unwrap();
     assert!(!fixed.contains("**"), "{fixed}");
-    assert!(!md.contains("during training"), "no run recorded evaluations");
+    assert!(
+        !md.contains("during training"),
+        "no run recorded evaluations"
+    );
     // Training's own steered evaluations, averaged over each run's last third (samples above
     // 13,333 of 20,000): fixed falls in 10 of 20 there, full in 16 (the evaluation at 10,000
     // samples, all 20 down, is before the tail and not counted).
@@ -450,13 +453,17 @@ fn steered_runs_get_the_steered_section_with_differences_from_fixed() {
     report_ok(&root);
     let md = std::fs::read_to_string(root.join("report.md")).unwrap();
     let tail = &md[md.find("during training").expect("the training table")..];
+    assert!(tail.contains("| corr(α, heading error) | Δ vs fixed |"), "{tail}");
     let full = tail
         .lines()
         .find(|l| l.starts_with("| run | full |"))
         .unwrap();
     // Heading 12 ± 0.58 in both; falls 0.80 against 0.50, Δ +0.30 ± 0.00, bold.
     assert!(full.contains("| 12.0 ± 0.6 | +0.0 ± 0.8 |"), "{full}");
-    assert!(full.contains("| 0.80 ± 0.00 | **+0.30 ± 0.00** |"), "{full}");
+    assert!(
+        full.contains("| 0.80 ± 0.00 | **+0.30 ± 0.00** |"),
+        "{full}"
+    );
     let csv = std::fs::read_to_string(root.join("report.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let column = header
