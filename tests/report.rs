@@ -453,7 +453,10 @@ fn steered_runs_get_the_steered_section_with_differences_from_fixed() {
     report_ok(&root);
     let md = std::fs::read_to_string(root.join("report.md")).unwrap();
     let tail = &md[md.find("during training").expect("the training table")..];
-    assert!(tail.contains("| corr(α, heading error) | Δ vs fixed |"), "{tail}");
+    assert!(
+        tail.contains("| corr(α, heading error) | Δ vs fixed |"),
+        "{tail}"
+    );
     let full = tail
         .lines()
         .find(|l| l.starts_with("| run | full |"))
