@@ -783,11 +783,12 @@ mod tests {
     #[test]
     fn fuzz_config_toml_never_panics_and_names_the_file() {
         let default_text = RunConfig::default().to_toml();
-        let seeds: [&[u8]; 5] = [
+        let seeds: [&[u8]; 6] = [
             include_bytes!("../configs/default.toml"),
             include_bytes!("../configs/paper.toml"),
             include_bytes!("../configs/quick.toml"),
             include_bytes!("../configs/steer.toml"),
+            include_bytes!("../configs/steer-walk.toml"),
             default_text.as_bytes(),
         ];
         crate::fuzz::survive("config", 2, &seeds, &[], |bytes| {
@@ -890,6 +891,10 @@ mod tests {
             ("paper.toml", include_str!("../configs/paper.toml")),
             ("quick.toml", include_str!("../configs/quick.toml")),
             ("steer.toml", include_str!("../configs/steer.toml")),
+            (
+                "steer-walk.toml",
+                include_str!("../configs/steer-walk.toml"),
+            ),
         ] {
             RunConfig::from_toml(text, name).unwrap();
         }
@@ -900,6 +905,27 @@ mod tests {
         assert_eq!(steer.steer.heading_reward_weight, 0.4);
         assert_eq!(steer.steer.heading_reward, sim::HeadingReward::Velocity);
         assert_eq!(steer.run.evaluate_every, 200);
+        // The walk's recipe: steer.toml's, the task weight fixed at 0.85, the heading term
+        // priced harder, a 1 m stray limit.
+        let walk = RunConfig::from_toml(
+            include_str!("../configs/steer-walk.toml"),
+            "steer-walk.toml",
+        )
+        .unwrap();
+        assert_eq!(walk.run.scheme, Scheme::Bounded);
+        assert_eq!(
+            walk.balancer.bounds,
+            Some(Bounds {
+                min: 0.85,
+                max: 0.85
+            })
+        );
+        assert!(walk.steer.enabled);
+        assert_eq!(walk.steer.heading_reward_weight, 0.5);
+        assert_eq!(walk.steer.heading_reward_scale, 2.0);
+        assert_eq!(walk.steer.heading_reward, sim::HeadingReward::Velocity);
+        assert_eq!(walk.env.max_root_distance, 1.0);
+        assert_eq!(walk.run.evaluate_every, 200);
         let paper =
             RunConfig::from_toml(include_str!("../configs/paper.toml"), "paper.toml").unwrap();
         assert_eq!(paper.train.actor_hidden, vec![1024, 1024]);
