@@ -85,13 +85,8 @@ pub fn training_tail(summary: &RunSummary, metrics: &Metrics) -> Option<SteeredE
     if tail.is_empty() {
         return None;
     }
-    let mean = |values: Vec<f64>| {
-        if values.is_empty() {
-            f64::NAN
-        } else {
-            values.iter().sum::<f64>() / values.len() as f64
-        }
-    };
+    // NaN where no evaluation measured it.
+    let mean = |values: Vec<f64>| Estimate::of(&values).mean;
     Some(SteeredEval {
         heading_error: mean(tail.iter().filter_map(|s| s.heading_error_deg).collect()),
         fall_rate: mean(
